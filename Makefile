@@ -1,0 +1,28 @@
+# `make run`: the main job. `make test`: the tests. Both create .venv on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,sweep]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/uwcover run scenes/paper.toml --out runs/paper
+
+test: $(STAMP)
+	$(BIN)/lint-imports
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python bench/engine.py
+	$(BIN)/python bench/verify.py
+	$(BIN)/python bench/record.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

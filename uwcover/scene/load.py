@@ -1,0 +1,350 @@
+"""Read a scene TOML file into a :class:`~uwcover.scene.model.Scene`, validating every key.
+
+Every problem raises :class:`InputError` naming the file, the dotted key and what is wrong.
+Unknown keys are errors: a typo must never fall back silently to a default.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from uwcover.scene.errors import InputError
+from uwcover.scene.model import (
+    Box,
+    Cylinder,
+    Delays,
+    Faults,
+    Heightfield,
+    MeshFile,
+    Noise,
+    Obstacle,
+    Policy,
+    RobotSpec,
+    Scene,
+    Sensing,
+    Ship,
+    Sphere,
+    Workspace,
+    paper_robot,
+)
+
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
+SCHEMES = ("rotation", "fibonacci")
+TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
+            "sensing", "noise", "policy", "delays", "faults"}
+
+
+class _Reader:
+    """Typed access to a TOML table that knows its file and key path for error messages."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, key: str, problem: str) -> InputError:
+        return InputError(self.path, key, problem)
+
+    def check_keys(self, data: Any, key: str, allowed: set[str]) -> dict:
+        if not isinstance(data, dict):
+            raise self.fail(key, f"must be a table, got {_typename(data)}")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            where = f"{key}.{unknown[0]}" if key else unknown[0]
+            raise self.fail(where, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        return data
+
+    def number(self, data: dict, name: str, key: str, default: float | None = None, *,
+               positive: bool = False, nonnegative: bool = False) -> float:
+        full = f"{key}.{name}" if key else name
+        if name not in data:
+            if default is None:
+                raise self.fail(full, "missing (required)")
+            return float(default)
+        value = data[name]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(full, f"must be a number, got {_typename(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(full, f"must be finite, got {value}")
+        if positive and value <= 0:
+            raise self.fail(full, f"must be > 0, got {value:g}")
+        if nonnegative and value < 0:
+            raise self.fail(full, f"must be >= 0, got {value:g}")
+        return value
+
+    def integer(self, data: dict, name: str, key: str, default: int | None = None, *,
+                minimum: int | None = None) -> int:
+        full = f"{key}.{name}" if key else name
+        if name not in data:
+            if default is None:
+                raise self.fail(full, "missing (required)")
+            return default
+        value = data[name]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(full, f"must be an integer, got {_typename(value)}")
+        if minimum is not None and value < minimum:
+            raise self.fail(full, f"must be >= {minimum}, got {value}")
+        return value
+
+    def string(self, data: dict, name: str, key: str, default: str | None = None,
+               choices: tuple[str, ...] | None = None) -> str:
+        full = f"{key}.{name}" if key else name
+        if name not in data:
+            if default is None:
+                raise self.fail(full, "missing (required)")
+            return default
+        value = data[name]
+        if not isinstance(value, str):
+            raise self.fail(full, f"must be a string, got {_typename(value)}")
+        if choices is not None and value not in choices:
+            raise self.fail(full, f"must be one of {', '.join(choices)}; got {value!r}")
+        return value
+
+    def boolean(self, data: dict, name: str, key: str, default: bool) -> bool:
+        full = f"{key}.{name}" if key else name
+        value = data.get(name, default)
+        if not isinstance(value, bool):
+            raise self.fail(full, f"must be true or false, got {_typename(value)}")
+        return value
+
+    def vector(self, data: dict, name: str, key: str, n: int = 3,
+               default: tuple[float, ...] | None = None) -> tuple[float, ...]:
+        full = f"{key}.{name}" if key else name
+        if name not in data:
+            if default is None:
+                raise self.fail(full, "missing (required)")
+            return default
+        value = data[name]
+        if not isinstance(value, list) or len(value) != n:
+            raise self.fail(full, f"must be a list of {n} numbers, got {_describe(value)}")
+        out = []
+        for k, item in enumerate(value):
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                raise self.fail(f"{full}[{k}]", f"must be a number, got {_typename(item)}")
+            if not math.isfinite(item):
+                raise self.fail(f"{full}[{k}]", f"must be finite, got {item}")
+            out.append(float(item))
+        return tuple(out)
+
+    def file(self, data: dict, name: str, key: str) -> Path:
+        rel = self.string(data, name, key)
+        path = (self.path.parent / rel).resolve()
+        if not path.is_file():
+            raise self.fail(f"{key}.{name}", f"file not found: {rel}")
+        return path
+
+
+def _typename(value: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "a list", dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    return _typename(value)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate the scene file at ``path``. Raises :class:`InputError`."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise InputError(path, "", f"cannot read scene file: {err.strerror or err}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InputError(path, "", "not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(path, "", f"TOML syntax error: {err}") from None
+    return parse_scene(data, path=path, sha256=hashlib.sha256(raw).hexdigest())
+
+
+def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -> Scene:
+    """Validate an already-parsed TOML document (``dict``) into a :class:`Scene`."""
+    path = Path(path)
+    r = _Reader(path)
+    r.check_keys(data, "", TOP_KEYS)
+
+    if "workspace" not in data:
+        raise r.fail("workspace", "missing (required)")
+    ws_d = r.check_keys(data["workspace"], "workspace", {"min", "max"})
+    ws = Workspace(min=r.vector(ws_d, "min", "workspace"), max=r.vector(ws_d, "max", "workspace"))
+    for k, axis in enumerate("xyz"):
+        if ws.max[k] <= ws.min[k]:
+            raise r.fail("workspace.max", f"{axis} must exceed workspace.min ({ws.max[k]:g} <= {ws.min[k]:g})")
+
+    noise = _noise(r, data)
+    scene = Scene(
+        name=r.string(data, "name", "", default=path.stem),
+        path=path if path.name != "<scene>" else None,
+        sha256=sha256,
+        seed=r.integer(data, "seed", "", default=0, minimum=0),
+        dt=r.number(data, "dt", "", default=1.0, positive=True),
+        time_limit_s=r.number(data, "time_limit_s", "", default=1.0e6, positive=True),
+        workspace=ws,
+        ships=_ships(r, data, ws),
+        obstacles=_obstacles(r, data),
+        sensing=_sensing(r, data),
+        noise=noise,
+        policy=_policy(r, data, noise),
+        delays=_delays(r, data),
+        faults=_faults(r, data),
+    )
+    _check_ships_free(r, scene)
+    return scene
+
+
+def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
+    ships_d = data.get("ships")
+    if ships_d is None:
+        raise r.fail("ships", "missing (required): at least one [[ships]] table")
+    if not isinstance(ships_d, list) or not ships_d:
+        raise r.fail("ships", "must be a non-empty array of tables ([[ships]])")
+    ships = []
+    for k, ship_d in enumerate(ships_d):
+        key = f"ships[{k}]"
+        r.check_keys(ship_d, key, {"name", "position", "robots", "manifest"})
+        pos = r.vector(ship_d, "position", key)
+        for a, axis in enumerate("xyz"):
+            if not ws.min[a] <= pos[a] <= ws.max[a]:
+                raise r.fail(f"{key}.position", f"ship is outside the workspace ({axis} = {pos[a]:g} "
+                             f"not in [{ws.min[a]:g}, {ws.max[a]:g}])")
+        ships.append(Ship(name=r.string(ship_d, "name", key, default=f"p{k + 1}"),
+                          position=pos, robots=_manifest(r, ship_d, key)))
+    names = [s.name for s in ships]
+    if len(set(names)) != len(names):
+        raise r.fail("ships", f"ship names must be unique, got {names}")
+    return tuple(ships)
+
+
+def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
+    manifest = ship_d.get("manifest", "paper")
+    if isinstance(manifest, str):
+        if manifest != "paper":
+            raise r.fail(f"{key}.manifest", f"must be \"paper\" (the i mod 3 rule) or a list of "
+                         f"robot tables; got {manifest!r}")
+        count = r.integer(ship_d, "robots", key, minimum=1)
+        return tuple(paper_robot(i) for i in range(1, count + 1))
+    if not isinstance(manifest, list) or not manifest:
+        raise r.fail(f"{key}.manifest", "must be \"paper\" or a non-empty list of robot tables")
+    specs = []
+    for j, robot_d in enumerate(manifest):
+        rkey = f"{key}.manifest[{j}]"
+        r.check_keys(robot_d, rkey, {"r_dc", "r_d", "r_c", "speed"})
+        if "r_dc" in robot_d:
+            if "r_d" in robot_d or "r_c" in robot_d:
+                raise r.fail(rkey, "give either r_dc or both r_d and r_c, not both")
+            r_dc = r.number(robot_d, "r_dc", rkey, positive=True)
+        else:
+            if "r_d" not in robot_d and "r_c" not in robot_d:
+                raise r.fail(f"{rkey}.r_dc", "missing (required): r_dc, or r_d and r_c")
+            r_dc = min(r.number(robot_d, "r_d", rkey, positive=True),
+                       r.number(robot_d, "r_c", rkey, positive=True))  # eq. 1
+        specs.append(RobotSpec(r_dc=r_dc, speed=r.number(robot_d, "speed", rkey, positive=True)))
+    count = r.integer(ship_d, "robots", key, default=len(specs), minimum=1)
+    # A manifest shorter than the robot count repeats in order, like the paper's i mod 3 rule.
+    return tuple(specs[i % len(specs)] for i in range(count))
+
+
+def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
+    obs_d = data.get("obstacles", [])
+    if not isinstance(obs_d, list):
+        raise r.fail("obstacles", "must be an array of tables ([[obstacles]])")
+    out: list[Obstacle] = []
+    for k, o in enumerate(obs_d):
+        key = f"obstacles[{k}]"
+        if not isinstance(o, dict):
+            raise r.fail(key, f"must be a table, got {_typename(o)}")
+        kind = r.string(o, "type", key, choices=("sphere", "box", "cylinder", "mesh", "heightfield"))
+        if kind == "sphere":
+            r.check_keys(o, key, {"type", "center", "radius"})
+            out.append(Sphere(center=r.vector(o, "center", key),
+                              radius=r.number(o, "radius", key, positive=True)))
+        elif kind == "box":
+            r.check_keys(o, key, {"type", "min", "max"})
+            lo, hi = r.vector(o, "min", key), r.vector(o, "max", key)
+            if any(h <= l for l, h in zip(lo, hi)):
+                raise r.fail(f"{key}.max", "must exceed min on every axis")
+            out.append(Box(min=lo, max=hi))
+        elif kind == "cylinder":
+            r.check_keys(o, key, {"type", "center", "radius", "height", "axis"})
+            axis = r.vector(o, "axis", key, default=(0.0, 0.0, 1.0))
+            norm = math.sqrt(sum(a * a for a in axis))
+            if norm == 0:
+                raise r.fail(f"{key}.axis", "must not be the zero vector")
+            out.append(Cylinder(center=r.vector(o, "center", key),
+                                radius=r.number(o, "radius", key, positive=True),
+                                height=r.number(o, "height", key, positive=True),
+                                axis=tuple(a / norm for a in axis)))
+        elif kind == "mesh":
+            r.check_keys(o, key, {"type", "file", "scale", "translate"})
+            out.append(MeshFile(path=r.file(o, "file", key),
+                                scale=r.number(o, "scale", key, default=1.0, positive=True),
+                                translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0))))
+        else:
+            r.check_keys(o, key, {"type", "file", "cell", "origin", "key"})
+            cell = r.vector(o, "cell", key, n=2)
+            if min(cell) <= 0:
+                raise r.fail(f"{key}.cell", "cell sizes must be > 0")
+            out.append(Heightfield(path=r.file(o, "file", key), cell=cell,
+                                   origin=r.vector(o, "origin", key, n=2, default=(0.0, 0.0)),
+                                   key=r.string(o, "key", key, default="") or None))
+    return tuple(out)
+
+
+def _sensing(r: _Reader, data: dict) -> Sensing:
+    d = r.check_keys(data.get("sensing", {}), "sensing", {"scheme", "steps", "q"})
+    return Sensing(scheme=r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES),
+                   steps=r.integer(d, "steps", "sensing", default=36, minimum=2),
+                   q=r.integer(d, "q", "sensing", default=1296, minimum=4))
+
+
+def _noise(r: _Reader, data: dict) -> Noise:
+    d = r.check_keys(data.get("noise", {}), "noise",
+                     {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"})
+    k = "noise"
+    return Noise(placement_sigma=r.number(d, "placement_sigma", k, default=1.0, nonnegative=True),
+                 bearing_sigma_deg=r.number(d, "bearing_sigma_deg", k, default=0.1, nonnegative=True),
+                 range_sigma=r.number(d, "range_sigma", k, default=0.1, nonnegative=True),
+                 depth_sigma=r.number(d, "depth_sigma", k, default=0.05, nonnegative=True))
+
+
+def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
+    d = r.check_keys(data.get("policy", {}), "policy", {"frontier", "margin"})
+    return Policy(frontier=r.string(d, "frontier", "policy", default="first", choices=POLICIES),
+                  margin=r.number(d, "margin", "policy", default=3.0 * noise.placement_sigma,
+                                  nonnegative=True))
+
+
+def _delays(r: _Reader, data: dict) -> Delays:
+    d = r.check_keys(data.get("delays", {}), "delays", {"path_search_s", "per_hop_s", "ack_timeout_s"})
+    return Delays(path_search_s=r.number(d, "path_search_s", "delays", default=0.0, nonnegative=True),
+                  per_hop_s=r.number(d, "per_hop_s", "delays", default=0.0, nonnegative=True),
+                  ack_timeout_s=r.number(d, "ack_timeout_s", "delays", default=30.0, nonnegative=True))
+
+
+def _faults(r: _Reader, data: dict) -> Faults:
+    d = r.check_keys(data.get("faults", {}), "faults", {"break", "ids", "replace"})
+    ids = d.get("ids", [])
+    if not isinstance(ids, list) or any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in ids):
+        raise r.fail("faults.ids", "must be a list of robot ids (integers >= 0)")
+    return Faults(break_count=r.integer(d, "break", "faults", default=0, minimum=0),
+                  break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True))
+
+
+def _check_ships_free(r: _Reader, scene: Scene) -> None:
+    """Build the obstacle geometry (which checks the mesh files) and reject ships inside it."""
+    if not scene.obstacles:
+        return
+    from uwcover.scene.meshes import solids_contain
+
+    import numpy as np
+
+    ships = np.array([s.position for s in scene.ships], dtype=float)
+    for k, inside in enumerate(solids_contain(scene, ships)):
+        if inside:
+            raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is inside an obstacle")
