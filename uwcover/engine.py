@@ -1,0 +1,456 @@
+"""Algorithm 1 (Kim 2021) for S ships at once, as an event loop in simulated time.
+
+Read top to bottom:
+
+1. Every ship drops its first robot n_1^s, which stays at the ship, is localized by the ship's
+   GPS, runs its sonar and generates frontierPoints (lines 1-5).
+2. Whenever a ship is ready, a directed breadth-first search over the traversable graph from
+   n_1^s finds the nearest robot m with an open frontierPoint; the policy picks one, the ship
+   drops its next robot, which travels the search path and then to the target (lines 8-12).
+   The target lies ``margin`` inside m's Boundary^dc, so placement noise does not break m's
+   edge to it. A target claimed by a moving robot is not handed out again: frontierPoints
+   inside the claimed sphere are reserved until the robot arrives.
+3. On arrival (lines 13-16) the robot settles with placement noise, is localized from m through
+   USBL (Theorem 2), runs its sonar, exchanges positions and ranges with its neighbours
+   (5|N(n)| pings), deletes their frontierPoints inside its sphere and broadcasts (|V(I^s)|
+   pings), adds its directed edges, and reports to its ship over the graph (one ping a hop).
+   The ship is ready again after the report's delay.
+4. A ship stops when it is empty or finds no frontierPoint while nothing else can change the
+   network (line 19). Then robots may break (Section 3.2): their neighbours regenerate
+   frontierPoints and the ships send replacements through the same loop.
+
+The engine touches the world only through :class:`~uwcover.sensors.Sensors` and emits
+:mod:`uwcover.events` to one callback; it never logs or plots.
+"""
+from __future__ import annotations
+
+import heapq
+import itertools
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from uwcover import __version__
+from uwcover.deployment import Deployment, RobotRecord, ShipRecord
+from uwcover.directions import directions
+from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
+                            GraphsMerged, Replaced, Step, TargetChosen)
+from uwcover.faults import choose_broken
+from uwcover.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
+from uwcover.graph import TraversableGraph
+from uwcover.localize import chain
+from uwcover.motion import trajectory
+from uwcover.scene import Scene
+from uwcover.sensors import Sensors
+from uwcover.tol import TOL
+from uwcover.world import World
+
+# Heap priorities at equal times: steps, then arrivals, then ships deciding (so a ship that is
+# ready at the instant a robot arrives sees the new frontier).
+_STEP, _ARRIVE, _READY = 0, 1, 2
+COVERAGE_LATTICE = 24  # points per axis of the lattice behind Arrived.covered_fraction
+
+
+@dataclass
+class _Robot:
+    id: int
+    ship: int
+    index: int
+    r_dc: float
+    speed: float
+    status: str = "in_ship"           # in_ship, moving, placed, broken
+    pos: np.ndarray | None = None     # true [m]
+    est: np.ndarray | None = None     # localized [m]
+    target: np.ndarray | None = None  # true target the robot steers to [m]
+    target_est: np.ndarray | None = None
+    path: list[np.ndarray] = field(default_factory=list)
+    traj: np.ndarray | None = None
+    t_drop: float | None = None
+    t_arrive: float | None = None
+    host: int | None = None
+    hops: int | None = None
+    replaces: int | None = None
+    free: np.ndarray | None = None      # (q,) freePoints
+    frontier: np.ndarray | None = None  # (q,) open frontierPoints
+
+
+@dataclass
+class _Ship:
+    idx: int
+    name: str
+    position: np.ndarray
+    robots: list[int]
+    dropped: int = 0
+    root: int | None = None
+    done: bool = False
+    waiting: bool = False
+
+    @property
+    def empty(self) -> bool:
+        return self.dropped >= len(self.robots)
+
+
+class Engine:
+    """One run of Algorithm 1 on ``scene``. Use :func:`run`."""
+
+    def __init__(self, scene: Scene, on_event: Callable[[Event], None] | None = None):
+        self.scene = scene
+        self.emit = on_event or (lambda event: None)
+        self.rng = np.random.default_rng(scene.seed)
+        self.world = World(scene)
+        self.sensors = Sensors(self.world, scene.noise, self.rng)
+        self.dirs = directions(scene.sensing)
+        self.lo, self.hi = self.world.lo, self.world.hi
+        self.policy = scene.policy.frontier
+        self.margin = scene.policy.margin
+        self.graph = TraversableGraph()
+        self.robots: list[_Robot] = []
+        self.ships: list[_Ship] = []
+        for s, ship in enumerate(scene.ships):
+            ids = []
+            for i, spec in enumerate(ship.robots, start=1):
+                ids.append(len(self.robots))
+                self.robots.append(_Robot(len(self.robots), s, i, spec.r_dc, spec.speed))
+            self.ships.append(_Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
+        self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
+        self.broken_open: list[int] = []  # broken robots no replacement has answered yet
+        self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
+        self.reports_lost = 0
+        self.steps = 0
+        self.t = 0.0
+        self.t_last_arrival = 0.0
+        self.hit_time_limit = False
+        self.merged: set[frozenset[int]] = set()
+        self._heap: list[tuple[float, int, int, int]] = []
+        self._seq = itertools.count()
+        self._samples = unit_ball_samples()
+        g = [np.linspace(lo, hi, COVERAGE_LATTICE + 1)[:-1] + (hi - lo) / (2 * COVERAGE_LATTICE)
+             for lo, hi in zip(self.lo, self.hi)]
+        self._lattice = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
+        self._lattice_covered = np.zeros(len(self._lattice), dtype=bool)
+
+    # ---- the loop -------------------------------------------------------------------------
+
+    def run(self) -> Deployment:
+        for ship in self.ships:
+            self._push(0.0, _READY, ship.idx)
+        self._loop()
+        faults = self.scene.faults
+        if (faults.break_count or faults.break_ids) and not self.hit_time_limit:
+            self._break(choose_broken(self._placed_ids(), {s.root for s in self.ships}, faults,
+                                      self.rng, self.scene.path or "<scene>"))
+            if faults.replace:
+                for ship in self.ships:
+                    ship.done = ship.waiting = False
+                    self._push(self.t, _READY, ship.idx)
+                self._loop()
+        status = self._status()
+        self.emit(Finished(self.t, status, self._frontier_left(),
+                           {"pings": self._ping_total(), "steps": self.steps}))
+        return self._record(status)
+
+    def _push(self, t: float, kind: int, who: int) -> None:
+        heapq.heappush(self._heap, (t, kind, next(self._seq), who))
+
+    def _loop(self) -> None:
+        while self._heap:
+            t, kind, _, who = heapq.heappop(self._heap)
+            if t > self.scene.time_limit_s:
+                self.hit_time_limit = True
+                self._heap.clear()
+                break
+            self.t = t
+            if kind == _STEP:
+                self._step(who)
+            elif kind == _ARRIVE:
+                self._arrive(self.robots[who])
+            else:
+                self._ready(self.ships[who])
+        for ship in self.ships:  # nothing left that could open a frontierPoint for them
+            if ship.waiting:
+                ship.waiting, ship.done = False, True
+
+    # ---- lines 8-12: choose a target, drop, travel -----------------------------------------
+
+    def _ready(self, ship: _Ship) -> None:
+        if ship.done:
+            return
+        ship.waiting = False
+        if ship.empty:
+            ship.done = True
+            return
+        if ship.root is None:
+            self._drop_root(ship)
+            return
+        found = self._find_target(ship)
+        if found is None:
+            # Line 19, with several ships: a robot still moving or a ship still deciding may
+            # open new frontierPoints, so wait for the next arrival before giving up.
+            ship.waiting = True
+            return
+        host, path, k = found
+        robot = self._drop(ship)
+        m = self.robots[host]
+        radius = m.r_dc - self.margin
+        robot.host, robot.hops = host, len(path)
+        robot.target = m.pos + radius * self.dirs[k]
+        robot.target_est = m.est + radius * self.dirs[k]
+        robot.path = [ship.position.copy()] + [self.robots[p].pos.copy() for p in path] + [robot.target]
+        robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)
+        robot.status = "moving"
+        robot.replaces = self._replaces(m.pos + m.r_dc * self.dirs[k])
+        self.claims[robot.id] = (robot.target_est, robot.r_dc)
+        self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
+        start = self.t + self.scene.delays.path_search_s
+        if len(robot.traj):
+            self._push(start + self.scene.dt, _STEP, self._step_key(robot.id, 0))
+        else:
+            self._push(start, _ARRIVE, robot.id)
+
+    def _step_key(self, robot: int, k: int) -> int:
+        # Steps carry (robot, step index) in one int so the heap holds plain tuples.
+        return k * len(self.robots) + robot
+
+    def _step(self, key: int) -> None:
+        k, rid = divmod(key, len(self.robots))
+        robot = self.robots[rid]
+        self.steps += 1
+        self.emit(Step(self.t, rid, robot.traj[k].copy()))
+        if k + 1 < len(robot.traj):
+            self._push(self.t + self.scene.dt, _STEP, self._step_key(rid, k + 1))
+        else:
+            self._push(self.t, _ARRIVE, rid)
+
+    def _find_target(self, ship: _Ship) -> tuple[int, list[int], int] | None:
+        """Directed BFS from n_1^s to the nearest robot with an unclaimed frontierPoint;
+        returns (host, path root..host, direction index) or None."""
+        r_new = self.robots[ship.robots[ship.dropped]].r_dc
+        for node, _, path in self.graph.search(ship.root):
+            m = self.robots[node]
+            ks = np.flatnonzero(m.frontier)
+            if len(ks) == 0:
+                continue
+            fp_est = m.est + m.r_dc * self.dirs[ks]
+            for target_est, r in self.claims.values():
+                keep = np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
+                ks, fp_est = ks[keep], fp_est[keep]
+            if len(ks) == 0:
+                continue
+            targets = m.est + (m.r_dc - self.margin) * self.dirs[ks]
+            scores = None
+            if self.policy == "max_new_volume":
+                near = [r for r in self._placed() if
+                        np.linalg.norm(r.est - m.est) < m.r_dc + r_new + r.r_dc]
+                scores = new_volume_score(targets, r_new, np.array([r.est for r in near]).reshape(-1, 3),
+                                          np.array([r.r_dc for r in near]), self.lo, self.hi, self._samples)
+            pick = choose(self.policy, targets, rng=self.rng, ship=ship.position, scores=scores)
+            return node, path, int(ks[pick])
+        return None
+
+    def _drop(self, ship: _Ship) -> _Robot:
+        robot = self.robots[ship.robots[ship.dropped]]
+        ship.dropped += 1
+        robot.t_drop = self.t
+        robot.pos = ship.position.copy()
+        self.emit(Dropped(self.t, robot.id, ship.idx, robot.index, robot.r_dc, robot.speed,
+                          ship.position.copy()))
+        return robot
+
+    def _drop_root(self, ship: _Ship) -> None:
+        """Lines 2-5: n_1^s stays at the ship and is localized by its GPS. (Also a ship's
+        next robot after its first one broke.)"""
+        robot = self._drop(ship)
+        ship.root = robot.id
+        robot.path = [ship.position.copy()]
+        robot.target = ship.position.copy()
+        robot.est = ship.position.copy()
+        robot.hops = 0
+        self._settle(robot)
+        self._push(self.t, _READY, ship.idx)
+
+    # ---- lines 13-16: arrival --------------------------------------------------------------
+
+    def _arrive(self, robot: _Robot) -> None:
+        host = self.robots[robot.host]
+        robot.pos = self.sensors.settle(robot.target, TOL.clearance)
+        rel, _ = self.sensors.usbl(robot.pos, host.pos)
+        robot.est = chain(host.est, rel)
+        del self.claims[robot.id]
+        delay = self._settle(robot)
+        ship = self.ships[robot.ship]
+        self._push(self.t + delay, _READY, ship.idx)
+        for other in self.ships:  # an arrival may open frontierPoints for a waiting ship
+            if other.waiting:
+                self._push(self.t, _READY, other.idx)
+
+    def _settle(self, robot: _Robot) -> float:
+        """Sense, update frontiers and edges, count pings; return the report delay [s]."""
+        robot.status = "placed"
+        robot.t_arrive = self.t
+        self.t_last_arrival = max(self.t_last_arrival, self.t)
+        robot.free = self.sensors.sonar(robot.pos, self.dirs, robot.r_dc)
+        neighbors = [r for r in self._placed() if r.id != robot.id and
+                     np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
+        rel = np.zeros((len(neighbors), 3))
+        ranges = np.zeros(len(neighbors))
+        for j, nb in enumerate(neighbors):  # A1, A2: 5 pings per neighbour (Section 2.4)
+            rel[j], ranges[j] = self.sensors.usbl(nb.pos, robot.pos)
+        self.pings["neighbor"] += 5 * len(neighbors)
+        radii = np.array([nb.r_dc for nb in neighbors])
+        boundary = robot.r_dc * self.dirs
+        robot.frontier = frontier_mask(robot.free, boundary, self.world.in_workspace(robot.est + boundary),
+                                       rel, radii)
+        self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
+        for nb, rel_nb in zip(neighbors, rel):  # deletion, in robot's frame
+            ks = np.flatnonzero(nb.frontier)
+            if len(ks) == 0:
+                continue
+            inside = ~outside_spheres(rel_nb + nb.r_dc * self.dirs[ks], np.zeros((1, 3)),
+                                      np.array([robot.r_dc]))
+            if inside.any():
+                nb.frontier[ks[inside]] = False
+                self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_dc * self.dirs[nb.frontier]))
+        self._add_edges(robot, neighbors, ranges)
+        ship = self.ships[robot.ship]
+        self.pings["broadcast"] += len(self.graph.component(robot.id))
+        hops = self.graph.hops(robot.id, ship.root) if robot.id != ship.root else 0
+        self._lattice_covered |= (np.einsum("ij,ij->i", self._lattice - robot.est, self._lattice - robot.est)
+                                  < robot.r_dc ** 2)
+        self.emit(Arrived(self.t, robot.id, robot.pos.copy(), robot.est.copy(), robot.hops,
+                          self._ping_total() + (hops or 0), len(self._placed_ids()),
+                          float(self._lattice_covered.mean())))
+        if robot.replaces is not None:
+            self.emit(Replaced(self.t, robot.replaces, robot.id))
+        if hops is None:  # line 16 needs a directed route back; the ship times out instead
+            self.reports_lost += 1
+            return self.scene.delays.ack_timeout_s
+        self.pings["report"] += hops
+        return hops * self.scene.delays.per_hop_s
+
+    def _add_edges(self, robot: _Robot, neighbors: list[_Robot], ranges: np.ndarray) -> None:
+        self.graph.add_node(robot.id)
+        if not neighbors:
+            return
+        clear = self.sensors.line_of_sight(np.broadcast_to(robot.pos, (len(neighbors), 3)),
+                                           np.array([nb.pos for nb in neighbors]))
+        before = self._ship_groups()
+        for nb, rng, ok in zip(neighbors, ranges, clear):
+            if not ok:
+                continue
+            if rng <= robot.r_dc:
+                self.graph.add_edge(robot.id, nb.id, float(rng))
+                self.emit(EdgeAdded(self.t, robot.id, nb.id, float(rng)))
+            if rng <= nb.r_dc:
+                self.graph.add_edge(nb.id, robot.id, float(rng))
+                self.emit(EdgeAdded(self.t, nb.id, robot.id, float(rng)))
+        group = frozenset(s.idx for s in self.ships
+                          if s.root is not None and s.root in self.graph.component(robot.id))
+        if len(group) > 1 and group not in before:
+            self.merged.add(group)
+            self.emit(GraphsMerged(self.t, tuple(sorted(group))))
+
+    def _ship_groups(self) -> set[frozenset[int]]:
+        groups = set()
+        for s in self.ships:
+            if s.root is not None and s.root in self.graph.succ:
+                comp = self.graph.component(s.root)
+                groups.add(frozenset(o.idx for o in self.ships if o.root in comp))
+        return groups
+
+    # ---- Section 3.2: broken robots --------------------------------------------------------
+
+    def _break(self, ids: list[int]) -> None:
+        for rid in ids:
+            robot = self.robots[rid]
+            robot.status = "broken"
+            self.graph.remove_node(rid)
+            self.broken_open.append(rid)
+            self.emit(Broken(self.t, rid))
+        for ship in self.ships:  # a broken first robot: the ship's next robot takes its place
+            if ship.root in ids:
+                ship.root = None
+        broken = [self.robots[i] for i in ids]
+        for robot in self._placed():
+            if not any(np.linalg.norm(robot.pos - b.pos) < robot.r_dc + b.r_dc for b in broken):
+                continue
+            neighbors = [r for r in self._placed() if r.id != robot.id and
+                         np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
+            rel = np.array([self.sensors.usbl(nb.pos, robot.pos)[0] for nb in neighbors]).reshape(-1, 3)
+            self.pings["repair"] += 5 * len(neighbors)
+            boundary = robot.r_dc * self.dirs
+            robot.frontier = frontier_mask(robot.free, boundary,
+                                           self.world.in_workspace(robot.est + boundary), rel,
+                                           np.array([nb.r_dc for nb in neighbors]))
+            self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
+
+    def _replaces(self, frontier_point: np.ndarray) -> int | None:
+        """The open broken robot whose sphere held this frontierPoint, if any."""
+        for rid in self.broken_open:
+            b = self.robots[rid]
+            if np.linalg.norm(frontier_point - b.pos) < b.r_dc:
+                self.broken_open.remove(rid)
+                return rid
+        return None
+
+    # ---- bookkeeping -----------------------------------------------------------------------
+
+    def _placed(self) -> list[_Robot]:
+        return [r for r in self.robots if r.status == "placed"]
+
+    def _placed_ids(self) -> list[int]:
+        return [r.id for r in self.robots if r.status == "placed"]
+
+    def _frontier_left(self) -> int:
+        return int(sum(r.frontier.sum() for r in self._placed()))
+
+    def _ping_total(self) -> int:
+        return sum(self.pings.values())
+
+    def _status(self) -> str:
+        if self.hit_time_limit:
+            return "time_limit"
+        if self._frontier_left() == 0:
+            return "complete"
+        if all(s.empty for s in self.ships):
+            return "out_of_robots"
+        return "stalled"
+
+    def _record(self, status: str) -> Deployment:
+        def vec(v: np.ndarray | None) -> list[float] | None:
+            return None if v is None else [float(x) for x in v]
+
+        robots = []
+        for r in self.robots:
+            rec = RobotRecord(id=r.id, r_dc=r.r_dc, position=vec(r.pos) if r.status != "in_ship" else None,
+                              ship=r.ship, index=r.index, speed=r.speed, status=r.status,
+                              estimate=vec(r.est), target=vec(r.target),
+                              path=[vec(p) for p in r.path], t_drop=r.t_drop, t_arrive=r.t_arrive,
+                              host=r.host, hops=r.hops, replaces=r.replaces)
+            if r.status == "moving":  # stopped by the time limit mid-way
+                rec.status, rec.position = "in_ship", None
+            robots.append(rec)
+        scene = self.scene
+        return Deployment(
+            robots=robots,
+            scene=str(scene.path) if scene.path else None,
+            scene_sha256=scene.sha256 or None,
+            seed=scene.seed,
+            engine_version=__version__,
+            ships=[ShipRecord(s.name, [float(x) for x in s.position], len(s.robots), s.dropped)
+                   for s in self.ships],
+            edges=[[s, d, w] for s, d, w in self.graph.edges()],
+            pings={**self.pings, "reports_lost": self.reports_lost, "total": self._ping_total()},
+            mission_time_s=self.t_last_arrival,
+            status=status,
+            policy=self.policy,
+            margin=self.margin,
+            steps=self.steps,
+            frontier_left=self._frontier_left(),
+        )
+
+
+def run(scene: Scene, on_event: Callable[[Event], None] | None = None) -> Deployment:
+    """Run Algorithm 1 on ``scene``; every event goes to ``on_event``. Same scene and seed,
+    same record."""
+    return Engine(scene, on_event).run()

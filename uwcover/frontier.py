@@ -1,0 +1,79 @@
+"""frontierPoints (Section 2.2): freePoints on a robot's Boundary^dc outside every other
+robot's Sphere^dc, and the policies that choose one as the next target.
+
+Kernels work in one robot's local frame: the robot knows its neighbours only through USBL
+relative positions (assumption A1) and their ranges (A2).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
+
+
+def outside_spheres(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Whether each point lies outside (or on) every sphere.
+
+    ``points: (q, 3)``, ``centers: (k, 3)``, ``radii: (k,)`` [m] -> ``(q,) bool``. A point is
+    inside a sphere when strictly closer than its radius, so a point on two boundaries stays.
+    """
+    out = np.ones(len(points), dtype=bool)
+    for c, r in zip(centers, radii):
+        d2 = np.einsum("ij,ij->i", points - c, points - c)
+        out &= d2 >= r * r
+    return out
+
+
+def frontier_mask(free: np.ndarray, boundary: np.ndarray, in_box: np.ndarray,
+                  neighbor_rel: np.ndarray, neighbor_r: np.ndarray) -> np.ndarray:
+    """A new robot's frontierPoints.
+
+    ``free: (q,) bool`` freePoints from its sonar; ``boundary: (q, 3)`` its Boundary^dc points
+    relative to itself; ``in_box: (q,) bool`` inside the known workspace; ``neighbor_rel:
+    (k, 3)`` neighbours relative to it; ``neighbor_r: (k,)`` their r_dc. -> ``(q,) bool``.
+    """
+    mask = free & in_box
+    if mask.any() and len(neighbor_r):
+        mask[mask] = outside_spheres(boundary[mask], neighbor_rel, neighbor_r)
+    return mask
+
+
+def unit_ball_samples(n_side: int = 9) -> np.ndarray:
+    """A fixed cubic lattice of points inside the unit ball, ``(m, 3)``; 9 per side gives
+    257 points. Used to score the new volume a candidate sphere would cover."""
+    g = (np.arange(n_side) + 0.5) / n_side * 2.0 - 1.0
+    p = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    return p[np.einsum("ij,ij->i", p, p) <= 1.0]
+
+
+def new_volume_score(targets: np.ndarray, r_new: float, known_c: np.ndarray, known_r: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """Fraction of a sphere of radius ``r_new`` at each of ``targets: (k, 3)`` that lies in
+    the box [lo, hi] and outside every known sphere (``known_c: (j, 3)``, ``known_r: (j,)``).
+    Obstacles are unknown to the robots, so they do not count. -> ``(k,) float`` in [0, 1]."""
+    pts = targets[:, None, :] + r_new * samples[None, :, :]          # (k, m, 3)
+    ok = np.all((pts >= lo) & (pts <= hi), axis=-1)
+    for c, r in zip(known_c, known_r):
+        d2 = np.einsum("kmi,kmi->km", pts - c, pts - c)
+        ok &= d2 >= r * r
+    return ok.mean(axis=1)
+
+
+def choose(policy: str, candidates: np.ndarray, *, rng: np.random.Generator,
+           ship: np.ndarray | None = None, scores: np.ndarray | None = None) -> int:
+    """Index into ``candidates: (k, 3)`` (target coordinates as the network knows them,
+    in the host's direction order) picked by ``policy``.
+
+    ``first``: the first candidate (the paper's literal reading); ``random``: uniform;
+    ``nearest_ship``: closest to ``ship``; ``max_new_volume``: highest ``scores``. Ties go to
+    the lower index, so the choice is deterministic.
+    """
+    if policy == "first":
+        return 0
+    if policy == "random":
+        return int(rng.integers(len(candidates)))
+    if policy == "nearest_ship":
+        return int(np.argmin(np.linalg.norm(candidates - ship, axis=1)))
+    if policy == "max_new_volume":
+        return int(np.argmax(scores))
+    raise ValueError(f"unknown frontier policy {policy!r}; expected one of {', '.join(POLICIES)}")

@@ -1,0 +1,53 @@
+"""What a robot measures: sonar freePoints (Section 2.4), acoustic line of sight, USBL bearing,
+range and depth with noise (eqs. 5-7). The engine learns about the world only through here."""
+from __future__ import annotations
+
+import numpy as np
+
+from uwcover.localize import relative_position
+from uwcover.scene import Noise
+from uwcover.world import World
+
+
+class Sensors:
+    """Sensor models over a :class:`World`, drawing noise from the run's one generator."""
+
+    def __init__(self, world: World, noise: Noise, rng: np.random.Generator):
+        self.world = world
+        self.noise = noise
+        self.rng = rng
+
+    def sonar(self, position: np.ndarray, directions: np.ndarray, r_dc: float) -> np.ndarray:
+        """freePoints: which sonar rays from ``position`` reach their Boundary^dc point
+        unobstructed. ``directions: (q, 3)`` unit -> ``(q,) bool``."""
+        a = np.broadcast_to(position, directions.shape)
+        return self.world.segments_clear(a, position + r_dc * directions)
+
+    def line_of_sight(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether the acoustic path a -> b is clear (an edge of I^s needs it).
+        ``a, b: (n, 3)`` -> ``(n,) bool``."""
+        return self.world.segments_clear(a, b)
+
+    def usbl(self, n: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, float]:
+        """m measures n: the relative position of n w.r.t. m (eqs. 5-9) and the measured
+        slant range (eq. 6), ``((3,) float, float)`` [m]. Inputs are true positions."""
+        nm = np.asarray(n, dtype=float) - np.asarray(m, dtype=float)
+        nz = self.noise
+        bearing = np.arctan2(nm[1], nm[0]) + self.rng.normal(0.0, np.radians(nz.bearing_sigma_deg))
+        slant = float(np.linalg.norm(nm)) + self.rng.normal(0.0, nz.range_sigma)
+        depth_m = m[2] + self.rng.normal(0.0, nz.depth_sigma)
+        depth_n = n[2] + self.rng.normal(0.0, nz.depth_sigma)
+        return relative_position(bearing, abs(slant), depth_n, depth_m), abs(slant)
+
+    def settle(self, target: np.ndarray, clearance: float) -> np.ndarray:
+        """Where a robot aiming at ``target`` comes to rest: Section 4's Gaussian placement
+        error per axis, stopped ``clearance`` [m] short of an obstacle and kept in the box."""
+        end = np.clip(target + self.rng.normal(0.0, self.noise.placement_sigma, size=3),
+                      self.world.lo, self.world.hi)
+        drift = end - target
+        frac = self.world.segment_free_fraction(target[None], end[None])[0]
+        if frac < 1.0:
+            length = float(np.linalg.norm(drift))
+            frac = max(0.0, frac - clearance / length) if length > 0 else 0.0
+            end = target + frac * drift
+        return end

@@ -1,0 +1,21 @@
+"""The engine's one tolerance object: every geometric slack in one place, with its reason."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    #: [m] a point this close to a sphere's boundary counts as on it (frontier deletion uses
+    #: strict "inside", so a frontierPoint exactly on another Boundary^dc survives).
+    boundary: float = 1e-9
+    #: [m] where placement noise would push a robot into an obstacle, it stops this far short.
+    clearance: float = 0.05
+    #: [m] a waypoint closer than this is reached (floating-point slack for eqs. 12-13).
+    arrive: float = 1e-9
+    #: unit vectors equal to this many decimals are one direction (eqs. 2-4 repeat some
+    #: exactly, up to floating-point rounding).
+    direction_decimals: int = 9
+
+
+TOL = Tolerance()
