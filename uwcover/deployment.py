@@ -13,6 +13,7 @@ import csv
 import json
 import math
 import os
+import re
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -78,6 +79,7 @@ class Deployment:
     margin: float | None = None
     steps: int | None = None            # dt steps simulated
     frontier_left: int | None = None    # frontierPoints still open at the end
+    reports_lost: int | None = None     # arrival reports with no directed route to the ship
     schema: str = SCHEMA
 
     def placed(self) -> list[RobotRecord]:
@@ -95,7 +97,7 @@ class Deployment:
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         order = ["schema", "scene", "scene_sha256", "seed", "engine_version", "status",
-                 "mission_time_s", "steps", "policy", "margin", "frontier_left", "pings",
+                 "mission_time_s", "steps", "policy", "margin", "frontier_left", "reports_lost", "pings",
                  "ships", "robots", "edges"]
         return {k: data[k] for k in order}
 
@@ -108,15 +110,32 @@ def write(deployment: Deployment, path: str | Path) -> None:
     data = deployment.to_json()
     if data["scene"] is not None:
         data["scene"] = os.path.relpath(Path(data["scene"]).resolve(), path.parent.resolve())
-    text = json.dumps(data, indent=1, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=".deployment-", suffix=".json", dir=path.parent)
+    text = _NUMBER_LIST.sub(_inline, json.dumps(data, indent=1, allow_nan=False)) + "\n"
+    write_text_atomic(path, text)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temp file in the same folder and a rename, so a
+    reader never sees half a file. The file gets the usual permissions (0666 less umask)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+# A JSON array holding only numbers, spread over lines by indent=1: written on one line.
+_NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-+0-9.eE]*(?:,\s*-?[0-9][-+0-9.eE]*)*)\s*\]")
+
+
+def _inline(match: re.Match) -> str:
+    return "[" + ", ".join(x.strip() for x in match.group(1).split(",")) + "]"
 
 
 def read(path: str | Path) -> Deployment:
@@ -209,7 +228,7 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
     if status not in RUN_STATUSES:
         raise fail("status", f"must be one of {', '.join(RUN_STATUSES)}; got {status!r}")
     dep.status = status
-    for name in ("seed", "steps", "frontier_left"):
+    for name in ("seed", "steps", "frontier_left", "reports_lost"):
         value = data.get(name)
         if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
             raise fail(name, f"must be an integer, got {value!r}")

@@ -196,7 +196,8 @@ class Engine:
         robot.host, robot.hops = host, len(path)
         robot.target = m.pos + radius * self.dirs[k]
         robot.target_est = m.est + radius * self.dirs[k]
-        robot.path = [ship.position.copy()] + [self.robots[p].pos.copy() for p in path] + [robot.target]
+        # path[0] is n_1^s, which sits at the drop point.
+        robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
         robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)
         robot.status = "moving"
         robot.replaces = self._replaces(m.pos + m.r_dc * self.dirs[k])
@@ -440,13 +441,14 @@ class Engine:
             ships=[ShipRecord(s.name, [float(x) for x in s.position], len(s.robots), s.dropped)
                    for s in self.ships],
             edges=[[s, d, w] for s, d, w in self.graph.edges()],
-            pings={**self.pings, "reports_lost": self.reports_lost, "total": self._ping_total()},
+            pings={**self.pings, "total": self._ping_total()},
             mission_time_s=self.t_last_arrival,
             status=status,
             policy=self.policy,
             margin=self.margin,
             steps=self.steps,
             frontier_left=self._frontier_left(),
+            reports_lost=self.reports_lost,
         )
 
 

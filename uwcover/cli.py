@@ -1,0 +1,199 @@
+"""The ``uwcover`` command: run, verify, estimate, plot.
+
+Exit status: 0 success (and, for ``verify`` and ``run``, every check passed), 1 a check
+failed, 2 bad input (one line on stderr naming the file, the key and the problem).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+from uwcover.scene import InputError, Scene, load_scene
+from uwcover.scene.load import POLICIES
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "verify":  # the verifier owns its own flags
+        from verify.cli import main as verify_main
+
+        return verify_main(argv[1:])
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as err:
+        print(f"uwcover: {err}", file=sys.stderr)
+        return EXIT_INPUT
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uwcover", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="deploy robots on a scene (Algorithm 1), record and verify")
+    run.add_argument("scene", type=Path, help="scene TOML file")
+    run.add_argument("--out", type=Path, help="output folder (default runs/<scene name>)")
+    run.add_argument("--seed", type=int, help="overrides the scene's seed")
+    run.add_argument("--policy", choices=POLICIES, help="overrides policy.frontier")
+    run.add_argument("--margin", type=float, help="overrides policy.margin [m]")
+    run.add_argument("--break", dest="break_count", type=int, metavar="K",
+                     help="overrides faults.break: K robots break after the network is built")
+    live = run.add_mutually_exclusive_group()
+    live.add_argument("--rrd", type=Path, help="recording file (default OUT/recording.rrd)")
+    live.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer")
+    live.add_argument("--connect", metavar="ADDR", help="stream to a running Rerun viewer (gRPC URL)")
+    run.add_argument("--no-record", action="store_true", help="write no recording")
+    run.add_argument("--no-verify", action="store_true", help="skip the verifier")
+    run.add_argument("--no-plot", action="store_true", help="write no figure")
+    run.add_argument("--resolution", type=float, default=1.0, help="verifier voxel size [m] (default 1)")
+    run.set_defaults(func=_run)
+
+    sub.add_parser("verify", help="check a deployment (see `uwcover verify --help`)")
+
+    est = sub.add_parser("estimate", help="estimate the robots a workspace needs (Section 4.1)")
+    est.add_argument("scene", type=Path)
+    est.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
+    est.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
+    est.set_defaults(func=_estimate)
+
+    plot = sub.add_parser("plot", help="draw a deployment to a PNG")
+    plot.add_argument("deployment", type=Path)
+    plot.add_argument("-o", "--output", type=Path, required=True)
+    plot.add_argument("--scene", type=Path, help="overrides the scene the deployment names")
+    plot.set_defaults(func=_plot)
+    return p
+
+
+def apply_overrides(scene: Scene, args: argparse.Namespace) -> Scene:
+    """Flags override scene keys (every flag has a scene key)."""
+    if args.seed is not None:
+        if args.seed < 0:
+            raise InputError("--seed", "", f"must be >= 0, got {args.seed}")
+        scene = dataclasses.replace(scene, seed=args.seed)
+    policy = scene.policy
+    if args.policy is not None:
+        policy = dataclasses.replace(policy, frontier=args.policy)
+    if args.margin is not None:
+        if not args.margin >= 0:
+            raise InputError("--margin", "", f"must be >= 0, got {args.margin}")
+        policy = dataclasses.replace(policy, margin=args.margin)
+    scene = dataclasses.replace(scene, policy=policy)
+    if args.break_count is not None:
+        if args.break_count < 0:
+            raise InputError("--break", "", f"must be >= 0, got {args.break_count}")
+        scene = dataclasses.replace(scene, faults=dataclasses.replace(scene.faults, break_count=args.break_count,
+                                                                      break_ids=()))
+    return scene
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uwcover import deployment as deployment_io
+    from uwcover.engine import run
+
+    scene = apply_overrides(load_scene(args.scene), args)
+    if not args.resolution > 0:
+        raise InputError("--resolution", "", f"must be > 0, got {args.resolution}")
+    out = args.out or Path("runs") / scene.name
+    out.mkdir(parents=True, exist_ok=True)
+    recorder = None
+    if not args.no_record:
+        from uwcover.record import Recorder
+
+        recorder = Recorder(scene, rrd=None if (args.spawn or args.connect) else (args.rrd or out / "recording.rrd"),
+                            spawn=args.spawn, connect=args.connect)
+    t0 = time.perf_counter()
+    dep = run(scene, recorder)
+    wall = time.perf_counter() - t0
+    deployment_io.write(dep, out / "deployment.json")
+    print(summary(dep, wall))
+    print(f"wrote {out / 'deployment.json'}")
+    status = EXIT_OK
+    verdict = None
+    if not args.no_verify:
+        import verify
+
+        t0 = time.perf_counter()
+        verdict = verify.check(dep, scene, resolution=args.resolution)
+        _write_json(out / "verdict.json", verdict.to_json())
+        print(verdict.summary())
+        print(f"verified in {time.perf_counter() - t0:.2f} s; wrote {out / 'verdict.json'}")
+        if recorder is not None:
+            from verify.record import log_verdict
+
+            log_verdict(recorder.stream, verdict, scene)
+        status = EXIT_OK if verdict.passed else EXIT_FAILED
+    if recorder is not None:
+        recorder.close()
+        if not (args.spawn or args.connect):
+            print(f"wrote {args.rrd or out / 'recording.rrd'}")
+    if not args.no_plot:
+        from uwcover.plot import plot_deployment
+
+        plot_deployment(dep, scene, out / "figure.png", verdict=verdict)
+        print(f"wrote {out / 'figure.png'}")
+    return status
+
+
+def summary(dep, wall_s: float) -> str:
+    """The short run summary ``uwcover run`` prints."""
+    dropped = sum(s.dropped for s in dep.ships)
+    moved = sum(1 for r in dep.robots if r.status != "in_ship" and r.host is not None)
+    broken = sum(1 for r in dep.robots if r.status == "broken")
+    lines = [
+        f"status            {dep.status} ({dep.frontier_left} frontierPoints left)",
+        f"robots dropped    {dropped} of {sum(s.robots for s in dep.ships)}"
+        + "".join(f"  [{s.name}: {s.dropped}]" for s in dep.ships),
+        f"robots moved      {moved}" + (f"  ({broken} broken)" if broken else ""),
+        f"mission time      {dep.mission_time_s:.0f} s (simulated)",
+        f"pings             {dep.pings.get('total', 0)}  (neighbour {dep.pings.get('neighbor', 0)}, "
+        f"broadcast {dep.pings.get('broadcast', 0)}, report {dep.pings.get('report', 0)}, "
+        f"repair {dep.pings.get('repair', 0)}; reports with no route back: {dep.reports_lost})",
+        f"wall time         {wall_s:.2f} s",
+    ]
+    return "\n".join(lines)
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    from uwcover.estimate import HEADER, estimate
+
+    if args.seeds < 1:
+        raise InputError("--seeds", "", f"must be >= 1, got {args.seeds}")
+    scene = load_scene(args.scene)
+    policies = POLICIES if args.policy == "all" else (args.policy or scene.policy.frontier,)
+    print(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
+          f"(Section 4.1)")
+    print(HEADER)
+    for policy in policies:
+        result = estimate(scene, args.seeds, policy)
+        print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
+    return EXIT_OK
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from uwcover import deployment as deployment_io
+    from uwcover.plot import plot_deployment
+
+    dep = deployment_io.read(args.deployment)
+    scene_path = args.scene or (Path(dep.scene) if dep.scene else None)
+    if scene_path is None:
+        raise InputError(args.deployment, "scene", "the deployment names no scene; pass --scene")
+    plot_deployment(dep, load_scene(scene_path), args.output)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def _write_json(path: Path, data: dict) -> None:
+    import json
+
+    from uwcover.deployment import write_text_atomic
+
+    write_text_atomic(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""Section 4.1: estimate how many robots a workspace needs when its obstacles are unknown.
+
+Run Algorithm 1 on the scene with every obstacle removed and a supply no ship can exhaust,
+over several seeds; the count is the robots dropped until no frontierPoint is left.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from uwcover.engine import run
+from uwcover.scene import RobotSpec, Scene
+
+SUPPLY_PER_SHIP = 400  # far above any count seen on the paper's workspace (27 to 40)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Robots dropped per seed, with the seeds used and the policy."""
+
+    policy: str
+    seeds: tuple[int, ...]
+    counts: tuple[int, ...]
+    mission_times: tuple[float, ...]   # [s]
+    exhausted: int                     # runs that ran out of supply (counts are lower bounds)
+
+    @property
+    def median(self) -> float:
+        return float(np.median(self.counts))
+
+    def row(self) -> str:
+        c = np.array(self.counts)
+        return (f"{self.policy:<15} {len(c):>5} {self.median:>7.1f} {c.min():>4} {c.max():>4} "
+                f"{float(np.median(self.mission_times)):>10.0f}")
+
+
+def manifest_period(robots: tuple[RobotSpec, ...]) -> int:
+    """Shortest p with robots[i] == robots[i % p] for all i (3 for the paper's rule)."""
+    for p in range(1, len(robots) + 1):
+        if all(robots[i] == robots[i % p] for i in range(len(robots))):
+            return p
+    return len(robots)
+
+
+def open_scene(scene: Scene, supply: int = SUPPLY_PER_SHIP) -> Scene:
+    """``scene`` without obstacles, each ship carrying ``supply`` robots that continue its
+    manifest's cycle."""
+    ships = []
+    for ship in scene.ships:
+        p = manifest_period(ship.robots)
+        ships.append(dataclasses.replace(ship, robots=tuple(ship.robots[i % p] for i in range(supply))))
+    return dataclasses.replace(scene, obstacles=(), ships=tuple(ships), faults=dataclasses.replace(
+        scene.faults, break_count=0, break_ids=()))
+
+
+def estimate(scene: Scene, seeds: int = 20, policy: str | None = None,
+             supply: int = SUPPLY_PER_SHIP) -> Estimate:
+    """Robot count over ``seeds`` runs (seeds scene.seed, scene.seed + 1, ...)."""
+    base = open_scene(scene, supply)
+    if policy is not None:
+        base = dataclasses.replace(base, policy=dataclasses.replace(base.policy, frontier=policy))
+    used, counts, times, exhausted = [], [], [], 0
+    for k in range(seeds):
+        dep = run(dataclasses.replace(base, seed=scene.seed + k))
+        used.append(scene.seed + k)
+        counts.append(sum(s.dropped for s in dep.ships))
+        times.append(float(dep.mission_time_s or 0.0))
+        exhausted += dep.status == "out_of_robots"
+    return Estimate(base.policy.frontier, tuple(used), tuple(counts), tuple(times), exhausted)
+
+
+HEADER = f"{'policy':<15} {'seeds':>5} {'median':>7} {'min':>4} {'max':>4} {'mission_s':>10}"
