@@ -24,7 +24,7 @@ import numpy as np
 from uwcover.scene.errors import InputError
 
 SCHEMA = "uwcover.deployment/1"
-ROBOT_STATUSES = ("placed", "broken", "in_ship")
+ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit
 RUN_STATUSES = ("complete", "out_of_robots", "stalled", "time_limit", "external")
 
 Vec = list[float]

@@ -217,7 +217,8 @@ class Engine:
         k, rid = divmod(key, len(self.robots))
         robot = self.robots[rid]
         self.steps += 1
-        self.emit(Step(self.t, rid, robot.traj[k].copy()))
+        robot.pos = robot.traj[k].copy()
+        self.emit(Step(self.t, rid, robot.pos.copy()))
         if k + 1 < len(robot.traj):
             self._push(self.t + self.scene.dt, _STEP, self._step_key(rid, k + 1))
         else:
@@ -428,8 +429,6 @@ class Engine:
                               estimate=vec(r.est), target=vec(r.target),
                               path=[vec(p) for p in r.path], t_drop=r.t_drop, t_arrive=r.t_arrive,
                               host=r.host, hops=r.hops, replaces=r.replaces)
-            if r.status == "moving":  # stopped by the time limit mid-way
-                rec.status, rec.position = "in_ship", None
             robots.append(rec)
         scene = self.scene
         return Deployment(

@@ -38,9 +38,10 @@ def frontier_mask(free: np.ndarray, boundary: np.ndarray, in_box: np.ndarray,
     return mask
 
 
-def unit_ball_samples(n_side: int = 9) -> np.ndarray:
-    """A fixed cubic lattice of points inside the unit ball, ``(m, 3)``; 9 per side gives
-    257 points. Used to score the new volume a candidate sphere would cover."""
+def unit_ball_samples(n_side: int = 10) -> np.ndarray:
+    """A fixed cubic lattice of points inside the unit ball, ``(m, 3)``; 10 per side gives
+    552 points and none on the symmetry planes. Used to score the new volume a candidate
+    sphere would cover."""
     g = (np.arange(n_side) + 0.5) / n_side * 2.0 - 1.0
     p = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
     return p[np.einsum("ij,ij->i", p, p) <= 1.0]

@@ -29,7 +29,7 @@ def trajectory(waypoints: np.ndarray, speed: float, dt: float) -> np.ndarray:
     stride = speed * dt
     if total <= 0.0:
         return np.zeros((0, 3))
-    n = int(np.ceil(total / stride - 1e-12))
+    n = max(1, int(np.ceil(total / stride - 1e-12)))  # the slack absorbs rounding of exact multiples
     s = np.minimum(stride * np.arange(1, n + 1), total)
     keep = np.concatenate([[True], seg > 0])  # np.interp needs increasing abscissae
     out = np.column_stack([np.interp(s, cum[keep], waypoints[keep, k]) for k in range(3)])

@@ -1,0 +1,250 @@
+"""Algorithm 1 end to end: the paper's theorems as checks on real runs, with brute force where
+the engine's own geometry would be circular."""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+from tests.conftest import ROOT, small_scene
+from uwcover import deployment as deployment_io
+from uwcover.engine import run
+from uwcover.events import Arrived, Dropped, GraphsMerged, Replaced, Step, TargetChosen
+from uwcover.scene import InputError, load_scene
+
+SCHEMA = json.loads((ROOT / "uwcover/schemas/deployment-1.schema.json").read_text())
+NO_USBL_NOISE = {"bearing_sigma_deg": 0.0, "range_sigma": 0.0, "depth_sigma": 0.0}
+
+
+def _holes_fraction(dep, scene, h=4.0):
+    """Brute force: free lattice points (sphere obstacles tested analytically, a margin for the
+    inscribed icosphere) inside no robot's sphere, over free lattice points."""
+    lo, hi = np.array(scene.workspace.min), np.array(scene.workspace.max)
+    g = [np.arange(a + h / 2, b, h) for a, b in zip(lo, hi)]
+    p = np.stack(np.meshgrid(*g, indexing="ij"), -1).reshape(-1, 3)
+    free = np.ones(len(p), bool)
+    for o in scene.obstacles:
+        free &= np.linalg.norm(p - o.center, axis=1) > o.radius
+    covered = np.zeros(len(p), bool)
+    for c, r in zip(dep.positions(), dep.radii()):
+        covered |= np.einsum("ij,ij->i", p - c, p - c) < r * r
+    return (free & ~covered).sum() / free.sum()
+
+
+def test_paper_scene_completes_without_holes_bar_finite_q(paper_run, paper_scene):
+    dep, _ = paper_run
+    assert dep.status == "complete" and dep.frontier_left == 0
+    # Theorem 4 holds as Q -> infinity; with Q = 36 * 36 a few slivers stay open (measured
+    # 4e-6 of the free volume at 2 m); at a 4 m lattice at most 1e-4.
+    assert _holes_fraction(dep, paper_scene) < 1e-4
+
+
+def test_paper_scene_figures_are_stable(paper_run):
+    dep, _ = paper_run
+    # Regression figures for seed 1 (README table): a change here must be explained.
+    assert sum(s.dropped for s in dep.ships) == 26
+    assert dep.mission_time_s == 876.0
+
+
+def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path, paper_scene):
+    a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
+    deployment_io.write(run(paper_scene), a)
+    deployment_io.write(run(paper_scene), b)
+    deployment_io.write(run(dataclasses.replace(paper_scene, seed=2)), c)
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()
+
+
+def test_output_validates_against_the_json_schema_and_round_trips(tmp_path, paper_run):
+    dep, _ = paper_run
+    path = tmp_path / "d.json"
+    deployment_io.write(dep, path)
+    data = json.loads(path.read_text())
+    jsonschema.validate(data, SCHEMA)
+    again = deployment_io.read(path)
+    assert again.to_json() == dep.to_json()
+
+
+def test_paths_are_safe_brute_force(paper_run, paper_scene):
+    """Theorem 2: every travelled segment misses every obstacle. Sampled every 0.25 m against
+    the analytic spheres (the mesh is inscribed: up to 0.2 % of r inside them)."""
+    dep, _ = paper_run
+    for r in dep.placed():
+        pts = np.array(r.path + [r.position])
+        for a, b in zip(pts[:-1], pts[1:]):
+            n = max(2, int(np.linalg.norm(b - a) / 0.25))
+            seg = a + np.linspace(0, 1, n)[:, None] * (b - a)
+            for o in paper_scene.obstacles:
+                assert np.linalg.norm(seg - o.center, axis=1).min() > o.radius * (1 - 2e-3)
+
+
+def test_paths_follow_graph_edges_from_the_first_robot(paper_run):
+    """Theorem 1: the path is n_1^s -> ... -> host along directed edges, then the target."""
+    dep, events = paper_run
+    edges = {(int(s), int(d)) for s, d, _ in dep.edges}
+    by_id = {r.id: r for r in dep.robots}
+    chosen = {e.robot: e for e in events if isinstance(e, TargetChosen)}
+    roots = {r.ship: r.id for r in dep.robots if r.index == 1}
+    for rid, ev in chosen.items():
+        waypoints = ev.waypoints
+        # reconstruct the robot ids of the path from positions
+        ids = [next(k for k, o in by_id.items() if o.position is not None and
+                    np.allclose(o.position, w)) for w in waypoints[:-1]]
+        assert ids[0] == roots[by_id[rid].ship] or by_id[ids[0]].index == 1
+        assert all((a, b) in edges for a, b in zip(ids[:-1], ids[1:]))
+        assert ids[-1] == ev.host
+
+
+def test_margin_keeps_every_host_edge_and_margin_zero_breaks_them(paper_scene):
+    def broken_host_edges(margin, seed):
+        sc = dataclasses.replace(paper_scene, seed=seed,
+                                 policy=dataclasses.replace(paper_scene.policy, margin=margin))
+        dep = run(sc)
+        edges = {(int(s), int(d)) for s, d, _ in dep.edges}
+        return sum(1 for r in dep.placed() if r.host is not None and (r.host, r.id) not in edges)
+
+    assert all(broken_host_edges(3.0, s) == 0 for s in range(4))
+    # The paper's literal rule: targets on the boundary, sigma = 1 m noise breaks about half.
+    assert sum(broken_host_edges(0.0, s) for s in range(4)) >= 10
+
+
+def test_localization_is_exact_without_usbl_noise():
+    """Theorem 2's chain with perfect USBL gives the true position of every robot."""
+    dep = run(small_scene(noise=NO_USBL_NOISE))
+    for r in dep.placed():
+        np.testing.assert_allclose(r.estimate, r.position, atol=1e-9)
+
+
+def test_localization_error_grows_with_hops(paper_scene):
+    errors: dict[int, list[float]] = {}
+    for seed in range(3):
+        dep = run(dataclasses.replace(paper_scene, seed=seed))
+        for r in dep.placed():
+            errors.setdefault(r.hops, []).append(float(np.linalg.norm(np.subtract(r.estimate, r.position))))
+    assert np.mean(errors[0]) == 0.0  # the ship's GPS
+    assert np.mean(errors[1]) < np.mean(errors[max(errors)])
+
+
+def test_steps_obey_eq11_and_count_matches_record(paper_run):
+    dep, events = paper_run
+    speed = {r.id: r.speed for r in dep.robots}
+    last = {e.robot: e.position for e in events if isinstance(e, Dropped)}
+    steps = [e for e in events if isinstance(e, Step)]
+    assert len(steps) == dep.steps
+    for e in steps:
+        assert np.linalg.norm(e.position - last[e.robot]) <= speed[e.robot] * 1.0 + 1e-9
+        last[e.robot] = e.position
+    arrived = {e.robot: e for e in events if isinstance(e, Arrived)}
+    for r in dep.placed():
+        np.testing.assert_array_equal(arrived[r.id].position, r.position)
+
+
+def test_neighbour_pings_equal_a_brute_force_recount(paper_run):
+    """5 |N(n)| per new robot (Section 2.4), N(n) = earlier robots within r_n + r_m."""
+    dep, events = paper_run
+    order = [e.robot for e in events if isinstance(e, Arrived)]
+    by_id = {r.id: r for r in dep.robots}
+    total = 0
+    for k, rid in enumerate(order):
+        n = by_id[rid]
+        for other in order[:k]:
+            m = by_id[other]
+            total += 5 * (np.linalg.norm(np.subtract(n.position, m.position)) < n.r_dc + m.r_dc)
+    assert dep.pings["neighbor"] == total
+
+
+def test_two_ships_merge_and_never_share_a_claimed_target(paper_run):
+    dep, events = paper_run
+    assert any(isinstance(e, GraphsMerged) and e.ships == (0, 1) for e in events)
+    by_id = {r.id: r for r in dep.robots}
+    chosen = [e for e in events if isinstance(e, TargetChosen)]
+    for i, a in enumerate(chosen):
+        ra = by_id[a.robot]
+        for b in chosen[i + 1:]:
+            if b.t >= ra.t_arrive:  # a had arrived: no claim left
+                continue
+            # b chose while a was under way: b's frontierPoint lies outside a's claimed sphere
+            rb = by_id[b.robot]
+            host = by_id[b.host]
+            fp = np.subtract(rb.target, host.position) * host.r_dc / (host.r_dc - dep.margin) + host.position
+            assert np.linalg.norm(fp - np.array(ra.target)) >= ra.r_dc - 2.0  # 2 m: localization slack
+
+
+def test_breaking_robots_sends_replacements_and_closes_holes(paper_scene):
+    events = []
+    sc = dataclasses.replace(paper_scene, faults=dataclasses.replace(paper_scene.faults, break_count=3))
+    dep = run(sc, events.append)
+    broken = [r.id for r in dep.robots if r.status == "broken"]
+    assert len(broken) == 3
+    assert not any(s in broken or d in broken for s, d, _ in dep.edges)
+    replaced = {e.broken for e in events if isinstance(e, Replaced)}
+    assert replaced and replaced <= set(broken)
+    assert dep.status == "complete"
+    assert _holes_fraction(dep, paper_scene) < 1e-4
+
+
+def test_breaking_unplaced_ids_is_a_clear_input_error(paper_scene):
+    sc = dataclasses.replace(paper_scene, faults=dataclasses.replace(paper_scene.faults, break_ids=(49,)))
+    with pytest.raises(InputError, match="faults.ids"):
+        run(sc)
+    sc = dataclasses.replace(paper_scene, faults=dataclasses.replace(paper_scene.faults, break_count=99))
+    with pytest.raises(InputError, match="faults.break"):
+        run(sc)
+
+
+def test_delays_shift_the_schedule():
+    base = run(small_scene())
+    slow = run(small_scene(delays={"path_search_s": 7.0, "per_hop_s": 2.0}))
+    assert slow.mission_time_s > base.mission_time_s
+    second = next(r for r in slow.robots if r.index == 2)
+    # first step one dt after the search delay; its trajectory has ceil(L / (U dt)) steps
+    length = float(np.linalg.norm(np.diff(np.array(second.path), axis=0), axis=1).sum())
+    assert second.t_arrive == second.t_drop + 7.0 + np.ceil(length / second.speed)
+
+
+def test_time_limit_stops_the_run():
+    full = run(small_scene())
+    fifth = next(r for r in full.robots if r.index == 5)
+    limit = fifth.t_drop + 2.5  # robot 5 is under way then
+    dep = run(small_scene(time_limit_s=limit))
+    assert dep.status == "time_limit"
+    assert dep.mission_time_s <= limit
+    moving = [r for r in dep.robots if r.status == "moving"]
+    assert [r.index for r in moving] == [5] and moving[0].t_arrive is None
+    # it stopped at its last step, 2 dt into its path
+    np.testing.assert_allclose(np.linalg.norm(np.subtract(moving[0].position, moving[0].path[0])),
+                               2 * moving[0].speed, atol=1e-9)
+
+
+def test_running_out_of_robots_is_reported():
+    dep = run(small_scene(ships=[{"position": [40, 40, 0], "robots": 2}]))
+    assert dep.status == "out_of_robots" and dep.frontier_left > 0
+    assert [r.status for r in dep.robots] == ["placed", "placed"]
+
+
+@pytest.mark.parametrize("policy", ["first", "random", "nearest_ship", "max_new_volume"])
+def test_every_policy_covers_the_open_workspace(policy):
+    sc = small_scene(policy={"frontier": policy})
+    dep = run(sc)
+    assert dep.status == "complete"
+    # Finite Q leaves slivers the boundary points step over (at 10 degrees, 17 m apart on a
+    # 100 m sphere); measured up to 0.1 % of a 100 m cube at 2 m.
+    assert _holes_fraction(dep, sc, h=2.0) < 5e-3
+
+
+def test_narrow_passage_threads_the_window():
+    sc = load_scene(ROOT / "scenes/narrow-passage.toml")
+    dep = run(sc)
+    far = [r for r in dep.placed() if r.position[0] > 105]
+    assert far, "no robot reached the far side of the wall"
+    for r in far:  # crossing x = 100 only inside the 12 m window
+        pts = np.array(r.path)
+        for a, b in zip(pts[:-1], pts[1:]):
+            if (a[0] - 100) * (b[0] - 100) < 0:
+                x = a + (100 - a[0]) / (b[0] - a[0]) * (b - a)
+                assert 44 <= x[1] <= 56 and 44 <= x[2] <= 56
+    assert _holes_fraction(dep, dataclasses.replace(sc, obstacles=()), h=4.0) < 0.02

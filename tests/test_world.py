@@ -1,0 +1,72 @@
+"""Ground truth and sensors on tiny scenes with exact answers (one box, a few segments)."""
+from __future__ import annotations
+
+import numpy as np
+
+from tests.conftest import small_scene
+from uwcover.scene import Noise
+from uwcover.sensors import Sensors
+from uwcover.world import World
+
+BOX = {"type": "box", "min": [40, 40, 40], "max": [60, 60, 60]}
+
+
+def _world():
+    return World(small_scene(obstacles=[BOX]))
+
+
+def test_segment_through_the_box_is_blocked_and_beside_it_clear():
+    w = _world()
+    a = np.array([[50.0, 50, 10], [50.0, 70, 10], [50.0, 50, 10]])
+    b = np.array([[50.0, 50, 90], [50.0, 70, 90], [50.0, 50, 39.9]])
+    assert w.segments_clear(a, b).tolist() == [False, True, True]
+
+
+def test_free_fraction_is_the_exact_hit_distance():
+    w = _world()
+    frac = w.segment_free_fraction(np.array([[50.0, 50, 0]]), np.array([[50.0, 50, 100]]))
+    np.testing.assert_allclose(frac, [0.4], atol=1e-6)  # the face at z = 40
+
+
+def test_occupancy_inside_outside():
+    w = _world()
+    assert w.occupied(np.array([[50.0, 50, 50], [50.0, 50, 61], [39.0, 50, 50]])).tolist() == [True, False, False]
+
+
+def test_empty_world_is_clear_everywhere():
+    w = World(small_scene())
+    assert w.segments_clear(np.zeros((2, 3)), np.full((2, 3), 100.0)).all()
+    assert not w.occupied(np.array([[1.0, 2, 3]])).any()
+
+
+def test_sonar_marks_rays_into_the_box_blocked():
+    w = _world()
+    s = Sensors(w, Noise(), np.random.default_rng(0))
+    dirs = np.array([[0.0, 0, 1], [0.0, 0, -1], [1.0, 0, 0]])
+    # from (50, 50, 20) with range 30: up (+z) reaches z = 50, inside the box
+    assert s.sonar(np.array([50.0, 50, 20]), dirs, 30.0).tolist() == [False, True, True]
+
+
+def test_usbl_without_noise_is_exact_and_with_noise_unbiased():
+    w = World(small_scene())
+    n, m = np.array([30.0, 40, 50]), np.array([10.0, 15, 20])
+    exact = Sensors(w, Noise(placement_sigma=0, bearing_sigma_deg=0, range_sigma=0, depth_sigma=0),
+                    np.random.default_rng(0))
+    rel, rng = exact.usbl(n, m)
+    np.testing.assert_allclose(rel, n - m, atol=1e-9)
+    assert abs(rng - np.linalg.norm(n - m)) < 1e-12
+    noisy = Sensors(w, Noise(range_sigma=0.5), np.random.default_rng(1))
+    ranges = np.array([noisy.usbl(n, m)[1] for _ in range(4000)])
+    # mean within 4 standard errors (0.5 / sqrt(4000) = 0.008 m), spread within 5 %
+    assert abs(ranges.mean() - np.linalg.norm(n - m)) < 0.032
+    assert abs(ranges.std() - 0.5) < 0.025
+
+
+def test_settle_stops_short_of_an_obstacle_and_stays_in_the_box():
+    w = _world()
+    s = Sensors(w, Noise(placement_sigma=30.0), np.random.default_rng(2))
+    target = np.array([50.0, 50, 38])  # 2 m under the box
+    ends = np.array([s.settle(target, 0.05) for _ in range(300)])
+    assert not w.occupied(ends).any()
+    assert w.segments_clear(np.broadcast_to(target, ends.shape), ends).all()
+    assert np.all((ends >= 0) & (ends <= 100))
