@@ -92,7 +92,8 @@ class Certificate:
     n_undecided: int
     levels: int                 # octree levels processed (coarse grid = level 0)
     coarse_shape: tuple[int, int, int]
-    finest_edge: np.ndarray     # (3,) edge of the level-`levels - 1` cells [m], each <= eps
+    finest_edge: np.ndarray     # (3,) cell edge of the last level processed [m]; <= eps when
+                                # the octree went down to eps (always, if any cell is undecided)
     max_level_cells: int        # the most cells one level held
     hole_lo: np.ndarray = field(repr=False)
     hole_hi: np.ndarray = field(repr=False)
@@ -169,7 +170,9 @@ def certify(
     eps : float [m], > 0: cells are split until every edge is <= eps.
     classify : ``classify(cell_lo (m, 3), cell_hi (m, 3)) -> (free (m,) bool, solid (m,) bool)``:
         free = the cell certainly misses every obstacle, solid = it lies certainly inside one;
-        neither = mixed (or unknown). Never both. Default :func:`all_free`.
+        neither = mixed (or unknown). Never both. Default :func:`all_free`. Called once per
+        chunk on every cell of every level (the covered ones too, to split their volume into
+        free and mixed): about 8/7 of the finest level's cells in all.
     max_cells : the most cells one octree level may hold; beyond it a ValueError says to raise
         eps. Memory is about 200 bytes per cell plus the pairs of one chunk.
     chunk : cells tested against the spheres (and passed to ``classify``) at a time.
@@ -366,7 +369,8 @@ class PowerCertificate:
     worst_excess: float = -math.inf
     witness: np.ndarray = field(default_factory=lambda: np.zeros(3))
     witness_clearance: float = math.inf
-    lp_solves: int = 0          # Chebyshev LPs, one per cell plus one per refinement round
+    rounds: int = 0             # halfspace intersections: one per cell plus one per refinement
+    lp_solves: int = 0          # Chebyshev LPs (when the sphere centre is no good interior point)
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (no NaN or infinity: those become null)."""
@@ -424,12 +428,13 @@ def power_certificate(
     owner = _owners(centers, radii)
     tree = cKDTree(centers) if n else None
     k0 = n - 1 if neighbours is None else min(n - 1, int(neighbours))
-    lp_solves = 0
+    rounds = lp_solves = 0
     for i in range(n):
         if owner[i] != i:
             continue
-        verts, solves = _power_cell(i, centers, radii, lo, hi, owner, tree, k0, diag)
-        lp_solves += solves
+        verts, r_i, lp_i = _power_cell(i, centers, radii, lo, hi, owner, tree, k0, diag)
+        rounds += r_i
+        lp_solves += lp_i
         if verts is None:
             continue
         volume[i] = ConvexHull(verts).volume
@@ -450,7 +455,7 @@ def power_certificate(
         volume_rel_error=abs(volume_sum - box_volume) / box_volume,
         cell_excess=excess, cell_volume=volume, n_cells=n_cells, n_empty=n - n_cells,
         worst_cell=worst_cell, worst_excess=worst_excess, witness=witness,
-        witness_clearance=clearance, lp_solves=lp_solves,
+        witness_clearance=clearance, rounds=rounds, lp_solves=lp_solves,
     )
 
 
@@ -473,9 +478,9 @@ def _owners(centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
 
 def _power_cell(i: int, centers: np.ndarray, radii: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                 owner: np.ndarray, tree: cKDTree, k0: int, diag: float
-                ) -> tuple[np.ndarray | None, int]:
+                ) -> tuple[np.ndarray | None, int, int]:
     """Vertices (V, 3) of sphere i's power cell clipped to the box, or None when the cell has
-    no interior; and the number of LPs solved."""
+    no interior; the number of rounds and of LPs solved."""
     n = len(centers)
     others = (owner == np.arange(n)) & (np.arange(n) != i)   # cell owners, i excluded
     if k0 > 0:
@@ -489,28 +494,34 @@ def _power_cell(i: int, centers: np.ndarray, radii: np.ndarray, lo: np.ndarray, 
     p_i = radii[i] ** 2
     box = np.array([[1, 0, 0, -hi[0]], [0, 1, 0, -hi[1]], [0, 0, 1, -hi[2]],
                     [-1, 0, 0, lo[0]], [0, -1, 0, lo[1]], [0, 0, -1, lo[2]]], dtype=float)
-    solves = 0
+    rounds = solves = 0
+    point = c_i
     while True:
         j = np.flatnonzero(cand)
         a = 2.0 * (centers[j] - c_i)
         b = -(np.square(centers[j]).sum(axis=1) - radii[j] ** 2 - c_i @ c_i + p_i)
         norm = np.linalg.norm(a, axis=1)
         halfspaces = np.vstack([box, np.column_stack([a, b]) / norm[:, None]])
-        solves += 1
-        point, depth = _chebyshev(halfspaces)
-        if point is None or depth <= 1e-9 * diag:
-            return None, solves
+        rounds += 1
+        # Qhull wants a point well inside: the last one (the sphere centre at first) when it
+        # is deep enough, else the Chebyshev centre.
+        depth = -float((halfspaces[:, :3] @ point + halfspaces[:, 3]).max())
+        if depth < 1e-3 * diag:
+            solves += 1
+            point, depth = _chebyshev(halfspaces)
+            if point is None or depth <= 1e-9 * diag:
+                return None, rounds, solves
         try:
             verts = HalfspaceIntersection(halfspaces, point).intersections
         except QhullError:
             # A nearly flat cell: it has (numerically) no interior worth certifying.
-            return None, solves
+            return None, rounds, solves
         # Exactness check: no sphere may have lower power than i at a vertex.
         power = np.square(verts[:, None, :] - centers[None, :, :]).sum(axis=2) - radii ** 2
         own = np.square(verts - c_i).sum(axis=1) - p_i
         beats = ((power < own[:, None] - 1e-12 * diag * diag).any(axis=0)) & others & ~cand
         if not beats.any():
-            return verts, solves
+            return verts, rounds, solves
         cand |= beats
 
 

@@ -234,7 +234,7 @@ def test_power_certificate_covering_then_one_removed():
     # Starting each cell from one neighbour, the refinement must find the other bisectors.
     few = power_certificate(centers, radii, LO, HI, neighbours=1)
     np.testing.assert_allclose(few.cell_volume, 0.125, rtol=1e-9)
-    assert few.lp_solves > 8
+    assert few.rounds > 8
     # 3 mm short of the octant half diagonal: the box corners and centre are 3 mm gaps, thinner
     # than the octree's cells.
     thin = power_certificate(centers, np.full(8, 0.43), LO, HI)
