@@ -172,7 +172,7 @@ def certify(
         free = the cell certainly misses every obstacle, solid = it lies certainly inside one;
         neither = mixed (or unknown). Never both. Default :func:`all_free`. Called once per
         chunk on every cell of every level (the covered ones too, to split their volume into
-        free and mixed): about 8/7 of the finest level's cells in all.
+        free and mixed).
     max_cells : the most cells one octree level may hold; beyond it a ValueError says to raise
         eps. Memory is about 200 bytes per cell plus the pairs of one chunk.
     chunk : cells tested against the spheres (and passed to ``classify``) at a time.
