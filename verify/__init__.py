@@ -1,0 +1,17 @@
+"""verify: the independent verifier of underwater sensor-network deployments.
+
+It shares no logic with the deployment engine: from ``uwcover`` it reads only the two file
+formats (``uwcover.scene``, ``uwcover.deployment``) and loads Open3D through
+``uwcover._open3d``. It voxelises the scene's free space, builds its own ray-casting queries on
+the obstacle meshes and judges a deployment: geometric and line-of-sight coverage, reachable
+free space, connectivity, localization error and path safety.
+
+    verdict = verify.check(deployment, scene, resolution=1.0)
+    verdict.passed, verdict.summary(), verdict.to_json()
+"""
+from verify.assertions import assert_no_holes
+from verify.check import check
+from verify.holes import Hole, HoleSet
+from verify.verdict import CheckResult, Verdict
+
+__all__ = ["CheckResult", "Hole", "HoleSet", "Verdict", "assert_no_holes", "check"]

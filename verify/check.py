@@ -1,0 +1,293 @@
+"""``check``: run every check of a deployment against its scene and return the :class:`Verdict`.
+
+What fails the verdict (``enforced``), and why:
+
+- ``coverage``, ``los_coverage``: a *reachable* hole component larger than ``hole_tolerance``
+  [m^3] (default 0: any hole). Holes in pockets no ship's robot can reach are reported, not
+  failed: Algorithm 1 cannot close them.
+- ``reachability``: a placed robot sits in free water no ship can reach, or a ship's drop
+  point has no free voxel (then nothing would count as reachable and every hole would be
+  excused, so this must fail).
+- ``downlink``: a placed robot no first robot (``index == 1``) reaches by directed links
+  (Theorems 1 and 3 promise it).
+- ``uplink``: a robot with no directed route back to a first robot. Reported always; enforced
+  only with ``require_uplink``. Algorithm 1 line 16 sends the arrival report over such a route,
+  but no theorem promises one: with the paper's heterogeneous ranges a 50 m robot placed 70 m
+  from a 100 m host hears it and cannot answer, and the engine models the lost report with a
+  timeout. Failing on it by default would fail every faithful run on a property the paper
+  never claims; it is a real finding, so the figures and the summary always show it.
+- ``symmetric``: robots not joined to a first robot by two-way links. Reported, never enforced.
+- ``localization``: largest |estimate - position| above ``max_loc_error`` [m], default 10 m.
+  The paper's eq. 8 takes the horizontal range as sqrt(rng^2 - (d(m) - d(n))^2): for a robot
+  almost straight above or below its host the range noise is amplified to about
+  sqrt(2 d sigma) (4.5 m at d = 100 m, sigma = 0.1 m), and later hops inherit it. Honest runs
+  of the paper scene show up to 6.4 m (seeds 1 to 12); 10 m clears them, and a robot
+  localized 20 m off is still caught. ``not_applicable`` without estimates.
+- ``safe_paths``: a travelled segment crossing an obstacle or leaving the workspace, or a final
+  position in a solid or outside.
+- ``certified`` (with ``certify_eps``): the octree certificate leaves a hole or an undecided
+  cell (see :mod:`verify.certified`).
+
+Roots of the network: placed robots with ``index == 1`` (each ship's first robot). A
+deployment without drop order (a CSV) has none; then the roots are the placed robots within
+their own r_dc of a scene ship, on a safe segment: robots the ship can talk to directly.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from verify.cover import covered_mask
+from verify.geometry import Obstacles
+from verify.grid import make_grid
+from verify.holes import find_holes
+from verify.links import find_links, hops_from
+from verify.localization import error_figures
+from verify.paths import path_failures
+from verify.reach import reachable_space, seed_cells
+from verify.sight import seen_mask
+from verify.verdict import MAX_WHERE, CheckResult, Verdict
+
+Progress = Callable[[str, float], None]
+
+
+def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
+          certify_eps: float | None = None, hole_tolerance: float = 0.0,
+          max_loc_error: float = 10.0, progress: Progress | None = None,
+          require_uplink: bool = False) -> Verdict:
+    """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
+    ``uwcover.scene.Scene``).
+
+    ``resolution`` [m]: voxel edge (at most; cells tile the workspace exactly).
+    ``los``: run the line-of-sight check. ``certify_eps`` [m]: also run the certified octree
+    check with that finest cell edge. ``hole_tolerance`` [m^3], ``max_loc_error`` [m]: see the
+    module docstring. ``progress(stage, fraction)`` is called during long work.
+    Raises ``ValueError`` on a bad parameter.
+    """
+    if not hole_tolerance >= 0:
+        raise ValueError(f"hole_tolerance must be >= 0 m^3, got {hole_tolerance!r}")
+    if not max_loc_error >= 0:
+        raise ValueError(f"max_loc_error must be >= 0 m, got {max_loc_error!r}")
+    say = progress or (lambda stage, fraction: None)
+    timings: dict[str, float] = {}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        timings[name] = now - clock[0]
+        clock[0] = now
+
+    ws = scene.workspace
+    grid = make_grid(ws.min, ws.max, resolution)
+    placed = deployment.placed()
+    ids = np.array([r.id for r in placed], dtype=np.int64)
+    positions = np.array([r.position for r in placed], dtype=float).reshape(-1, 3)
+    radii = np.array([r.r_dc for r in placed], dtype=float)
+
+    say("obstacles", 0.0)
+    obstacles = Obstacles.from_scene(scene)
+    free = ~obstacles.solid_grid(grid)
+    lap("free_space_s")
+    say("coverage", 0.0)
+    covered = covered_mask(grid, positions, radii)
+    lap("coverage_s")
+    say("reachability", 0.0)
+    ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
+    ship_seeds = seed_cells(grid, free, ships)
+    reach = reachable_space(grid, free, ship_seeds)
+    lap("reachability_s")
+
+    checks: dict[str, CheckResult] = {}
+    vv = grid.voxel_volume
+    holes = find_holes(grid, free & ~covered, reach)
+    checks["coverage"] = _hole_check("coverage", "geometric coverage (Theorem 4)", holes,
+                                     int(free.sum()), vv, hole_tolerance)
+    lap("holes_s")
+
+    los_holes = None
+    if los:
+        seen, stats = seen_mask(grid, free, covered, positions, radii, obstacles,
+                                progress=lambda f: say("line of sight", f))
+        lap("line_of_sight_s")
+        los_holes = find_holes(grid, free & ~seen, reach)
+        result = _hole_check("los_coverage", "line-of-sight coverage", los_holes,
+                             int(free.sum()), vv, hole_tolerance)
+        result.figures["rays_cast"] = stats.rays
+        result.figures["robots_without_rays"] = stats.robots_without_rays
+        result.figures["los_only_hole_volume_m3"] = float(np.count_nonzero(covered & free & ~seen) * vv)
+        checks["los_coverage"] = result
+        lap("los_holes_s")
+    else:
+        checks["los_coverage"] = CheckResult("los_coverage", "not_applicable",
+                                             note="not run (los=False)")
+
+    checks["reachability"] = _reach_check(grid, free, reach, ship_seeds, scene, ids, positions, vv)
+
+    say("connectivity", 0.0)
+    links = find_links(positions, radii, obstacles)
+    roots, rule = _roots(placed, positions, radii, ships, obstacles)
+    down = hops_from(len(ids), links.edges, roots)
+    up = hops_from(len(ids), links.edges, roots, reverse=True)
+    sym_edges = links.symmetric()
+    sym = hops_from(len(ids), sym_edges, roots)
+    net = {"robots": int(len(ids)), "roots": [int(ids[k]) for k in roots], "root_rule": rule,
+           "links": int(len(links.edges)), "two_way_pairs": int(len(sym_edges) // 2),
+           "one_way_links": int(len(links.edges) - len(sym_edges)),
+           "blocked_pairs": int(len(links.blocked))}
+    checks["downlink"] = _reach_robots("downlink", "reached from a first robot", down, ids,
+                                       positions, net, enforced=True)
+    checks["uplink"] = _reach_robots("uplink", "with a route back to a first robot", up, ids,
+                                     positions, net, enforced=require_uplink)
+    one_way = links.one_way()
+    checks["symmetric"] = _reach_robots("symmetric", "joined to a first robot by two-way links",
+                                        sym, ids, positions, net, enforced=False)
+    checks["symmetric"].figures["one_way"] = [
+        {"from": int(ids[a]), "to": int(ids[b]),
+         "distance_m": float(np.linalg.norm(positions[a] - positions[b]))}
+        for a, b in one_way[:MAX_WHERE]]
+    lap("connectivity_s")
+
+    checks["localization"] = _localization(placed, ids, down, max_loc_error)
+    failures = _safe_paths(deployment, obstacles, ws)
+    checks["safe_paths"] = failures[0]
+    lap("paths_s")
+
+    if certify_eps is not None:
+        from verify.certified import certified_check
+
+        say("certified", 0.0)
+        checks["certified"] = certified_check(positions, radii, ws.min, ws.max, certify_eps,
+                                              obstacles, has_obstacles=len(scene.obstacles) > 0)
+        lap("certified_s")
+    say("done", 1.0)
+
+    inputs = {"scene": scene.name, "scene_sha256": scene.sha256,
+              "deployment_scene_sha256": deployment.scene_sha256,
+              "workspace_min": list(ws.min), "workspace_max": list(ws.max),
+              "robots_total": len(deployment.robots), "robots_placed": int(len(ids)),
+              "resolution_m": float(resolution), "grid_shape": list(grid.shape),
+              "voxel_size_m": [float(s) for s in grid.spacing], "voxel_volume_m3": vv,
+              "connectivity": 26, "los": bool(los), "hole_tolerance_m3": float(hole_tolerance),
+              "max_loc_error_m": float(max_loc_error), "require_uplink": bool(require_uplink),
+              "certify_eps_m": None if certify_eps is None else float(certify_eps)}
+    return Verdict(checks=checks, inputs=inputs, grid=grid, holes=holes, los_holes=los_holes,
+                   links=links, robot_ids=ids, positions=positions, path_failures=failures[1],
+                   timings=timings)
+
+
+def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: float) -> CheckResult:
+    failing = [h for h in hs.holes if h.reachable and h.volume_m3 > tol]
+    reach_v, unreach_v = hs.volume(True), hs.volume(False)
+    free_v = free_voxels * vv
+    figures = {"free_volume_m3": free_v,
+               "covered_fraction": 1.0 - (reach_v + unreach_v) / free_v if free_v > 0 else 1.0,
+               "hole_components": len(hs.holes),
+               "hole_voxels": int(len(hs.cells)),
+               "hole_volume_m3": reach_v + unreach_v,
+               "reachable_hole_volume_m3": reach_v,
+               "unreachable_hole_volume_m3": unreach_v,
+               "largest_reachable_hole_m3": max((h.volume_m3 for h in hs.holes if h.reachable), default=0.0),
+               "failing_holes": len(failing)}
+    where = [dict(h.to_json(), fails=(h.reachable and h.volume_m3 > tol)) for h in hs.holes]
+    note = (f"{figures['covered_fraction'] * 100:.4f} % of {free_v:,.0f} m^3 free covered; "
+            f"{len(hs.holes)} holes, {reach_v:,.1f} m^3 reachable, {unreach_v:,.1f} m^3 unreachable")
+    if failing:
+        note += f"; {len(failing)} above {tol:g} m^3 (largest {failing[0].volume_m3:,.1f} m^3 at " \
+                f"({', '.join(f'{v:.1f}' for v in failing[0].centroid)}))"
+    return CheckResult(name, "fail" if failing else "pass", figures, where, note=note)
+
+
+def _reach_check(grid, free, reach, ship_seeds, scene, ids, positions, vv) -> CheckResult:
+    from verify.holes import label
+
+    where = []
+    for k, s in enumerate(scene.ships):
+        if ship_seeds[k][0] < 0:
+            where.append({"ship": s.name, "position": list(s.position),
+                          "problem": "drop point has no free voxel near it"})
+    cells = seed_cells(grid, free, positions)
+    for k, c in enumerate(cells):
+        if c[0] >= 0 and not reach[tuple(c)]:
+            where.append({"robot": int(ids[k]), "position": [float(v) for v in positions[k]],
+                          "problem": "placed in free water no ship can reach"})
+    _, pockets_total = label(free & ~reach)
+    free_v = float(free.sum()) * vv
+    reach_v = float(reach.sum()) * vv
+    figures = {"free_volume_m3": free_v, "reachable_volume_m3": reach_v,
+               "unreachable_volume_m3": free_v - reach_v, "unreachable_pockets": pockets_total,
+               "ships_without_free_drop_point": sum(1 for w in where if "ship" in w),
+               "robots_unreachable": sum(1 for w in where if "robot" in w)}
+    note = (f"{reach_v:,.0f} m^3 reachable from the drop points, {free_v - reach_v:,.0f} m^3 in "
+            f"{pockets_total} sealed pockets")
+    if where:
+        note += f"; {len(where)} problems ({where[0]['problem']})"
+    return CheckResult("reachability", "fail" if where else "pass", figures, where, note=note)
+
+
+def _roots(placed, positions, radii, ships, obstacles) -> tuple[np.ndarray, str]:
+    first = [k for k, r in enumerate(placed) if r.index == 1]
+    if first:
+        return np.array(first, dtype=np.int64), "index == 1 (each ship's first robot)"
+    roots = set()
+    for s in ships:
+        d = np.linalg.norm(positions - s, axis=1)
+        near = np.flatnonzero(d <= radii)
+        if len(near):
+            ok = ~obstacles.blocked(np.broadcast_to(s, (len(near), 3)), positions[near])
+            roots.update(int(k) for k in near[ok])
+    return np.array(sorted(roots), dtype=np.int64), "within own r_dc of a ship, on a safe segment"
+
+
+def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckResult:
+    bad = np.flatnonzero(hops < 0)
+    where = [{"robot": int(ids[k]), "position": [float(v) for v in positions[k]]} for k in bad]
+    figures = dict(net, failing=int(len(bad)),
+                   max_hops=int(hops.max()) if len(hops) and (hops >= 0).any() else None)
+    if not len(net["roots"]) and len(ids):
+        note = f"no root robot: none of {len(ids)} robots {what}"
+    else:
+        note = f"{len(ids) - len(bad)} of {len(ids)} robots {what}"
+    if len(bad):
+        note += f"; failing ids {', '.join(str(int(ids[k])) for k in bad[:10])}" + (" ..." if len(bad) > 10 else "")
+    return CheckResult(name, "fail" if len(bad) else "pass", figures, where, enforced=enforced, note=note)
+
+
+def _localization(placed, ids, down_hops, max_err) -> CheckResult:
+    have = [k for k, r in enumerate(placed) if r.estimate is not None]
+    if not have:
+        return CheckResult("localization", "not_applicable", note="the deployment holds no estimates")
+    est = np.array([placed[k].estimate for k in have], dtype=float)
+    pos = np.array([placed[k].position for k in have], dtype=float)
+    err = np.linalg.norm(est - pos, axis=1)
+    hops = down_hops[have]
+    figures = error_figures(ids[have], err, hops)
+    figures["threshold_m"] = float(max_err)
+    bad = [j for j in np.argsort(-err, kind="stable") if err[j] > max_err]
+    where = [{"robot": int(ids[have[j]]), "error_m": float(err[j]), "hops": int(hops[j]),
+              "position": pos[j].tolist(), "estimate": est[j].tolist()} for j in bad]
+    note = (f"{len(have)} estimates: mean {figures['mean_m']:.3f} m, RMS {figures['rms_m']:.3f} m, "
+            f"max {figures['max_m']:.3f} m (robot {figures['worst_robot']}); threshold {max_err:g} m")
+    return CheckResult("localization", "fail" if bad else "pass", figures, where, note=note)
+
+
+def _safe_paths(deployment, obstacles, ws):
+    routes = []
+    for r in deployment.robots:
+        if r.position is None:
+            continue
+        routes.append((r.id, np.array(list(r.path) + [r.position], dtype=float)))
+    failures = path_failures(routes, obstacles, ws.min, ws.max)
+    segments = sum(len(p) - 1 for _, p in routes)
+    figures = {"robots": len(routes), "segments": segments, "failures": len(failures),
+               "robots_failing": len({f.robot for f in failures})}
+    note = f"{segments} segments of {len(routes)} robots"
+    if failures:
+        f = failures[0]
+        at = "final position" if f.segment is None else f"segment {f.segment}"
+        note += f"; {len(failures)} unsafe (first: robot {f.robot} {at}, {f.problem})"
+    else:
+        note += ", all safe"
+    return CheckResult("safe_paths", "fail" if failures else "pass", figures,
+                       [f.to_json() for f in failures], note=note), failures

@@ -1,0 +1,110 @@
+"""Holes as connected components of voxels, with the figures a report needs.
+
+Connectivity is 26 (faces, edges and corners). The thin gaps left between overlapping
+spheres are slanted sheets; on a grid they are staircases of voxels that touch along edges
+and corners, and 6-connectivity would cut one gap into many crumbs. The same structure labels
+the free space for reachability, where 26 is also the strict choice: a pocket joined to the
+open water only through a corner is counted reachable, so its holes count against the
+deployment rather than being excused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from verify.grid import Grid
+
+STRUCTURE = np.ones((3, 3, 3), dtype=bool)
+
+
+def label(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """26-connected components of ``mask``: ``(labels int32, same shape; 0 = background, n)``."""
+    labels, n = ndimage.label(mask, structure=STRUCTURE, output=np.int32)
+    return labels, int(n)
+
+
+@dataclass(frozen=True)
+class Hole:
+    """One connected hole. Lengths [m], volume [m^3]; ``bbox_min``/``bbox_max`` enclose its
+    cells (not just their centres). ``reachable``: in free space connected to a ship's drop
+    point."""
+
+    voxels: int
+    volume_m3: float
+    centroid: tuple[float, float, float]
+    bbox_min: tuple[float, float, float]
+    bbox_max: tuple[float, float, float]
+    reachable: bool
+
+    def to_json(self) -> dict:
+        return {"voxels": self.voxels, "volume_m3": round(self.volume_m3, 6),
+                "centroid": [round(v, 6) for v in self.centroid],
+                "bbox_min": [round(v, 6) for v in self.bbox_min],
+                "bbox_max": [round(v, 6) for v in self.bbox_max],
+                "reachable": self.reachable}
+
+
+@dataclass
+class HoleSet:
+    """Every hole voxel of one check and its components, largest first.
+
+    ``cells: (n, 3) int64`` grid indices of the hole voxels; ``component: (n,) int64`` index
+    into ``holes`` of each.
+    """
+
+    grid: Grid
+    holes: list[Hole]
+    cells: np.ndarray
+    component: np.ndarray
+
+    @property
+    def centres(self) -> np.ndarray:
+        """Hole voxel centres, ``(n, 3) float`` [m]."""
+        return self.grid.centres(self.cells)
+
+    def volume(self, reachable: bool | None = None) -> float:
+        """Total hole volume [m^3], of reachable / unreachable holes only when asked."""
+        return float(sum(h.volume_m3 for h in self.holes if reachable is None or h.reachable == reachable))
+
+
+def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None = None) -> HoleSet:
+    """Components of the boolean ``hole`` mask (``grid.shape``), sorted by volume, largest
+    first (ties by position).
+
+    ``reachable_space``: ``grid.shape`` bool, free voxels joined to a drop point; a hole is
+    reachable when its voxels are (a hole lies within one free component, so any voxel
+    decides). ``None``: every hole reachable.
+    """
+    labels, n = label(hole)
+    if n == 0:
+        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64))
+    cells = np.argwhere(labels)  # C order, so voxels of one component keep a stable order
+    lab = labels[cells[:, 0], cells[:, 1], cells[:, 2]].astype(np.int64) - 1
+    counts = np.bincount(lab, minlength=n)
+    centres = grid.centres(cells)
+    sums = np.stack([np.bincount(lab, weights=centres[:, a], minlength=n) for a in range(3)], axis=1)
+    centroid = sums / counts[:, None]
+    boxes = ndimage.find_objects(labels)
+    lo_idx = np.array([[sl.start for sl in b] for b in boxes])
+    hi_idx = np.array([[sl.stop for sl in b] for b in boxes])
+    spacing, lo = grid.spacing, np.asarray(grid.lo)
+    bmin = lo + lo_idx * spacing
+    bmax = lo + hi_idx * spacing
+    if reachable_space is None:
+        reach = np.ones(n, dtype=bool)
+    else:
+        # A hole lies inside one free component: its first voxel decides for all of it.
+        _, first = np.unique(lab, return_index=True)
+        c = cells[first]
+        reach = np.asarray(reachable_space)[c[:, 0], c[:, 1], c[:, 2]].astype(bool)
+    vol = counts * grid.voxel_volume
+    order = sorted(range(n), key=lambda k: (-counts[k], tuple(centroid[k])))
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    holes = [Hole(voxels=int(counts[k]), volume_m3=float(vol[k]),
+                  centroid=tuple(float(v) for v in centroid[k]),
+                  bbox_min=tuple(float(v) for v in bmin[k]), bbox_max=tuple(float(v) for v in bmax[k]),
+                  reachable=bool(reach[k])) for k in order]
+    return HoleSet(grid, holes, cells, rank[lab])

@@ -1,0 +1,50 @@
+"""Free space a robot dropped by a ship can reach: flood fill from the drop points.
+
+A pocket of free water no path from any ship enters (a cavity sealed by rock) cannot be
+covered by Algorithm 1, whose robots travel from the ships; its holes are reported apart.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from verify.grid import Grid
+from verify.holes import label
+
+
+def seed_cells(grid: Grid, free: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The free voxel standing for each point: ``points (m, 3)`` [m] -> ``(m, 3) int64``.
+
+    The voxel holding the point when its centre is free, else the free voxel of the 3 x 3 x 3
+    around it whose centre is nearest the point (a drop point just above a rock, a robot
+    beside one). Rows of ``-1`` when none of them is free.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    base = grid.cell_of(points)
+    out = np.full((len(points), 3), -1, dtype=np.int64)
+    offsets = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)])
+    shape = np.asarray(grid.shape)
+    for m, (p, cell) in enumerate(zip(points, base)):
+        if free[tuple(cell)]:
+            out[m] = cell
+            continue
+        near = cell + offsets
+        near = near[np.all((near >= 0) & (near < shape), axis=1)]
+        near = near[free[near[:, 0], near[:, 1], near[:, 2]]]
+        if len(near):
+            d = np.linalg.norm(grid.centres(near) - p, axis=1)
+            out[m] = near[np.lexsort((near[:, 2], near[:, 1], near[:, 0], d))[0]]
+    return out
+
+
+def reachable_space(grid: Grid, free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """Free voxels 26-connected to a seed voxel: ``grid.shape`` bool.
+
+    ``seeds: (m, 3) int`` voxel indices (rows of -1 are ignored).
+    """
+    seeds = np.asarray(seeds, dtype=np.int64).reshape(-1, 3)
+    seeds = seeds[np.all(seeds >= 0, axis=1)]
+    labels, n = label(free)
+    lut = np.zeros(n + 1, dtype=bool)
+    lut[labels[seeds[:, 0], seeds[:, 1], seeds[:, 2]]] = True
+    lut[0] = False
+    return lut[labels]

@@ -1,0 +1,109 @@
+"""The verdict: one result per check, the figures behind it, and where it failed.
+
+``passed`` is true when no *enforced* check failed. A check that is reported but not enforced
+(uplink by default, two-way links) still says ``fail`` when it fails: the status is the
+truth, ``enforced`` is the policy. The JSON holds no timings, so the same inputs give the
+same bytes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from verify.grid import Grid
+from verify.holes import HoleSet
+from verify.links import Links
+
+SCHEMA = "uwcover.verdict/1"
+STATUSES = ("pass", "fail", "not_applicable")
+# Locations listed per check in the JSON; the figures always count them all.
+MAX_WHERE = 200
+
+
+@dataclass
+class CheckResult:
+    """One check. ``figures``: JSON-ready numbers; ``where``: JSON-ready locations of the
+    failures (holes, robots, segments), most important first; ``note``: one readable line."""
+
+    name: str
+    status: str
+    figures: dict = field(default_factory=dict)
+    where: list = field(default_factory=list)
+    enforced: bool = True
+    note: str = ""
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+
+    @property
+    def failed(self) -> bool:
+        """Failed and enforced: this check fails the verdict."""
+        return self.status == "fail" and self.enforced
+
+    def to_json(self) -> dict:
+        return {"status": self.status, "enforced": self.enforced, "note": self.note,
+                "figures": self.figures, "where": self.where[:MAX_WHERE],
+                "where_total": len(self.where)}
+
+
+@dataclass
+class Verdict:
+    """Everything the verifier found.
+
+    The arrays are there for plots and recordings: ``holes`` / ``los_holes`` (voxels and
+    components), ``links`` (indices into ``robot_ids`` / ``positions`` of placed robots).
+    """
+
+    checks: dict[str, CheckResult]
+    inputs: dict
+    grid: Grid
+    holes: HoleSet
+    los_holes: HoleSet | None
+    links: Links
+    robot_ids: np.ndarray
+    positions: np.ndarray
+    path_failures: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return not any(c.failed for c in self.checks.values())
+
+    @property
+    def failed_checks(self) -> list[str]:
+        return [name for name, c in self.checks.items() if c.failed]
+
+    def to_json(self) -> dict:
+        return {"schema": SCHEMA, "passed": self.passed, "failed": self.failed_checks,
+                "inputs": self.inputs,
+                "checks": {name: c.to_json() for name, c in self.checks.items()}}
+
+    def summary(self) -> str:
+        """A readable multi-line summary: the verdict, then one line per check, then the
+        largest holes."""
+        i = self.inputs
+        shape = " x ".join(str(s) for s in i["grid_shape"])
+        lines = [f"verify: {'PASS' if self.passed else 'FAIL'}  scene {i['scene']}, "
+                 f"{i['robots_placed']} robots placed, {shape} voxels of "
+                 f"{' x '.join(f'{s:g}' for s in i['voxel_size_m'])} m"]
+        width = max(len(n) for n in self.checks)
+        for name, c in self.checks.items():
+            status = {"pass": "pass", "fail": "FAIL", "not_applicable": "n/a"}[c.status]
+            if c.status == "fail" and not c.enforced:
+                status = "fail (reported, not enforced)"
+            lines.append(f"  {name:<{width}}  {status:<4}  {c.note}")
+        for title, hs in (("holes", self.holes), ("line-of-sight holes", self.los_holes)):
+            if hs is None or not hs.holes:
+                continue
+            lines.append(f"  largest {title}:")
+            for h in hs.holes[:5]:
+                c = ", ".join(f"{v:.1f}" for v in h.centroid)
+                lo = ", ".join(f"{v:.0f}" for v in h.bbox_min)
+                hi = ", ".join(f"{v:.0f}" for v in h.bbox_max)
+                tag = "" if h.reachable else "  (unreachable)"
+                lines.append(f"    {h.volume_m3:12.1f} m^3 at ({c}), box ({lo}) to ({hi}){tag}")
+            if len(hs.holes) > 5:
+                lines.append(f"    ... and {len(hs.holes) - 5} more")
+        return "\n".join(lines)
