@@ -1,0 +1,92 @@
+"""The command line: outputs on disk, exit codes, one-line errors without tracebacks."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+from uwcover.cli import main
+
+PAPER = ROOT / "scenes" / "paper.toml"
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "uwcover.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd or ROOT)
+
+
+def test_run_writes_the_deployment_and_prints_the_summary(tmp_path, capsys):
+    assert main(["run", str(PAPER), "--out", str(tmp_path), "--no-verify", "--no-record", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    dep = json.loads((tmp_path / "deployment.json").read_text())
+    dropped = sum(s["dropped"] for s in dep["ships"])
+    assert f"robots dropped    {dropped} of 50" in out
+    assert f"mission time      {dep['mission_time_s']:.0f} s" in out
+    assert f"pings             {dep['pings']['total']}" in out
+    assert dep["scene"] == "../" * len(tmp_path.relative_to(tmp_path.anchor).parts) + str(PAPER.relative_to(PAPER.anchor))
+
+
+def test_flags_override_scene_keys(tmp_path):
+    assert main(["run", str(PAPER), "--out", str(tmp_path), "--seed", "7", "--policy", "random",
+                 "--margin", "4", "--no-verify", "--no-record", "--no-plot"]) == 0
+    dep = json.loads((tmp_path / "deployment.json").read_text())
+    assert (dep["seed"], dep["policy"], dep["margin"]) == (7, "random", 4.0)
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    return p
+
+
+GOOD = PAPER.read_text()
+
+
+@pytest.mark.parametrize("text, key", [
+    ("name = [", ""),
+    ("bogus = 1\n" + GOOD, "bogus"),
+    (GOOD + "\nbogus = 1\n", "policy.bogus"),
+    (GOOD.replace("robots = 25\nmanifest = \"paper\"", "robots = 0", 1), "ships[0].robots"),
+    (GOOD.replace("position = [30.0, 30.0, 0.0]", "position = [30.0, 30.0, -5.0]"), "ships[0].position"),
+    (GOOD.replace("radius = 30.0", "radius = -30.0"), "obstacles[0].radius"),
+    (GOOD.replace("radius = 30.0", "radius = nan"), "obstacles[0].radius"),
+    (GOOD.replace("dt = 1.0", "dt = \"one\""), "dt"),
+])
+def test_bad_scene_exits_2_with_one_line_naming_file_and_key(tmp_path, text, key):
+    bad = _write(tmp_path, text)
+    res = _cli("run", bad, "--out", tmp_path / "out")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr
+    assert lines[0].startswith(f"uwcover: {bad}: ")
+    assert f": {key}: " in lines[0] or not key
+    assert not (tmp_path / "out" / "deployment.json").exists()
+
+
+@pytest.mark.parametrize("flags, word", [
+    (["--break", "99"], "faults.break"),
+    (["--seed", "-1"], "--seed"),
+    (["--margin", "-1"], "--margin"),
+    (["--resolution", "0"], "--resolution"),
+])
+def test_bad_flags_exit_2(tmp_path, flags, word):
+    res = _cli("run", PAPER, "--out", tmp_path, "--no-record", "--no-plot", "--no-verify", *flags)
+    assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr
+
+
+def test_missing_scene_and_unknown_policy_exit_2(tmp_path):
+    res = _cli("run", tmp_path / "nope.toml")
+    assert res.returncode == 2 and "cannot read scene file" in res.stderr
+    res = _cli("run", PAPER, "--policy", "greedy")
+    assert res.returncode == 2 and "invalid choice" in res.stderr
+
+
+def test_estimate_prints_the_robot_count_table(capsys):
+    assert main(["estimate", str(ROOT / "scenes" / "paper-open.toml"), "--seeds", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    row = out[-1].split()
+    assert row[0] == "first" and row[1] == "2"
+    assert 20 <= float(row[2]) <= 40  # the paper reports 32; ours is 27 for seeds 1-2
