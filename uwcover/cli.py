@@ -61,6 +61,12 @@ def _parser() -> argparse.ArgumentParser:
     est.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
     est.set_defaults(func=_estimate)
 
+    stats = sub.add_parser("stats", help="robots moved and mission time over seeds (Section 4)")
+    stats.add_argument("scene", type=Path)
+    stats.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
+    stats.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
+    stats.set_defaults(func=_stats)
+
     plot = sub.add_parser("plot", help="draw a deployment to a PNG")
     plot.add_argument("deployment", type=Path)
     plot.add_argument("-o", "--output", type=Path, required=True)
@@ -171,6 +177,20 @@ def _estimate(args: argparse.Namespace) -> int:
     for policy in policies:
         result = estimate(scene, args.seeds, policy)
         print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
+    return EXIT_OK
+
+
+def _stats(args: argparse.Namespace) -> int:
+    from uwcover.estimate import STATS_HEADER, seed_stats
+
+    if args.seeds < 1:
+        raise InputError("--seeds", "", f"must be >= 1, got {args.seeds}")
+    scene = load_scene(args.scene)
+    policies = POLICIES if args.policy == "all" else (args.policy or scene.policy.frontier,)
+    print(f"{scene.name}: robots that moved and mission time (simulated) per run")
+    print(STATS_HEADER)
+    for policy in policies:
+        print(seed_stats(scene, args.seeds, policy).row())
     return EXIT_OK
 
 
