@@ -11,6 +11,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from uwcover.scene.errors import InputError
 from uwcover.scene.model import (
     Box,
@@ -33,6 +35,11 @@ from uwcover.scene.model import (
 
 POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
 SCHEMES = ("rotation", "fibonacci")
+# TOML integers are 64-bit; Python's reader accepts any size, so the loader enforces it.
+INT64_MAX = 2**63 - 1
+MAX_ROBOTS_PER_SHIP = 100_000
+MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
+MAX_FIBONACCI_Q = 1_000_000
 TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
             "sensing", "noise", "policy", "delays", "faults"}
 
@@ -62,20 +69,27 @@ class _Reader:
             if default is None:
                 raise self.fail(full, "missing (required)")
             return float(default)
-        value = data[name]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(full, f"must be a number, got {_typename(value)}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(full, f"must be finite, got {value}")
+        value = self.finite(data[name], full)
         if positive and value <= 0:
             raise self.fail(full, f"must be > 0, got {value:g}")
         if nonnegative and value < 0:
             raise self.fail(full, f"must be >= 0, got {value:g}")
         return value
 
+    def finite(self, value: Any, full: str) -> float:
+        """``value`` as a finite float, or the error naming ``full``."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(full, f"must be a number, got {_typename(value)}")
+        try:
+            out = float(value)
+        except OverflowError:  # TOML readers accept integers of any size
+            raise self.fail(full, "must be finite, got an integer too large for a float") from None
+        if not math.isfinite(out):
+            raise self.fail(full, f"must be finite, got {out}")
+        return out
+
     def integer(self, data: dict, name: str, key: str, default: int | None = None, *,
-                minimum: int | None = None) -> int:
+                minimum: int | None = None, maximum: int | None = INT64_MAX) -> int:
         full = f"{key}.{name}" if key else name
         if name not in data:
             if default is None:
@@ -86,10 +100,12 @@ class _Reader:
             raise self.fail(full, f"must be an integer, got {_typename(value)}")
         if minimum is not None and value < minimum:
             raise self.fail(full, f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise self.fail(full, f"must be <= {maximum}, got {value}")
         return value
 
     def string(self, data: dict, name: str, key: str, default: str | None = None,
-               choices: tuple[str, ...] | None = None) -> str:
+               choices: tuple[str, ...] | None = None, *, nonempty: bool = False) -> str:
         full = f"{key}.{name}" if key else name
         if name not in data:
             if default is None:
@@ -100,6 +116,8 @@ class _Reader:
             raise self.fail(full, f"must be a string, got {_typename(value)}")
         if choices is not None and value not in choices:
             raise self.fail(full, f"must be one of {', '.join(choices)}; got {value!r}")
+        if nonempty and not value.strip():
+            raise self.fail(full, "must not be empty")
         return value
 
     def boolean(self, data: dict, name: str, key: str, default: bool) -> bool:
@@ -119,14 +137,7 @@ class _Reader:
         value = data[name]
         if not isinstance(value, list) or len(value) != n:
             raise self.fail(full, f"must be a list of {n} numbers, got {_describe(value)}")
-        out = []
-        for k, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, (int, float)):
-                raise self.fail(f"{full}[{k}]", f"must be a number, got {_typename(item)}")
-            if not math.isfinite(item):
-                raise self.fail(f"{full}[{k}]", f"must be finite, got {item}")
-            out.append(float(item))
-        return tuple(out)
+        return tuple(self.finite(item, f"{full}[{k}]") for k, item in enumerate(value))
 
     def file(self, data: dict, name: str, key: str) -> Path:
         rel = self.string(data, name, key)
@@ -155,7 +166,7 @@ def load_scene(path: str | Path) -> Scene:
     except OSError as err:
         raise InputError(path, "", f"cannot read scene file: {err.strerror or err}") from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # tolerate a byte-order mark
     except UnicodeDecodeError:
         raise InputError(path, "", "not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as err:
@@ -179,7 +190,7 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
 
     noise = _noise(r, data)
     scene = Scene(
-        name=r.string(data, "name", "", default=path.stem),
+        name=_scene_name(r, data, path),
         path=path if path.name != "<scene>" else None,
         sha256=sha256,
         seed=r.integer(data, "seed", "", default=0, minimum=0),
@@ -194,8 +205,18 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
         delays=_delays(r, data),
         faults=_faults(r, data),
     )
+    _check_margin(r, data, scene)
+    _check_faults(r, scene)
     _check_ships_free(r, scene)
     return scene
+
+
+def _scene_name(r: _Reader, data: dict, path: Path) -> str:
+    # The name becomes a directory (runs/<name>): it must be one path component.
+    name = r.string(data, "name", "", default=path.stem, nonempty=True)
+    if any(c in name for c in "/\\") or name in (".", "..") or not name.isprintable():
+        raise r.fail("name", f"must be usable as a directory name (no slashes), got {name!r}")
+    return name
 
 
 def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
@@ -213,11 +234,11 @@ def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
             if not ws.min[a] <= pos[a] <= ws.max[a]:
                 raise r.fail(f"{key}.position", f"ship is outside the workspace ({axis} = {pos[a]:g} "
                              f"not in [{ws.min[a]:g}, {ws.max[a]:g}])")
-        ships.append(Ship(name=r.string(ship_d, "name", key, default=f"p{k + 1}"),
+        ships.append(Ship(name=r.string(ship_d, "name", key, default=f"p{k + 1}", nonempty=True),
                           position=pos, robots=_manifest(r, ship_d, key)))
-    names = [s.name for s in ships]
-    if len(set(names)) != len(names):
-        raise r.fail("ships", f"ship names must be unique, got {names}")
+    for k, ship in enumerate(ships):
+        if any(other.name == ship.name for other in ships[:k]):
+            raise r.fail(f"ships[{k}].name", f"ship names must be unique; {ship.name!r} is taken")
     return tuple(ships)
 
 
@@ -227,7 +248,7 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
         if manifest != "paper":
             raise r.fail(f"{key}.manifest", f"must be \"paper\" (the i mod 3 rule) or a list of "
                          f"robot tables; got {manifest!r}")
-        count = r.integer(ship_d, "robots", key, minimum=1)
+        count = r.integer(ship_d, "robots", key, minimum=1, maximum=MAX_ROBOTS_PER_SHIP)
         return tuple(paper_robot(i) for i in range(1, count + 1))
     if not isinstance(manifest, list) or not manifest:
         raise r.fail(f"{key}.manifest", "must be \"paper\" or a non-empty list of robot tables")
@@ -236,8 +257,10 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
         rkey = f"{key}.manifest[{j}]"
         r.check_keys(robot_d, rkey, {"r_dc", "r_d", "r_c", "speed"})
         if "r_dc" in robot_d:
-            if "r_d" in robot_d or "r_c" in robot_d:
-                raise r.fail(rkey, "give either r_dc or both r_d and r_c, not both")
+            extra = "r_d" if "r_d" in robot_d else "r_c" if "r_c" in robot_d else None
+            if extra:
+                raise r.fail(f"{rkey}.{extra}", "conflicts with r_dc: give either r_dc, or both "
+                             "r_d and r_c (r_dc = min(r_d, r_c))")
             r_dc = r.number(robot_d, "r_dc", rkey, positive=True)
         else:
             if "r_d" not in robot_d and "r_c" not in robot_d:
@@ -245,7 +268,8 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
             r_dc = min(r.number(robot_d, "r_d", rkey, positive=True),
                        r.number(robot_d, "r_c", rkey, positive=True))  # eq. 1
         specs.append(RobotSpec(r_dc=r_dc, speed=r.number(robot_d, "speed", rkey, positive=True)))
-    count = r.integer(ship_d, "robots", key, default=len(specs), minimum=1)
+    count = r.integer(ship_d, "robots", key, default=len(specs), minimum=1,
+                      maximum=MAX_ROBOTS_PER_SHIP)
     # A manifest shorter than the robot count repeats in order, like the paper's i mod 3 rule.
     return tuple(specs[i % len(specs)] for i in range(count))
 
@@ -274,7 +298,7 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
             r.check_keys(o, key, {"type", "center", "radius", "height", "axis"})
             axis = r.vector(o, "axis", key, default=(0.0, 0.0, 1.0))
             norm = math.sqrt(sum(a * a for a in axis))
-            if norm == 0:
+            if not norm > 1e-12:
                 raise r.fail(f"{key}.axis", "must not be the zero vector")
             out.append(Cylinder(center=r.vector(o, "center", key),
                                 radius=r.number(o, "radius", key, positive=True),
@@ -288,19 +312,32 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
         else:
             r.check_keys(o, key, {"type", "file", "cell", "origin", "key"})
             cell = r.vector(o, "cell", key, n=2)
-            if min(cell) <= 0:
-                raise r.fail(f"{key}.cell", "cell sizes must be > 0")
-            out.append(Heightfield(path=r.file(o, "file", key), cell=cell,
+            for a, size in enumerate(cell):
+                if size <= 0:
+                    raise r.fail(f"{key}.cell[{a}]", f"cell size must be > 0, got {size:g}")
+            hf_path = r.file(o, "file", key)
+            array = r.string(o, "key", key, nonempty=True) if "key" in o else None
+            if array is not None and hf_path.suffix.lower() != ".npz":
+                raise r.fail(f"{key}.key", f"only a .npz file holds named arrays; {hf_path.name} "
+                             "is not one")
+            out.append(Heightfield(path=hf_path, cell=cell,
                                    origin=r.vector(o, "origin", key, n=2, default=(0.0, 0.0)),
-                                   key=r.string(o, "key", key, default="") or None))
+                                   key=array))
     return tuple(out)
 
 
 def _sensing(r: _Reader, data: dict) -> Sensing:
     d = r.check_keys(data.get("sensing", {}), "sensing", {"scheme", "steps", "q"})
-    return Sensing(scheme=r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES),
-                   steps=r.integer(d, "steps", "sensing", default=36, minimum=2),
-                   q=r.integer(d, "q", "sensing", default=1296, minimum=4))
+    scheme = r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES)
+    # Each scheme reads one count; the other one given would be silently ignored.
+    unused = "q" if scheme == "rotation" else "steps"
+    if unused in d:
+        raise r.fail(f"sensing.{unused}", f"does not apply to scheme = {scheme!r} (rotation "
+                     "uses steps, fibonacci uses q)")
+    return Sensing(scheme=scheme,
+                   steps=r.integer(d, "steps", "sensing", default=36, minimum=2,
+                                   maximum=MAX_ROTATION_STEPS),
+                   q=r.integer(d, "q", "sensing", default=1296, minimum=4, maximum=MAX_FIBONACCI_Q))
 
 
 def _noise(r: _Reader, data: dict) -> Noise:
@@ -330,8 +367,16 @@ def _delays(r: _Reader, data: dict) -> Delays:
 def _faults(r: _Reader, data: dict) -> Faults:
     d = r.check_keys(data.get("faults", {}), "faults", {"break", "ids", "replace"})
     ids = d.get("ids", [])
-    if not isinstance(ids, list) or any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in ids):
-        raise r.fail("faults.ids", "must be a list of robot ids (integers >= 0)")
+    if not isinstance(ids, list):
+        raise r.fail("faults.ids", f"must be a list of robot ids (integers >= 0), got {_typename(ids)}")
+    for k, i in enumerate(ids):
+        if isinstance(i, bool) or not isinstance(i, int) or i < 0:
+            raise r.fail(f"faults.ids[{k}]", f"must be a robot id (an integer >= 0), got {i!r}")
+        if i in ids[:k]:
+            raise r.fail(f"faults.ids[{k}]", f"robot {i} is listed twice")
+    if "break" in d and "ids" in d:
+        raise r.fail("faults.ids", "give either break (a count drawn by the run's generator) "
+                     "or ids, not both")
     return Faults(break_count=r.integer(d, "break", "faults", default=0, minimum=0),
                   break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True))
 
@@ -340,11 +385,43 @@ def _check_ships_free(r: _Reader, scene: Scene) -> None:
     """Build the obstacle geometry (which checks the mesh files) and reject ships inside it."""
     if not scene.obstacles:
         return
-    from uwcover.scene.meshes import solids_contain
-
-    import numpy as np
+    from uwcover.scene.meshes import load_depth_grid, occupancy, surface_depth
 
     ships = np.array([s.position for s in scene.ships], dtype=float)
-    for k, inside in enumerate(solids_contain(scene, ships)):
-        if inside:
-            raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is inside an obstacle")
+    # A ship exactly on a seabed is on the solid's boundary, where ray parity may go either
+    # way: compare with the surface itself.
+    for o_k, o in enumerate(scene.obstacles):
+        if isinstance(o, Heightfield):
+            grid = load_depth_grid(o, str(r.path), f"obstacles[{o_k}]")
+            floor = surface_depth(grid, o.cell, o.origin, ships[:, :2])
+            for k, z in enumerate(floor):
+                if not np.isnan(z) and ships[k, 2] >= z:
+                    raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is on or "
+                                 f"under the seabed obstacles[{o_k}] (seabed z = {z:g} m there, "
+                                 f"ship z = {ships[k, 2]:g} m)")
+    occupied = occupancy(scene, ships)  # (obstacles, ships)
+    for k in range(len(ships)):
+        hits = np.flatnonzero(occupied[:, k])
+        if len(hits):
+            raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is inside "
+                         f"obstacles[{hits[0]}] ({scene.obstacles[hits[0]].kind})")
+
+
+def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:
+    """Targets lie at r_dc - margin from their host: the margin must leave a positive radius."""
+    smallest = min(spec.r_dc for ship in scene.ships for spec in ship.robots)
+    if scene.policy.margin >= smallest:
+        given = "margin" in data.get("policy", {})
+        how = "" if given else " (the default, 3 * noise.placement_sigma)"
+        raise r.fail("policy.margin", f"must be smaller than the smallest r_dc ({smallest:g} m), "
+                     f"got {scene.policy.margin:g}{how}")
+
+
+def _check_faults(r: _Reader, scene: Scene) -> None:
+    n = scene.robot_count
+    if scene.faults.break_count > n:
+        raise r.fail("faults.break", f"cannot break {scene.faults.break_count} robots: the ships "
+                     f"carry {n}")
+    for k, i in enumerate(scene.faults.break_ids):
+        if i >= n:
+            raise r.fail(f"faults.ids[{k}]", f"no robot {i}: ids run from 0 to {n - 1}")

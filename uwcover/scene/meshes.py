@@ -1,12 +1,16 @@
 """The obstacle geometry a scene defines, as closed triangle meshes.
 
 This is part of the file format: a sphere obstacle *is* the icosphere below (subdivision 4,
-vertices on the sphere, so the solid is inscribed: at most 0.2 % of the radius inside it), a
-heightfield seabed *is* the closed solid under its grid. Engine and verifier both take the
-geometry from here, then build their own queries on it.
+vertices on the sphere, so the solid is inscribed: its faces lie at least 0.9988 r from the
+centre, i.e. at most 0.12 % of the radius inside the sphere, and it holds 0.22 % less volume);
+a cylinder *is* the inscribed 64-gon prism (0.16 % less volume); a heightfield seabed *is* the
+closed solid under its grid, two triangles per cell split along the diagonal from (i, j) to
+(i+1, j+1). Engine and verifier both take the geometry from here, then build their own queries
+on it. The cached meshes are shared: do not modify them in place.
 """
 from __future__ import annotations
 
+import hashlib
 from functools import lru_cache
 
 import numpy as np
@@ -18,6 +22,7 @@ from uwcover.scene.model import Box, Cylinder, Heightfield, MeshFile, Obstacle, 
 SPHERE_SUBDIVISIONS = 4
 CYLINDER_SECTIONS = 64
 SEABED_FLOOR_MARGIN = 10.0  # [m] below the deepest of workspace and grid
+OCCUPANCY_RAYS = 3  # odd: a majority vote of ray-parity tests
 
 
 def obstacle_mesh(obstacle: Obstacle, scene: Scene, key: str = "obstacles") -> trimesh.Trimesh:
@@ -42,9 +47,28 @@ def obstacle_mesh(obstacle: Obstacle, scene: Scene, key: str = "obstacles") -> t
     raise TypeError(f"unknown obstacle {obstacle!r}")
 
 
-@lru_cache(maxsize=16)
 def obstacle_meshes(scene: Scene) -> tuple[trimesh.Trimesh, ...]:
-    """Every obstacle of ``scene`` as its own closed mesh, in scene order (cached)."""
+    """Every obstacle of ``scene`` as its own closed mesh, in scene order (cached).
+
+    The cache key includes the bytes of every mesh and grid file, so a file rewritten under the
+    same name is read again.
+    """
+    return _obstacle_meshes(scene, _file_digests(scene))
+
+
+def _file_digests(scene: Scene) -> tuple[str, ...]:
+    digests = []
+    for o in scene.obstacles:
+        if isinstance(o, (MeshFile, Heightfield)):
+            try:
+                digests.append(hashlib.sha256(o.path.read_bytes()).hexdigest())
+            except OSError:
+                digests.append("")  # reported with its key when the mesh is built
+    return tuple(digests)
+
+
+@lru_cache(maxsize=16)
+def _obstacle_meshes(scene: Scene, digests: tuple[str, ...]) -> tuple[trimesh.Trimesh, ...]:
     return tuple(obstacle_mesh(o, scene, f"obstacles[{k}]") for k, o in enumerate(scene.obstacles))
 
 
@@ -62,16 +86,29 @@ def solids_contain(scene: Scene, points: np.ndarray) -> np.ndarray:
     Occupancy is tested per obstacle, because ray parity on overlapping solids (a rock on the
     seabed) counts the overlap as outside.
     """
+    return occupancy(scene, points).any(axis=0)
+
+
+def occupancy(scene: Scene, points: np.ndarray) -> np.ndarray:
+    """Per-obstacle occupancy: ``points: (n, 3) float`` [m] -> ``(len(scene.obstacles), n) bool``.
+
+    Each point takes the majority of three ray-parity tests: a single ray that grazes an edge
+    or a vertex exactly (likely for grid-aligned points over seabed triangles) miscounts.
+    """
     from uwcover._open3d import o3d
 
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    inside = np.zeros(len(points), dtype=bool)
-    for mesh in obstacle_meshes(scene):
+    points = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
+    meshes = obstacle_meshes(scene)
+    out = np.zeros((len(meshes), len(points)), dtype=bool)
+    if len(points) == 0:
+        return out
+    query = o3d.core.Tensor(points)
+    for k, mesh in enumerate(meshes):
         rs = o3d.t.geometry.RaycastingScene()
-        rs.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
-                         o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
-        inside |= rs.compute_occupancy(o3d.core.Tensor(points)).numpy().astype(bool)
-    return inside
+        rs.add_triangles(o3d.core.Tensor(np.ascontiguousarray(mesh.vertices, dtype=np.float32)),
+                         o3d.core.Tensor(np.ascontiguousarray(mesh.faces, dtype=np.uint32)))
+        out[k] = rs.compute_occupancy(query, nsamples=OCCUPANCY_RAYS).numpy().astype(bool)
+    return out
 
 
 def _mesh_file(obstacle: MeshFile, scene: Scene, key: str) -> trimesh.Trimesh:
@@ -85,7 +122,14 @@ def _mesh_file(obstacle: MeshFile, scene: Scene, key: str) -> trimesh.Trimesh:
     if not mesh.is_watertight:
         raise InputError(where, f"{key}.file", f"{obstacle.path.name} is not a closed (watertight) "
                          "mesh: occupancy needs a solid")
+    if not mesh.is_winding_consistent:
+        raise InputError(where, f"{key}.file", f"{obstacle.path.name} has inconsistently oriented "
+                         "faces: its volume is undefined; re-export it with consistent normals")
     mesh = mesh.copy()
+    if mesh.volume < 0:  # inside-out file: same solid, faces flipped outward
+        mesh.invert()
+    if not mesh.volume > 0:
+        raise InputError(where, f"{key}.file", f"{obstacle.path.name} encloses no volume")
     mesh.apply_scale(obstacle.scale)
     mesh.apply_translation(obstacle.translate)
     return mesh
@@ -93,24 +137,80 @@ def _mesh_file(obstacle: MeshFile, scene: Scene, key: str) -> trimesh.Trimesh:
 
 def load_depth_grid(obstacle: Heightfield, where: str, key: str) -> np.ndarray:
     """The seabed depth grid ``(nx, ny) float`` [m] of a heightfield obstacle."""
+    fname = obstacle.path.name
     try:
-        loaded = np.load(obstacle.path, allow_pickle=False)
-    except Exception as err:
-        raise InputError(where, f"{key}.file", f"cannot read {obstacle.path.name} as .npy/.npz: {err}") from None
-    if isinstance(loaded, np.lib.npyio.NpzFile):
-        names = list(loaded.files)
-        name = obstacle.key or (names[0] if len(names) == 1 else None)
-        if name is None or name not in names:
-            raise InputError(where, f"{key}.key", f"name the array to use; {obstacle.path.name} "
-                             f"holds {', '.join(names)}")
-        grid = loaded[name]
-    else:
-        grid = loaded
+        with open(obstacle.path, "rb") as fh:
+            loaded = np.load(fh, allow_pickle=False)
+            if isinstance(loaded, np.lib.npyio.NpzFile):
+                with loaded:
+                    names = list(loaded.files)
+                    if not names:
+                        raise InputError(where, f"{key}.file", f"{fname} holds no arrays")
+                    if obstacle.key is not None:
+                        if obstacle.key not in names:
+                            raise InputError(where, f"{key}.key", f"{fname} holds no array named "
+                                             f"{obstacle.key!r}; it holds {', '.join(names)}")
+                        name = obstacle.key
+                    elif len(names) == 1:
+                        name = names[0]
+                    else:
+                        raise InputError(where, f"{key}.key", f"missing: {fname} holds "
+                                         f"{', '.join(names)}; name the depth grid with key")
+                    grid = loaded[name]
+            else:
+                if obstacle.key is not None:
+                    raise InputError(where, f"{key}.key", f"{fname} is a single .npy array, not "
+                                     "a .npz archive with named arrays")
+                grid = loaded
+    except InputError:
+        raise
+    except ValueError as err:
+        if "pickle" in str(err):  # NumPy's words for "no valid .npy header" and object arrays
+            problem = "is not a NumPy .npy/.npz array of numbers"
+        else:
+            problem = f"cannot be read as .npy/.npz: {err}"
+        raise InputError(where, f"{key}.file", f"{fname} {problem}") from None
+    except Exception as err:  # zip and format errors come in many types
+        raise InputError(where, f"{key}.file", f"cannot read {fname} as .npy/.npz: {err}") from None
+    if not isinstance(grid, np.ndarray):
+        raise InputError(where, f"{key}.file", f"{fname} holds no array")
+    if grid.dtype.kind not in "iuf":  # complex, bool, strings, records are no depths
+        raise InputError(where, f"{key}.file", f"depth grid must hold real numbers, got dtype {grid.dtype}")
     if grid.ndim != 2 or min(grid.shape) < 2:
-        raise InputError(where, f"{key}.file", f"depth grid must be 2-D and at least 2 x 2, got shape {grid.shape}")
-    if not np.issubdtype(grid.dtype, np.number) or not np.all(np.isfinite(grid)):
-        raise InputError(where, f"{key}.file", "depth grid must hold finite numbers")
-    return np.asarray(grid, dtype=float)
+        raise InputError(where, f"{key}.file", f"depth grid must be 2-D and at least 2 x 2, "
+                         f"got shape {grid.shape}")
+    grid = np.asarray(grid, dtype=float)
+    bad = np.argwhere(~np.isfinite(grid))
+    if len(bad):
+        i, j = bad[0]
+        raise InputError(where, f"{key}.file", f"depth grid must hold finite numbers; "
+                         f"[{i}, {j}] is {grid[i, j]} ({len(bad)} such cells)")
+    return grid
+
+
+def surface_depth(depth: np.ndarray, cell: tuple[float, float], origin: tuple[float, float],
+                  xy: np.ndarray) -> np.ndarray:
+    """Depth z [m] of the triangulated seabed surface at ``xy: (n, 2) float`` [m] -> ``(n,)``.
+
+    Exactly the surface of :func:`heightfield_solid` (cells split along the diagonal from
+    (i, j) to (i+1, j+1)); NaN outside the grid.
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    nx, ny = depth.shape
+    u = (xy[:, 0] - origin[0]) / cell[0]
+    v = (xy[:, 1] - origin[1]) / cell[1]
+    out = np.full(len(xy), np.nan)
+    ok = (u >= 0) & (u <= nx - 1) & (v >= 0) & (v <= ny - 1)
+    u, v = u[ok], v[ok]
+    i = np.minimum(np.floor(u).astype(int), nx - 2)
+    j = np.minimum(np.floor(v).astype(int), ny - 2)
+    fu, fv = u - i, v - j
+    za, zb = depth[i, j], depth[i + 1, j]
+    zc, zd = depth[i + 1, j + 1], depth[i, j + 1]
+    lower = fu >= fv  # triangle (a, b, c) below the diagonal, else (a, c, d)
+    out[ok] = np.where(lower, za + fu * (zb - za) + fv * (zc - zb),
+                       za + fv * (zd - za) + fu * (zc - zd))
+    return out
 
 
 def heightfield_solid(depth: np.ndarray, cell: tuple[float, float], origin: tuple[float, float],

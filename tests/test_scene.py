@@ -1,0 +1,755 @@
+"""The scene TOML format: every bad input is one InputError naming file, key and problem;
+good input loads to exactly the fields it says (manifests, the paper's rule, defaults)."""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from uwcover.scene import (
+    Box,
+    Cylinder,
+    Delays,
+    Faults,
+    InputError,
+    Noise,
+    Policy,
+    RobotSpec,
+    Scene,
+    Sensing,
+    Ship,
+    Sphere,
+    Workspace,
+    load_scene,
+    paper_robot,
+)
+
+# --------------------------------------------------------------------------- TOML text
+
+
+def toml_value(v) -> str:
+    """One TOML value; tables become inline tables (so any nesting fits on one line)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)  # repr round-trips every float exactly
+    if isinstance(v, str):
+        return json.dumps(v)  # the strings used here are plain: JSON escapes are TOML escapes
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(v)
+
+
+def toml_key(k: str) -> str:
+    return k if k.replace("_", "").isalnum() else json.dumps(k)
+
+
+def to_toml(doc: dict) -> str:
+    """A document: scalars and inline values at the top, then [tables] and [[arrays]]."""
+    lines, tables = [], []
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            tables.append(f"\n[{toml_key(k)}]")
+            tables += [f"{toml_key(kk)} = {toml_value(vv)}" for kk, vv in v.items()]
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for item in v:
+                tables.append(f"\n[[{toml_key(k)}]]")
+                tables += [f"{toml_key(kk)} = {toml_value(vv)}" for kk, vv in item.items()]
+        else:
+            lines.append(f"{toml_key(k)} = {toml_value(v)}")
+    return "\n".join(lines + tables) + "\n"
+
+
+def base_doc() -> dict:
+    return {
+        "name": "t",
+        "workspace": {"min": [0.0, 0.0, 0.0], "max": [200.0, 200.0, 200.0]},
+        "ships": [
+            {"name": "a", "position": [50.0, 50.0, 0.0], "robots": 3, "manifest": "paper"},
+            {"name": "b", "position": [150.0, 150.0, 0.0],
+             "manifest": [{"r_dc": 60.0, "speed": 2.0}, {"r_d": 80.0, "r_c": 70.0, "speed": 1.0}]},
+        ],
+        "obstacles": [
+            {"type": "sphere", "center": [100.0, 100.0, 100.0], "radius": 20.0},
+            {"type": "box", "min": [10.0, 150.0, 150.0], "max": [40.0, 190.0, 200.0]},
+            {"type": "cylinder", "center": [150.0, 40.0, 150.0], "radius": 10.0, "height": 60.0},
+        ],
+        "sensing": {"scheme": "rotation", "steps": 12},
+        "noise": {"placement_sigma": 1.0},
+        "policy": {"frontier": "first"},
+        "delays": {"per_hop_s": 0.5},
+        "faults": {"break": 1, "replace": True},
+    }
+
+
+def write(tmp_path: Path, doc_or_text, name: str = "scene.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(doc_or_text if isinstance(doc_or_text, str) else to_toml(doc_or_text))
+    return path
+
+
+def expect_error(path: Path, key: str, word: str) -> InputError:
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    err = info.value
+    assert err.key == key, str(err)
+    assert err.path == str(path)
+    line = str(err)
+    assert "\n" not in line
+    assert line.startswith(f"{path}: {key}: " if key else f"{path}: ")
+    assert word.lower() in err.problem.lower(), line
+    return err
+
+
+def mutate(doc: dict, dotted: str, value) -> dict:
+    """Set ``a.b[2].c`` in a copy of ``doc`` (``value = DELETE`` removes it)."""
+    doc = copy.deepcopy(doc)
+    parts = dotted.replace("]", "").replace("[", ".").split(".")
+    node = doc
+    for p in parts[:-1]:
+        node = node[int(p)] if p.isdigit() else node[p]
+    last = parts[-1]
+    if value is DELETE:
+        del node[int(last) if last.isdigit() else last]
+    elif last.isdigit():
+        node[int(last)] = value
+    else:
+        node[last] = value
+    return doc
+
+
+DELETE = object()
+
+
+def test_base_scene_loads(tmp_path):
+    scene = load_scene(write(tmp_path, base_doc()))
+    assert scene.robot_count == 5
+    assert [s.name for s in scene.ships] == ["a", "b"]
+
+
+# --------------------------------------------------------------------------- bad input
+
+BAD = [
+    # unknown keys, in every table
+    ("colour", 1, "colour", "unknown"),
+    ("workspace.mn", [0, 0, 0], "workspace.mn", "unknown"),
+    ("ships[0].pos", [1, 2, 3], "ships[0].pos", "unknown"),
+    ("ships[1].manifest[1].rdc", 5.0, "ships[1].manifest[1].rdc", "unknown"),
+    ("obstacles[0].centre", [1, 2, 3], "obstacles[0].centre", "unknown"),
+    ("obstacles[1].radius", 3.0, "obstacles[1].radius", "unknown"),
+    ("obstacles[2].axes", [0, 0, 1], "obstacles[2].axes", "unknown"),
+    ("sensing.Q", 100, "sensing.Q", "unknown"),
+    ("noise.sigma", 1.0, "noise.sigma", "unknown"),
+    ("policy.frontiers", "first", "policy.frontiers", "unknown"),
+    ("delays.hop_s", 1.0, "delays.hop_s", "unknown"),
+    ("faults.count", 1, "faults.count", "unknown"),
+    # wrong types
+    ("dt", "1.0", "dt", "number"),
+    ("dt", True, "dt", "number"),
+    ("seed", 1.5, "seed", "integer"),
+    ("seed", "1", "seed", "integer"),
+    ("ships[0].robots", 2.5, "ships[0].robots", "integer"),
+    ("ships[0].robots", False, "ships[0].robots", "integer"),
+    ("ships[0].position", {"x": 1.0}, "ships[0].position", "list"),
+    ("ships[0].position", [1.0, 2.0], "ships[0].position", "list of 3"),
+    ("ships[0].position[1]", "50", "ships[0].position[1]", "number"),
+    ("ships[0].position[2]", True, "ships[0].position[2]", "number"),
+    ("workspace.max", {"x": 1}, "workspace.max", "list"),
+    ("workspace", [1, 2, 3], "workspace", "table"),
+    ("ships", {"name": "a"}, "ships", "array of tables"),
+    ("ships[0]", [1, 2], "ships[0]", "table"),
+    ("ships[0].name", 3, "ships[0].name", "string"),
+    ("ships[1].manifest", {"r_dc": 3.0}, "ships[1].manifest", "list"),
+    ("ships[1].manifest[0]", 5, "ships[1].manifest[0]", "table"),
+    ("ships[1].manifest[0].speed", "fast", "ships[1].manifest[0].speed", "number"),
+    ("obstacles", {"type": "sphere"}, "obstacles", "array of tables"),
+    ("obstacles[0].radius", [1.0], "obstacles[0].radius", "number"),
+    ("obstacles[0].type", 1, "obstacles[0].type", "string"),
+    ("sensing", 3, "sensing", "table"),
+    ("faults.replace", 1, "faults.replace", "true or false"),
+    ("faults.ids", {"a": 1}, "faults.ids", "list"),
+    ("name", 5, "name", "string"),
+    # zero and negative where a positive number is needed
+    ("dt", 0.0, "dt", "> 0"),
+    ("dt", -1.0, "dt", "> 0"),
+    ("time_limit_s", 0, "time_limit_s", "> 0"),
+    ("ships[1].manifest[0].r_dc", 0.0, "ships[1].manifest[0].r_dc", "> 0"),
+    ("ships[1].manifest[0].r_dc", -5.0, "ships[1].manifest[0].r_dc", "> 0"),
+    ("ships[1].manifest[1].r_d", 0.0, "ships[1].manifest[1].r_d", "> 0"),
+    ("ships[1].manifest[1].r_c", -70.0, "ships[1].manifest[1].r_c", "> 0"),
+    ("ships[1].manifest[0].speed", 0.0, "ships[1].manifest[0].speed", "> 0"),
+    ("ships[1].manifest[1].speed", -1.0, "ships[1].manifest[1].speed", "> 0"),
+    ("obstacles[0].radius", 0.0, "obstacles[0].radius", "> 0"),
+    ("obstacles[2].radius", -2.0, "obstacles[2].radius", "> 0"),
+    ("obstacles[2].height", 0.0, "obstacles[2].height", "> 0"),
+    ("obstacles[2].axis", [0.0, 0.0, 0.0], "obstacles[2].axis", "zero vector"),
+    ("ships[0].robots", 0, "ships[0].robots", ">= 1"),
+    ("seed", -1, "seed", ">= 0"),
+    ("noise.placement_sigma", -0.5, "noise.placement_sigma", ">= 0"),
+    ("delays.per_hop_s", -0.5, "delays.per_hop_s", ">= 0"),
+    ("sensing.steps", 1, "sensing.steps", ">= 2"),
+    ("faults.break", -1, "faults.break", ">= 0"),
+    # NaN and infinities (TOML nan, inf)
+    ("dt", math.nan, "dt", "finite"),
+    ("dt", math.inf, "dt", "finite"),
+    ("time_limit_s", -math.inf, "time_limit_s", "finite"),
+    ("ships[0].position[0]", math.nan, "ships[0].position[0]", "finite"),
+    ("workspace.max[2]", math.inf, "workspace.max[2]", "finite"),
+    ("obstacles[0].radius", math.inf, "obstacles[0].radius", "finite"),
+    ("obstacles[0].center[1]", -math.inf, "obstacles[0].center[1]", "finite"),
+    ("ships[1].manifest[1].r_c", math.nan, "ships[1].manifest[1].r_c", "finite"),
+    ("noise.range_sigma", math.nan, "noise.range_sigma", "finite"),
+    ("seed", math.nan, "seed", "integer"),
+    # integers beyond a float or TOML's 64 bits
+    ("dt", 10**400, "dt", "too large"),
+    ("ships[0].position[0]", -(10**400), "ships[0].position[0]", "too large"),
+    ("seed", 2**64, "seed", "<= 9223372036854775807"),
+    # ships outside the workspace, each axis
+    ("ships[0].position", [-1.0, 50.0, 0.0], "ships[0].position", "outside the workspace (x"),
+    ("ships[0].position", [50.0, 200.5, 0.0], "ships[0].position", "outside the workspace (y"),
+    ("ships[0].position", [50.0, 50.0, -0.1], "ships[0].position", "outside the workspace (z"),
+    # ships inside an obstacle
+    ("ships[0].position", [100.0, 100.0, 100.0], "ships[0].position", "inside obstacles[0] (sphere)"),
+    ("ships[1].position", [20.0, 160.0, 160.0], "ships[1].position", "inside obstacles[1] (box)"),
+    ("ships[0].position", [150.0, 40.0, 150.0], "ships[0].position", "inside obstacles[2] (cylinder)"),
+    # empty workspace
+    ("workspace.max", [200.0, 0.0, 200.0], "workspace.max", "y must exceed"),
+    ("workspace.max", [-1.0, 200.0, 200.0], "workspace.max", "x must exceed"),
+    ("workspace.max", [200.0, 200.0, 0.0], "workspace.max", "z must exceed"),
+    # choices
+    ("policy.frontier", "closest", "policy.frontier", "must be one of"),
+    ("sensing.scheme", "spiral", "sensing.scheme", "must be one of"),
+    ("obstacles[0].type", "cone", "obstacles[0].type", "must be one of"),
+    ("ships[0].manifest", "papers", "ships[0].manifest", '"paper"'),
+    ("ships[1].manifest", [], "ships[1].manifest", "non-empty"),
+    ("ships", [], "ships", "non-empty"),
+    # contradictions and keys that would be ignored
+    ("ships[1].manifest[0].r_d", 90.0, "ships[1].manifest[0].r_d", "conflicts with r_dc"),
+    ("ships[1].manifest[0].r_c", 90.0, "ships[1].manifest[0].r_c", "conflicts with r_dc"),
+    ("ships[1].manifest[1].r_c", DELETE, "ships[1].manifest[1].r_c", "missing"),
+    ("ships[1].manifest[0].r_dc", DELETE, "ships[1].manifest[0].r_dc", "missing"),
+    ("ships[0].robots", DELETE, "ships[0].robots", "missing"),
+    ("ships[0].position", DELETE, "ships[0].position", "missing"),
+    ("ships[1].name", "a", "ships[1].name", "unique"),
+    ("workspace", DELETE, "workspace", "missing"),
+    ("ships", DELETE, "ships", "missing"),
+    ("obstacles[0].type", DELETE, "obstacles[0].type", "missing"),
+    ("sensing.q", 500, "sensing.q", "does not apply"),
+    ("policy.margin", 50.0, "policy.margin", "smaller than the smallest r_dc"),
+    ("noise.placement_sigma", 17.0, "policy.margin", "the default, 3 * noise.placement_sigma"),
+    ("faults.break", 6, "faults.break", "carry 5"),
+    ("faults", {"ids": [0, 5]}, "faults.ids[1]", "no robot 5"),
+    ("name", "", "name", "empty"),
+    ("name", "runs/x", "name", "directory"),
+    ("ships[0].name", "", "ships[0].name", "empty"),
+]
+BAD += [
+    ("obstacles[1].max", [40.0, 140.0, 200.0], "obstacles[1].max", "exceed min"),
+    ("faults", {"break": 1, "ids": [2]}, "faults.ids", "not both"),
+    ("faults", {"ids": [2, 2]}, "faults.ids[1]", "twice"),
+    ("faults.ids", [0, -1], "faults.ids[1]", "robot id"),
+    ("sensing", {"scheme": "fibonacci", "steps": 10}, "sensing.steps", "does not apply"),
+    ("sensing", {"scheme": "fibonacci", "q": 3}, "sensing.q", ">= 4"),
+    ("sensing.steps", 1001, "sensing.steps", "<= 1000"),
+    ("ships[0].robots", 100_001, "ships[0].robots", "<= 100000"),
+]
+
+
+@pytest.mark.parametrize("dotted,value,key,word", BAD, ids=[f"{b[0]}={b[1]!r}"[:60] for b in BAD])
+def test_bad_value(tmp_path, dotted, value, key, word):
+    expect_error(write(tmp_path, mutate(base_doc(), dotted, value)), key, word)
+
+
+@pytest.mark.parametrize("text,where", [
+    ("name = \n", "line 1"),
+    ("[workspace]\nmin = [0, 0, 0\n", "end of document"),
+    ("a = 1\na = 2\n", "line 2"),
+    ("[[ships]]\nposition = [1, 2, 3]\n[ships]\n", "line 3"),
+])
+def test_toml_syntax_error(tmp_path, text, where):
+    err = expect_error(write(tmp_path, text), "", "TOML syntax error")
+    assert where in err.problem  # tomllib says where
+
+
+def test_not_utf8_and_missing_file(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("name = \"caf\xe9\"\n".encode("latin-1"))
+    expect_error(path, "", "UTF-8")
+    expect_error(tmp_path / "nowhere.toml", "", "cannot read")
+
+
+def test_byte_order_mark_is_accepted(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + to_toml(base_doc()).encode())
+    assert load_scene(path).name == "t"
+
+
+# --------------------------------------------------------------------------- files named by a scene
+
+
+def _with_obstacle(obstacle: dict, ships=None) -> dict:
+    doc = base_doc()
+    doc["obstacles"] = [obstacle]
+    if ships is not None:
+        for ship, pos in zip(doc["ships"], ships):
+            ship["position"] = pos
+    return doc
+
+
+def test_missing_mesh_file(tmp_path):
+    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "rock.stl"}))
+    expect_error(path, "obstacles[0].file", "file not found: rock.stl")
+
+
+@pytest.mark.parametrize("name,content", [
+    ("notes.stl", b"this is a text file, not a mesh\n"),
+    ("empty.stl", b"solid empty\nendsolid empty\n"),
+    ("zeros.stl", bytes(60)),
+    ("blank.obj", b"# nothing here\n"),
+    ("junk.ply", b"ply\nformat nonsense\n"),
+])
+def test_file_that_is_not_a_mesh(tmp_path, name, content):
+    (tmp_path / name).write_bytes(content)
+    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": name}))
+    expect_error(path, "obstacles[0].file", name)
+
+
+def test_open_mesh_is_rejected(tmp_path):
+    mesh = trimesh.creation.icosphere(subdivisions=2, radius=5.0)
+    mesh.update_faces(np.arange(len(mesh.faces) - 4))  # punch a hole
+    mesh.apply_translation([100.0, 100.0, 100.0])
+    mesh.export(tmp_path / "open.stl")
+    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "open.stl"}))
+    expect_error(path, "obstacles[0].file", "not a closed (watertight)")
+
+
+def test_inconsistently_wound_mesh_is_rejected(tmp_path):
+    mesh = trimesh.creation.box(extents=[10.0, 10.0, 10.0])
+    faces = mesh.faces.copy()
+    faces[0] = faces[0, ::-1]
+    trimesh.Trimesh(mesh.vertices + 100.0, faces, process=False).export(tmp_path / "twisted.ply")
+    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "twisted.ply"}))
+    expect_error(path, "obstacles[0].file", "inconsistently oriented")
+
+
+def test_ship_inside_mesh_file(tmp_path):
+    trimesh.creation.box(extents=[10.0, 10.0, 10.0]).export(tmp_path / "cube.obj")
+    doc = _with_obstacle({"type": "mesh", "file": "cube.obj", "scale": 2.0,
+                          "translate": [50.0, 50.0, 5.0]})
+    expect_error(write(tmp_path, doc), "ships[0].position", "inside obstacles[0] (mesh)")
+    doc["obstacles"][0]["scale"] = 0.9  # cube now spans z in [0.5, 9.5]: the ship at z = 0 is free
+    assert load_scene(write(tmp_path, doc)).obstacles[0].scale == 0.9
+
+
+def _heightfield(tmp_path, grid, name="seabed.npy", **arrays):
+    if arrays:
+        np.savez(tmp_path / name, **arrays)
+    else:
+        np.save(tmp_path / name, grid)
+    return {"type": "heightfield", "file": name, "cell": [10.0, 10.0]}
+
+
+@pytest.mark.parametrize("depth_at_ship,word", [(-5.0, "under the seabed"), (0.0, "on or under")])
+def test_ship_on_land(tmp_path, depth_at_ship, word):
+    grid = np.full((21, 21), 150.0)
+    grid[4:7, 4:7] = depth_at_ship  # an island around the ship at (50, 50)
+    doc = _with_obstacle(_heightfield(tmp_path, grid))
+    err = expect_error(write(tmp_path, doc), "ships[0].position", word)
+    assert f"seabed z = {depth_at_ship:g} m" in err.problem
+
+
+def test_ship_over_water_loads(tmp_path):
+    grid = np.full((21, 21), 150.0)
+    grid[4:7, 4:7] = 0.5
+    scene = load_scene(write(tmp_path, _with_obstacle(_heightfield(tmp_path, grid))))
+    assert scene.obstacles[0].cell == (10.0, 10.0)
+
+
+@pytest.mark.parametrize("case,key,word", [
+    ("two arrays", "obstacles[0].key", "missing: seabed.npz holds a, b"),
+    ("wrong key", "obstacles[0].key", "no array named 'depth'"),
+    ("no arrays", "obstacles[0].file", "holds no arrays"),
+    ("1-D", "obstacles[0].file", "2-D"),
+    ("1 x n", "obstacles[0].file", "at least 2 x 2"),
+    ("NaN", "obstacles[0].file", "finite"),
+    ("inf", "obstacles[0].file", "finite"),
+    ("complex", "obstacles[0].file", "real numbers"),
+    ("strings", "obstacles[0].file", "real numbers"),
+    ("text", "obstacles[0].file", "not a NumPy"),
+    ("key on .npy", "obstacles[0].key", "only a .npz file"),
+    ("empty key", "obstacles[0].key", "empty"),
+    ("zero cell", "obstacles[0].cell[0]", "> 0"),
+    ("negative cell", "obstacles[0].cell[1]", "> 0"),
+    ("three cells", "obstacles[0].cell", "list of 2"),
+])
+def test_bad_heightfield(tmp_path, case, key, word):
+    good = np.full((5, 5), 150.0)
+    o = {"type": "heightfield", "file": "seabed.npy", "cell": [10.0, 10.0]}
+    if case == "two arrays":
+        np.savez(tmp_path / "seabed.npz", a=good, b=good)
+        o["file"] = "seabed.npz"
+    elif case == "wrong key":
+        np.savez(tmp_path / "seabed.npz", a=good)
+        o.update(file="seabed.npz", key="depth")
+    elif case == "no arrays":
+        np.savez(tmp_path / "seabed.npz")
+        o["file"] = "seabed.npz"
+    elif case == "text":
+        (tmp_path / "seabed.npy").write_text("0 1 2\n3 4 5\n")
+    else:
+        grid = {"1-D": good[0], "1 x n": good[:1], "NaN": np.where(np.eye(5) > 0, np.nan, good),
+                "inf": np.where(np.eye(5) > 0, np.inf, good), "complex": good + 1j,
+                "strings": good.astype(str)}.get(case, good)
+        np.save(tmp_path / "seabed.npy", grid)
+        if case == "key on .npy":
+            o["key"] = "depth"
+        elif case == "empty key":
+            o["key"] = ""
+        elif case == "zero cell":
+            o["cell"] = [0.0, 10.0]
+        elif case == "negative cell":
+            o["cell"] = [10.0, -1.0]
+        elif case == "three cells":
+            o["cell"] = [10.0, 10.0, 10.0]
+    expect_error(write(tmp_path, _with_obstacle(o)), key, word)
+
+
+def test_npz_with_several_arrays_and_a_key(tmp_path):
+    np.savez(tmp_path / "g.npz", other=np.zeros((3, 3)), depth=np.full((4, 6), 150.0))
+    doc = _with_obstacle({"type": "heightfield", "file": "g.npz", "key": "depth", "cell": [50.0, 40.0]})
+    scene = load_scene(write(tmp_path, doc))
+    from uwcover.scene.meshes import obstacle_meshes
+
+    # Floor at max(150, 200) + 10: the solid spans 150 m x 200 m x (210 - 150) m.
+    assert obstacle_meshes(scene)[0].volume == pytest.approx(150.0 * 200.0 * 60.0, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- good input
+
+
+@pytest.mark.parametrize("count,size", [(5, 2), (1, 2), (7, 3), (4, 1)])
+def test_manifest_cycles(tmp_path, count, size):
+    specs = [{"r_dc": 10.0 + j, "speed": 1.0 + j} for j in range(size)]
+    doc = base_doc()
+    doc["ships"][1]["manifest"] = specs
+    doc["ships"][1]["robots"] = count
+    ship = load_scene(write(tmp_path, doc)).ships[1]
+    assert ship.robots == tuple(RobotSpec(10.0 + i % size, 1.0 + i % size) for i in range(count))
+
+
+def test_manifest_without_count_carries_each_robot_once(tmp_path):
+    ship = load_scene(write(tmp_path, base_doc())).ships[1]
+    assert ship.robots == (RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.0))
+
+
+def test_five_robots_from_two_robot_manifest(tmp_path):
+    doc = base_doc()
+    doc["ships"][1]["robots"] = 5
+    a, b = RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.0)
+    assert load_scene(write(tmp_path, doc)).ships[1].robots == (a, b, a, b, a)
+
+
+PAPER = {0: (100.0, 5.0), 1: (50.0, 3.0), 2: (75.0, 2.0)}  # Section 4: i mod 3 -> r_dc, U
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 7, 25])
+def test_paper_rule(tmp_path, count):
+    doc = base_doc()
+    doc["ships"][0]["robots"] = count
+    ship = load_scene(write(tmp_path, doc)).ships[0]
+    assert len(ship.robots) == count
+    for i, spec in enumerate(ship.robots, start=1):  # the paper numbers robots from 1
+        assert (spec.r_dc, spec.speed) == PAPER[i % 3], i
+        assert spec == paper_robot(i)
+
+
+def test_paper_rule_is_default_manifest(tmp_path):
+    doc = base_doc()
+    del doc["ships"][0]["manifest"]
+    assert load_scene(write(tmp_path, doc)).ships[0].robots[:3] == (
+        RobotSpec(50.0, 3.0), RobotSpec(75.0, 2.0), RobotSpec(100.0, 5.0))
+
+
+@pytest.mark.parametrize("r_d,r_c", [(40.0, 60.0), (70.0, 30.0), (55.5, 55.5), (1e-3, 1e3)])
+def test_r_dc_is_min_of_r_d_and_r_c(tmp_path, r_d, r_c):
+    doc = base_doc()
+    doc["ships"][1]["manifest"] = [{"r_d": r_d, "r_c": r_c, "speed": 1.0}]
+    doc["policy"]["margin"] = 0.0
+    assert load_scene(write(tmp_path, doc)).ships[1].robots[0].r_dc == min(r_d, r_c)  # eq. 1
+
+
+@pytest.mark.parametrize("sigma,margin,expected", [
+    (1.0, None, 3.0), (2.5, None, 7.5), (0.0, None, 0.0), (2.0, 1.5, 1.5), (2.0, 0.0, 0.0),
+    (None, None, 3.0), (None, 10.0, 10.0),
+])
+def test_margin_default_is_three_sigma(tmp_path, sigma, margin, expected):
+    doc = base_doc()
+    doc["noise"] = {} if sigma is None else {"placement_sigma": sigma}
+    doc["policy"] = {} if margin is None else {"margin": margin}
+    scene = load_scene(write(tmp_path, doc))
+    assert scene.policy.margin == expected
+    assert scene.noise.placement_sigma == (1.0 if sigma is None else sigma)
+
+
+def test_defaults(tmp_path):
+    doc = {"workspace": base_doc()["workspace"], "ships": [{"position": [1.0, 2.0, 0.0], "robots": 2}]}
+    path = write(tmp_path, doc, name="bare.toml")
+    scene = load_scene(path)
+    assert scene == Scene(
+        name="bare", path=path, sha256=hashlib.sha256(path.read_bytes()).hexdigest(), seed=0,
+        dt=1.0, time_limit_s=1.0e6, workspace=Workspace((0.0, 0.0, 0.0), (200.0, 200.0, 200.0)),
+        ships=(Ship("p1", (1.0, 2.0, 0.0), (paper_robot(1), paper_robot(2))),),
+        obstacles=(), sensing=Sensing("rotation", 36, 1296), noise=Noise(1.0, 0.1, 0.1, 0.05),
+        policy=Policy("first", 3.0), delays=Delays(0.0, 0.0, 30.0), faults=Faults(0, (), True))
+
+
+def test_cylinder_axis_is_normalised(tmp_path):
+    doc = base_doc()
+    doc["obstacles"][2]["axis"] = [0.0, 3.0, 4.0]
+    assert load_scene(write(tmp_path, doc)).obstacles[2].axis == (0.0, 0.6, 0.8)
+
+
+def test_sha256_is_of_the_file_bytes(tmp_path):
+    path = write(tmp_path, base_doc())
+    assert load_scene(path).sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+# --------------------------------------------------------------------------- properties
+
+NAMES = st.text(alphabet="abcdefghijklmnopqrstuvwxyz0123456789_-", min_size=1, max_size=8)
+LENGTH = st.floats(0.5, 150.0, allow_nan=False)
+
+
+@st.composite
+def scenes(draw):
+    """A random valid scene as (document, expected Scene fields)."""
+    lo = [draw(st.floats(-100.0, 100.0)) for _ in range(3)]
+    size = [draw(st.floats(1.0, 400.0)) for _ in range(3)]
+    hi = [a + s for a, s in zip(lo, size)]
+    doc: dict = {"workspace": {"min": lo, "max": hi}}
+    expected: dict = {"workspace": Workspace(tuple(lo), tuple(hi))}
+
+    ships, ship_docs = [], []
+    names = draw(st.lists(NAMES, min_size=1, max_size=3, unique=True))
+    for k, name in enumerate(names):
+        pos = [a + draw(st.floats(0.0, 1.0)) * (b - a) for a, b in zip(lo, hi)]
+        pos = [min(max(p, a), b) for p, a, b in zip(pos, lo, hi)]  # rounding may leave the box
+        ship = {"name": name, "position": pos}
+        if draw(st.booleans()):
+            count = draw(st.integers(1, 12))
+            ship.update(robots=count, manifest="paper")
+            robots = tuple(paper_robot(i) for i in range(1, count + 1))
+        else:
+            specs, table = [], []
+            for _ in range(draw(st.integers(1, 4))):
+                speed = draw(st.floats(0.1, 10.0))
+                if draw(st.booleans()):
+                    r_dc = draw(LENGTH)
+                    table.append({"r_dc": r_dc, "speed": speed})
+                else:
+                    r_d, r_c = draw(LENGTH), draw(LENGTH)
+                    table.append({"r_d": r_d, "r_c": r_c, "speed": speed})
+                    r_dc = min(r_d, r_c)
+                specs.append(RobotSpec(r_dc, speed))
+            ship["manifest"] = table
+            count = draw(st.one_of(st.none(), st.integers(1, 9)))
+            if count is not None:
+                ship["robots"] = count
+            count = count or len(specs)
+            robots = tuple(specs[i % len(specs)] for i in range(count))
+        ship_docs.append(ship)
+        ships.append(Ship(name, tuple(pos), robots))
+    doc["ships"] = ship_docs
+    expected["ships"] = tuple(ships)
+    n_robots = sum(len(s.robots) for s in ships)
+
+    obstacles, obs_docs = [], []
+    ship_xyz = np.array([s.position for s in ships])
+    for _ in range(draw(st.integers(0, 2))):
+        kind = draw(st.sampled_from(["sphere", "box", "cylinder"]))
+        c = [draw(st.floats(-150.0, 250.0)) for _ in range(3)]
+        if kind == "sphere":
+            r = draw(st.floats(0.5, 40.0))
+            if np.min(np.linalg.norm(ship_xyz - c, axis=1)) <= r + 1e-3:
+                continue
+            obs_docs.append({"type": "sphere", "center": c, "radius": r})
+            obstacles.append(Sphere(tuple(c), r))
+        elif kind == "box":
+            e = [draw(st.floats(0.5, 60.0)) for _ in range(3)]
+            b_lo, b_hi = [a - h for a, h in zip(c, e)], [a + h for a, h in zip(c, e)]
+            margin = np.all((ship_xyz > np.array(b_lo) - 1e-3) & (ship_xyz < np.array(b_hi) + 1e-3), axis=1)
+            if margin.any():
+                continue
+            obs_docs.append({"type": "box", "min": b_lo, "max": b_hi})
+            obstacles.append(Box(tuple(b_lo), tuple(b_hi)))
+        else:
+            r, h = draw(st.floats(0.5, 30.0)), draw(st.floats(0.5, 60.0))
+            if np.min(np.linalg.norm(ship_xyz - c, axis=1)) <= math.hypot(r, h / 2) + 1e-3:
+                continue
+            axis = [draw(st.floats(-1.0, 1.0)) for _ in range(3)]
+            norm = math.sqrt(sum(a * a for a in axis))
+            if norm < 0.1:
+                continue
+            obs_docs.append({"type": "cylinder", "center": c, "radius": r, "height": h, "axis": axis})
+            obstacles.append(Cylinder(tuple(c), r, h, tuple(a / norm for a in axis)))
+    if obs_docs:
+        doc["obstacles"] = obs_docs
+    expected["obstacles"] = tuple(obstacles)
+
+    for key, strat, default in [("seed", st.integers(0, 2**63 - 1), 0),
+                                ("dt", st.floats(1e-3, 10.0), 1.0),
+                                ("time_limit_s", st.floats(1.0, 1e7), 1.0e6)]:
+        value = draw(st.one_of(st.none(), strat))
+        if value is not None:
+            doc[key] = value
+        expected[key] = default if value is None else value
+    name = draw(st.one_of(st.none(), NAMES))
+    if name is not None:
+        doc["name"] = name
+    expected["name"] = name or "scene"
+
+    scheme = draw(st.sampled_from(["rotation", "fibonacci"]))
+    steps = draw(st.integers(2, 60)) if scheme == "rotation" else 36
+    q = draw(st.integers(4, 5000)) if scheme == "fibonacci" else 1296
+    doc["sensing"] = {"scheme": scheme, **({"steps": steps} if scheme == "rotation" else {"q": q})}
+    expected["sensing"] = Sensing(scheme, steps, q)
+
+    sig = [draw(st.floats(0.0, 2.0)) for _ in range(4)]
+    doc["noise"] = dict(zip(["placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"], sig))
+    expected["noise"] = Noise(*sig)
+    smallest = min(spec.r_dc for s in ships for spec in s.robots)
+    frontier = draw(st.sampled_from(["first", "random", "nearest_ship", "max_new_volume"]))
+    doc["policy"] = {"frontier": frontier}
+    if 3 * sig[0] < smallest and draw(st.booleans()):
+        margin = 3 * sig[0]
+    else:
+        margin = draw(st.floats(0.0, smallest, exclude_max=True))
+        doc["policy"]["margin"] = margin
+    expected["policy"] = Policy(frontier, margin)
+    delays = [draw(st.floats(0.0, 100.0)) for _ in range(3)]
+    doc["delays"] = dict(zip(["path_search_s", "per_hop_s", "ack_timeout_s"], delays))
+    expected["delays"] = Delays(*delays)
+    replace = draw(st.booleans())
+    if draw(st.booleans()):
+        count = draw(st.integers(0, n_robots))
+        doc["faults"] = {"break": count, "replace": replace}
+        expected["faults"] = Faults(count, (), replace)
+    else:
+        ids = draw(st.lists(st.integers(0, n_robots - 1), unique=True, max_size=5))
+        doc["faults"] = {"ids": ids, "replace": replace}
+        expected["faults"] = Faults(0, tuple(ids), replace)
+    return doc, expected
+
+
+@pytest.fixture(scope="module")
+def scratch():
+    with tempfile.TemporaryDirectory() as d:
+        yield Path(d)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenes())
+def test_random_scene_round_trips(scratch, case):
+    doc, expected = case
+    path = write(scratch, doc)
+    scene = load_scene(path)
+    assert scene == Scene(path=path, sha256=hashlib.sha256(path.read_bytes()).hexdigest(), **expected)
+
+
+def _leaves(node, prefix=""):
+    """Every (dotted key, value) of a document, tables and lists included."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            key = f"{prefix}.{k}" if prefix else k
+            yield key, v
+            yield from _leaves(v, key)
+    elif isinstance(node, list):
+        for k, v in enumerate(node):
+            key = f"{prefix}[{k}]"
+            yield key, v
+            yield from _leaves(v, key)
+
+
+# Keys whose value must be > 0 or >= 0: a negative value is always wrong there.
+NONNEGATIVE = {"r_dc", "r_d", "r_c", "speed", "dt", "time_limit_s", "radius", "height", "robots",
+               "steps", "q", "seed", "placement_sigma", "bearing_sigma_deg", "range_sigma",
+               "depth_sigma", "margin", "path_search_s", "per_hop_s", "ack_timeout_s", "break"}
+
+
+@st.composite
+def corruptions(draw):
+    """A valid document with exactly one key made wrong, and the key the error must name."""
+    doc, _ = draw(scenes())
+    leaves = list(_leaves(doc))
+    tables = [("", doc)] + [(k, v) for k, v in leaves if isinstance(v, dict)]
+    how = draw(st.sampled_from(["unknown key", "wrong type", "negative", "nan", "inf"]))
+    if how == "unknown key":
+        where, _ = draw(st.sampled_from(tables))
+        new = draw(st.sampled_from(["colour", "radius_m", "Name", "shipz", "r-dc", "x"]))
+        if where == "":
+            target = new
+        else:
+            target = f"{where}.{new}"
+            owner = dict(_leaves(doc))[where]
+            if new in owner:
+                new = new + "_"
+                target = f"{where}.{new}"
+        doc = mutate(doc, target, draw(st.sampled_from([1, "a", [1.0], {"k": 1}])))
+        return doc, target
+    numbers = [(k, v) for k, v in leaves
+               if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if how in ("nan", "inf"):
+        key, _ = draw(st.sampled_from(numbers))
+        value = math.nan if how == "nan" else draw(st.sampled_from([math.inf, -math.inf]))
+        return mutate(doc, key, value), key
+    if how == "negative":
+        candidates = [(k, v) for k, v in numbers if k.rsplit(".", 1)[-1] in NONNEGATIVE]
+        key, v = draw(st.sampled_from(candidates))
+        return mutate(doc, key, type(v)(-abs(v) - 1)), key
+    key, v = draw(st.sampled_from(leaves))
+    if isinstance(v, bool):
+        wrong = [1, "yes"]
+    elif isinstance(v, (int, float)):
+        wrong = ["1", True, {"v": 1}, [1]]
+    elif isinstance(v, str):
+        wrong = [1, [v], {"v": v}]
+    elif isinstance(v, list):
+        wrong = [{"v": 1}, "list", 3.0]
+    else:
+        wrong = [[1, 2], "table", 3]
+    if key.endswith("faults.ids"):
+        wrong = [w for w in wrong if not isinstance(w, list)]
+    return mutate(doc, key, draw(st.sampled_from(wrong))), key
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(corruptions())
+def test_single_key_corruption_raises_input_error(scratch, case):
+    doc, key = case
+    path = write(scratch, doc)
+    try:
+        load_scene(path)
+    except InputError as err:
+        # A wrong type deep in a structure may be reported at the element that shows it
+        # (manifest = ["paper"] -> manifest[0] is not a table).
+        assert err.key == key or err.key.startswith((key + ".", key + "[")), str(err)
+        assert str(err).startswith(f"{path}: {err.key}: ")
+    else:
+        pytest.fail(f"no error for a corrupted {key}")
