@@ -248,3 +248,14 @@ def test_narrow_passage_threads_the_window():
                 x = a + (100 - a[0]) / (b[0] - a[0]) * (b - a)
                 assert 44 <= x[1] <= 56 and 44 <= x[2] <= 56
     assert _holes_fraction(dep, dataclasses.replace(sc, obstacles=()), h=4.0) < 0.02
+
+
+def test_every_waypoint_stays_in_the_workspace(paper_scene):
+    """Frontier points pass the box test in localized coordinates; the true targets must still
+    be inside (robot 6 of seed 1 once aimed 0.6 m outside x = 0)."""
+    lo, hi = np.array(paper_scene.workspace.min), np.array(paper_scene.workspace.max)
+    for seed in range(1, 6):
+        dep = run(dataclasses.replace(paper_scene, seed=seed))
+        for r in dep.placed():
+            pts = np.array(r.path + [r.position])
+            assert np.all((pts >= lo) & (pts <= hi)), (seed, r.id)

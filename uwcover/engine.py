@@ -194,8 +194,10 @@ class Engine:
         m = self.robots[host]
         radius = m.r_dc - self.margin
         robot.host, robot.hops = host, len(path)
-        robot.target = m.pos + radius * self.dirs[k]
-        robot.target_est = m.est + radius * self.dirs[k]
+        # The frontierPoint passed the workspace test in localized coordinates; in truth the
+        # target may lie a localization error outside the box, where the robot stops.
+        robot.target = self.sensors.geofence(m.pos, m.pos + radius * self.dirs[k])
+        robot.target_est = m.est + (robot.target - m.pos)
         # path[0] is n_1^s, which sits at the drop point.
         robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
         robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)

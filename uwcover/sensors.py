@@ -39,6 +39,11 @@ class Sensors:
         depth_n = n[2] + self.rng.normal(0.0, nz.depth_sigma)
         return relative_position(bearing, abs(slant), depth_n, depth_m), abs(slant)
 
+    def geofence(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Where a robot steering from ``start`` to ``target`` stops: at the workspace
+        boundary if the target (known only through localization) lies outside it."""
+        return self.world.clip_into_workspace(start, target)
+
     def settle(self, target: np.ndarray, clearance: float) -> np.ndarray:
         """Where a robot aiming at ``target`` comes to rest: Section 4's Gaussian placement
         error per axis, stopped ``clearance`` [m] short of an obstacle and kept in the box."""

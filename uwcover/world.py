@@ -59,6 +59,18 @@ class World:
             inside |= rs.compute_occupancy(pts).numpy().astype(bool)
         return inside
 
+    def clip_into_workspace(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The point of segment a -> b farthest along it that is still in the workspace box,
+        for ``a`` inside. ``a, b: (3,)`` [m] -> ``(3,)``."""
+        d = b - a
+        t = 1.0
+        for k in range(3):
+            if d[k] > 0 and b[k] > self.hi[k]:
+                t = min(t, (self.hi[k] - a[k]) / d[k])
+            elif d[k] < 0 and b[k] < self.lo[k]:
+                t = min(t, (self.lo[k] - a[k]) / d[k])
+        return np.clip(a + max(t, 0.0) * d, self.lo, self.hi)
+
     def in_workspace(self, points: np.ndarray) -> np.ndarray:
         """Whether each point lies in the closed workspace box. ``(n, 3)`` -> ``(n,) bool``."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
