@@ -753,3 +753,35 @@ def test_single_key_corruption_raises_input_error(scratch, case):
         assert str(err).startswith(f"{path}: {err.key}: ")
     else:
         pytest.fail(f"no error for a corrupted {key}")
+
+
+# --------------------------------------------------------------------------- the documentation
+
+
+def test_readme_example_loads_as_documented(tmp_path):
+    text = (Path(__file__).resolve().parents[1] / "scenes" / "README.md").read_text()
+    example = text.split("## A complete example", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    scene = load_scene(write(tmp_path, example, name="example.toml"))
+    p1, p2 = scene.ships
+    assert [s.r_dc for s in p1.robots[:3]] == [50.0, 75.0, 100.0]
+    a, b = RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.5)
+    assert p2.robots == (a, b, a, b, a)
+    assert scene.policy.margin == 3.0
+    assert [o.kind for o in scene.obstacles] == ["sphere", "box", "cylinder"]
+    norm = math.hypot(0.3, 1.0)
+    assert scene.obstacles[2].axis == (0.3 / norm, 0.0, 1.0 / norm)
+    assert (scene.faults.break_count, scene.sensing.steps, scene.seed) == (2, 36, 3)
+
+
+def test_readme_names_every_key():
+    """Every key the loader accepts appears in the format's key tables."""
+    import uwcover.scene.load as load
+
+    text = (Path(__file__).resolve().parents[1] / "scenes" / "README.md").read_text()
+    keys = set(load.TOP_KEYS).union(*load.TABLE_KEYS.values(), *load.OBSTACLE_KEYS.values())
+    missing = sorted(k for k in keys if f"`{k}`" not in text)
+    assert missing == []
+    for word in load.POLICIES + load.SCHEMES:
+        assert f'`"{word}"`' in text
+    for kind in load.OBSTACLE_KEYS:
+        assert f"| `{kind}` |" in text

@@ -42,6 +42,24 @@ MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
 MAX_FIBONACCI_Q = 1_000_000
 TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
             "sensing", "noise", "policy", "delays", "faults"}
+# The keys each table accepts (scenes/README.md documents every one).
+TABLE_KEYS = {
+    "workspace": {"min", "max"},
+    "ships": {"name", "position", "robots", "manifest"},
+    "manifest": {"r_dc", "r_d", "r_c", "speed"},
+    "sensing": {"scheme", "steps", "q"},
+    "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"},
+    "policy": {"frontier", "margin"},
+    "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
+    "faults": {"break", "ids", "replace"},
+}
+OBSTACLE_KEYS = {
+    "sphere": {"type", "center", "radius"},
+    "box": {"type", "min", "max"},
+    "cylinder": {"type", "center", "radius", "height", "axis"},
+    "mesh": {"type", "file", "scale", "translate"},
+    "heightfield": {"type", "file", "cell", "origin", "key"},
+}
 
 
 class _Reader:
@@ -182,7 +200,7 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
 
     if "workspace" not in data:
         raise r.fail("workspace", "missing (required)")
-    ws_d = r.check_keys(data["workspace"], "workspace", {"min", "max"})
+    ws_d = r.check_keys(data["workspace"], "workspace", TABLE_KEYS["workspace"])
     ws = Workspace(min=r.vector(ws_d, "min", "workspace"), max=r.vector(ws_d, "max", "workspace"))
     for k, axis in enumerate("xyz"):
         if ws.max[k] <= ws.min[k]:
@@ -228,7 +246,7 @@ def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
     ships = []
     for k, ship_d in enumerate(ships_d):
         key = f"ships[{k}]"
-        r.check_keys(ship_d, key, {"name", "position", "robots", "manifest"})
+        r.check_keys(ship_d, key, TABLE_KEYS["ships"])
         pos = r.vector(ship_d, "position", key)
         for a, axis in enumerate("xyz"):
             if not ws.min[a] <= pos[a] <= ws.max[a]:
@@ -255,7 +273,7 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
     specs = []
     for j, robot_d in enumerate(manifest):
         rkey = f"{key}.manifest[{j}]"
-        r.check_keys(robot_d, rkey, {"r_dc", "r_d", "r_c", "speed"})
+        r.check_keys(robot_d, rkey, TABLE_KEYS["manifest"])
         if "r_dc" in robot_d:
             extra = "r_d" if "r_d" in robot_d else "r_c" if "r_c" in robot_d else None
             if extra:
@@ -283,19 +301,17 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
         key = f"obstacles[{k}]"
         if not isinstance(o, dict):
             raise r.fail(key, f"must be a table, got {_typename(o)}")
-        kind = r.string(o, "type", key, choices=("sphere", "box", "cylinder", "mesh", "heightfield"))
+        kind = r.string(o, "type", key, choices=tuple(OBSTACLE_KEYS))
+        r.check_keys(o, key, OBSTACLE_KEYS[kind])
         if kind == "sphere":
-            r.check_keys(o, key, {"type", "center", "radius"})
             out.append(Sphere(center=r.vector(o, "center", key),
                               radius=r.number(o, "radius", key, positive=True)))
         elif kind == "box":
-            r.check_keys(o, key, {"type", "min", "max"})
             lo, hi = r.vector(o, "min", key), r.vector(o, "max", key)
             if any(h <= l for l, h in zip(lo, hi)):
                 raise r.fail(f"{key}.max", "must exceed min on every axis")
             out.append(Box(min=lo, max=hi))
         elif kind == "cylinder":
-            r.check_keys(o, key, {"type", "center", "radius", "height", "axis"})
             axis = r.vector(o, "axis", key, default=(0.0, 0.0, 1.0))
             norm = math.sqrt(sum(a * a for a in axis))
             if not norm > 1e-12:
@@ -305,12 +321,10 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
                                 height=r.number(o, "height", key, positive=True),
                                 axis=tuple(a / norm for a in axis)))
         elif kind == "mesh":
-            r.check_keys(o, key, {"type", "file", "scale", "translate"})
             out.append(MeshFile(path=r.file(o, "file", key),
                                 scale=r.number(o, "scale", key, default=1.0, positive=True),
                                 translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0))))
         else:
-            r.check_keys(o, key, {"type", "file", "cell", "origin", "key"})
             cell = r.vector(o, "cell", key, n=2)
             for a, size in enumerate(cell):
                 if size <= 0:
@@ -327,7 +341,7 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
 
 
 def _sensing(r: _Reader, data: dict) -> Sensing:
-    d = r.check_keys(data.get("sensing", {}), "sensing", {"scheme", "steps", "q"})
+    d = r.check_keys(data.get("sensing", {}), "sensing", TABLE_KEYS["sensing"])
     scheme = r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES)
     # Each scheme reads one count; the other one given would be silently ignored.
     unused = "q" if scheme == "rotation" else "steps"
@@ -341,8 +355,7 @@ def _sensing(r: _Reader, data: dict) -> Sensing:
 
 
 def _noise(r: _Reader, data: dict) -> Noise:
-    d = r.check_keys(data.get("noise", {}), "noise",
-                     {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"})
+    d = r.check_keys(data.get("noise", {}), "noise", TABLE_KEYS["noise"])
     k = "noise"
     return Noise(placement_sigma=r.number(d, "placement_sigma", k, default=1.0, nonnegative=True),
                  bearing_sigma_deg=r.number(d, "bearing_sigma_deg", k, default=0.1, nonnegative=True),
@@ -351,21 +364,21 @@ def _noise(r: _Reader, data: dict) -> Noise:
 
 
 def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
-    d = r.check_keys(data.get("policy", {}), "policy", {"frontier", "margin"})
+    d = r.check_keys(data.get("policy", {}), "policy", TABLE_KEYS["policy"])
     return Policy(frontier=r.string(d, "frontier", "policy", default="first", choices=POLICIES),
                   margin=r.number(d, "margin", "policy", default=3.0 * noise.placement_sigma,
                                   nonnegative=True))
 
 
 def _delays(r: _Reader, data: dict) -> Delays:
-    d = r.check_keys(data.get("delays", {}), "delays", {"path_search_s", "per_hop_s", "ack_timeout_s"})
+    d = r.check_keys(data.get("delays", {}), "delays", TABLE_KEYS["delays"])
     return Delays(path_search_s=r.number(d, "path_search_s", "delays", default=0.0, nonnegative=True),
                   per_hop_s=r.number(d, "per_hop_s", "delays", default=0.0, nonnegative=True),
                   ack_timeout_s=r.number(d, "ack_timeout_s", "delays", default=30.0, nonnegative=True))
 
 
 def _faults(r: _Reader, data: dict) -> Faults:
-    d = r.check_keys(data.get("faults", {}), "faults", {"break", "ids", "replace"})
+    d = r.check_keys(data.get("faults", {}), "faults", TABLE_KEYS["faults"])
     ids = d.get("ids", [])
     if not isinstance(ids, list):
         raise r.fail("faults.ids", f"must be a list of robot ids (integers >= 0), got {_typename(ids)}")

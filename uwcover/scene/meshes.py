@@ -92,8 +92,10 @@ def solids_contain(scene: Scene, points: np.ndarray) -> np.ndarray:
 def occupancy(scene: Scene, points: np.ndarray) -> np.ndarray:
     """Per-obstacle occupancy: ``points: (n, 3) float`` [m] -> ``(len(scene.obstacles), n) bool``.
 
-    Each point takes the majority of three ray-parity tests: a single ray that grazes an edge
-    or a vertex exactly (likely for grid-aligned points over seabed triangles) miscounts.
+    Each point takes the majority of three ray-parity tests (rays along about (1, 1, 1)): one
+    ray that passes exactly through an edge or a vertex counts the crossing twice, and
+    structured queries (voxel centres over a regular seabed grid) make that less unlikely than
+    random points would.
     """
     from uwcover._open3d import o3d
 
