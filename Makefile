@@ -12,8 +12,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,sweep]'
 	touch $(STAMP)
 
+# Exit status 1 is a verdict (holes or failed links, printed above), not a failed job.
 run: $(STAMP)
-	$(BIN)/uwcover run scenes/paper.toml --out runs/paper
+	$(BIN)/uwcover run scenes/paper.toml --out runs/paper; s=$$?; [ $$s -le 1 ] || exit $$s
 
 test: $(STAMP)
 	$(BIN)/lint-imports

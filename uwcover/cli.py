@@ -51,6 +51,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
     run.add_argument("--resolution", type=float, default=1.0, help="verifier voxel size [m] (default 1)")
+    run.add_argument("--repair", action="store_true",
+                     help="send robots to the holes the verifier finds, then verify again")
+    run.add_argument("--repair-rounds", type=int, default=5, metavar="N",
+                     help="at most N verify-and-repair rounds (default 5)")
     run.set_defaults(func=_run)
 
     sub.add_parser("verify", help="check a deployment (see `uwcover verify --help`)")
@@ -99,11 +103,15 @@ def apply_overrides(scene: Scene, args: argparse.Namespace) -> Scene:
 
 def _run(args: argparse.Namespace) -> int:
     from uwcover import deployment as deployment_io
-    from uwcover.engine import run
+    from uwcover.engine import Engine
 
     scene = apply_overrides(load_scene(args.scene), args)
     if not args.resolution > 0:
         raise InputError("--resolution", "", f"must be > 0, got {args.resolution}")
+    if args.repair and args.no_verify:
+        raise InputError("--repair", "", "needs the verifier; drop --no-verify")
+    if args.repair_rounds < 1:
+        raise InputError("--repair-rounds", "", f"must be >= 1, got {args.repair_rounds}")
     out = args.out or Path("runs") / scene.name
     out.mkdir(parents=True, exist_ok=True)
     recorder = None
@@ -113,26 +121,45 @@ def _run(args: argparse.Namespace) -> int:
         recorder = Recorder(scene, rrd=None if (args.spawn or args.connect) else (args.rrd or out / "recording.rrd"),
                             spawn=args.spawn, connect=args.connect)
     t0 = time.perf_counter()
-    dep = run(scene, recorder)
+    engine = Engine(scene, recorder)
+    dep = engine.run()
     wall = time.perf_counter() - t0
-    deployment_io.write(dep, out / "deployment.json")
-    print(summary(dep, wall))
-    print(f"wrote {out / 'deployment.json'}")
     status = EXIT_OK
     verdict = None
     if not args.no_verify:
         import verify
 
-        t0 = time.perf_counter()
-        verdict = verify.check(dep, scene, resolution=args.resolution)
+        verdict = _verify(verify, dep, scene, args.resolution)
+        rounds = 0
+        while args.repair and not verdict.passed and rounds < args.repair_rounds:
+            # Geometric holes first (Theorem 4); then the holes behind obstacles.
+            see = not verdict.holes.holes
+            points = hole_points(verdict, line_of_sight=see)
+            dropped = sum(s.dropped for s in dep.ships)
+            if len(points) == 0:
+                break
+            rounds += 1
+            t0 = time.perf_counter()
+            dep = engine.repair(points, see=see)
+            wall += time.perf_counter() - t0
+            added = sum(s.dropped for s in dep.ships) - dropped
+            kind = "line-of-sight holes" if see else "holes"
+            print(f"repair round {rounds}: {len(points)} points in {kind}, {added} robots sent")
+            if added == 0:
+                break
+            verdict = _verify(verify, dep, scene, args.resolution)
         _write_json(out / "verdict.json", verdict.to_json())
-        print(verdict.summary())
-        print(f"verified in {time.perf_counter() - t0:.2f} s; wrote {out / 'verdict.json'}")
         if recorder is not None:
             from verify.record import log_verdict
 
             log_verdict(recorder.stream, verdict, scene)
         status = EXIT_OK if verdict.passed else EXIT_FAILED
+    deployment_io.write(dep, out / "deployment.json")
+    print(summary(dep, wall))
+    print(f"wrote {out / 'deployment.json'}")
+    if verdict is not None:
+        print(verdict.summary())
+        print(f"wrote {out / 'verdict.json'}")
     if recorder is not None:
         recorder.close()
         if not (args.spawn or args.connect):
@@ -143,6 +170,39 @@ def _run(args: argparse.Namespace) -> int:
         plot_deployment(dep, scene, out / "figure.png", verdict=verdict)
         print(f"wrote {out / 'figure.png'}")
     return status
+
+
+def _verify(verify, dep, scene: Scene, resolution: float):
+    t0 = time.perf_counter()
+    verdict = verify.check(dep, scene, resolution=resolution)
+    print(f"verified in {time.perf_counter() - t0:.2f} s: {'pass' if verdict.passed else 'FAIL'}"
+          + ("" if verdict.passed else f" ({', '.join(verdict.failed_checks)})"))
+    return verdict
+
+
+def hole_points(verdict, line_of_sight: bool = False, per_hole: int = 64) -> "np.ndarray":
+    """Points for the repair loop: for each reachable hole (geometric, or line-of-sight
+    ones), largest first, up to ``per_hole`` of its voxel centres, the one nearest its
+    centroid first, then spread over the hole (farthest-point order, so a thin shadow sheet
+    gets points along its length). ``(k, 3) float`` [m]."""
+    import numpy as np
+
+    hs = verdict.los_holes if line_of_sight else verdict.holes
+    if hs is None:
+        return np.zeros((0, 3))
+    centres = hs.centres
+    points = []
+    for k, hole in enumerate(hs.holes):
+        if not hole.reachable:
+            continue
+        mine = centres[hs.component == k]
+        picked = [int(np.argmin(np.linalg.norm(mine - np.array(hole.centroid), axis=1)))]
+        far = np.linalg.norm(mine - mine[picked[0]], axis=1)
+        while len(picked) < min(per_hole, len(mine)) and far.max() > 0:
+            picked.append(int(np.argmax(far)))
+            far = np.minimum(far, np.linalg.norm(mine - mine[picked[-1]], axis=1))
+        points.extend(mine[picked])
+    return np.array(points, dtype=float).reshape(-1, 3)
 
 
 def summary(dep, wall_s: float) -> str:

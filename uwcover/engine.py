@@ -33,7 +33,7 @@ import numpy as np
 
 from uwcover import __version__
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
-from uwcover.directions import directions
+from uwcover.directions import directions, fibonacci_directions
 from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
                             GraphsMerged, Replaced, Step, TargetChosen)
 from uwcover.faults import choose_broken
@@ -50,6 +50,7 @@ from uwcover.world import World
 # ready at the instant a robot arrives sees the new frontier).
 _STEP, _ARRIVE, _READY = 0, 1, 2
 COVERAGE_LATTICE = 24  # points per axis of the lattice behind Arrived.covered_fraction
+REPAIR_DIRECTIONS = 4096  # about 3 degrees apart: the repair loop's search for a way through
 
 
 @dataclass
@@ -115,6 +116,10 @@ class Engine:
             self.ships.append(_Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
         self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
+        self.repair_points: list[np.ndarray] = []  # holes to cover, from outside the engine
+        self.repair_unserved = 0
+        self.repair_rounds = 0
+        self.repair_see = False
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
         self.reports_lost = 0
         self.steps = 0
@@ -145,9 +150,13 @@ class Engine:
                     ship.done = ship.waiting = False
                     self._push(self.t, _READY, ship.idx)
                 self._loop()
+        return self._finish()
+
+    def _finish(self) -> Deployment:
         status = self._status()
         self.emit(Finished(self.t, status, self._frontier_left(),
-                           {"pings": self._ping_total(), "steps": self.steps}))
+                           {"pings": self._ping_total(), "steps": self.steps,
+                            "repair_round": self.repair_rounds}))
         return self._record(status)
 
     def _push(self, t: float, kind: int, who: int) -> None:
@@ -183,26 +192,25 @@ class Engine:
         if ship.root is None:
             self._drop_root(ship)
             return
-        found = self._find_target(ship)
+        found = self._find_target(ship) or self._find_repair(ship)
         if found is None:
             # Line 19, with several ships: a robot still moving or a ship still deciding may
             # open new frontierPoints, so wait for the next arrival before giving up.
             ship.waiting = True
             return
-        host, path, k = found
+        host, path, offset, frontier_point = found
         robot = self._drop(ship)
         m = self.robots[host]
-        radius = m.r_dc - self.margin
         robot.host, robot.hops = host, len(path)
-        # The frontierPoint passed the workspace test in localized coordinates; in truth the
-        # target may lie a localization error outside the box, where the robot stops.
-        robot.target = self.sensors.geofence(m.pos, m.pos + radius * self.dirs[k])
+        # The target passed the workspace test in localized coordinates; in truth it may lie
+        # a localization error outside the box, where the robot stops.
+        robot.target = self.sensors.geofence(m.pos, m.pos + offset)
         robot.target_est = m.est + (robot.target - m.pos)
         # path[0] is n_1^s, which sits at the drop point.
         robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
         robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)
         robot.status = "moving"
-        robot.replaces = self._replaces(m.pos + m.r_dc * self.dirs[k])
+        robot.replaces = self._replaces(frontier_point)
         self.claims[robot.id] = (robot.target_est, robot.r_dc)
         self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
         start = self.t + self.scene.delays.path_search_s
@@ -226,9 +234,10 @@ class Engine:
         else:
             self._push(self.t, _ARRIVE, rid)
 
-    def _find_target(self, ship: _Ship) -> tuple[int, list[int], int] | None:
+    def _find_target(self, ship: _Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
         """Directed BFS from n_1^s to the nearest robot with an unclaimed frontierPoint;
-        returns (host, path root..host, direction index) or None."""
+        returns (host, path root..host, target relative to the host, the frontierPoint) or
+        None."""
         r_new = self.robots[ship.robots[ship.dropped]].r_dc
         for node, _, path in self.graph.search(ship.root):
             m = self.robots[node]
@@ -248,9 +257,101 @@ class Engine:
                         np.linalg.norm(r.est - m.est) < m.r_dc + r_new + r.r_dc]
                 scores = new_volume_score(targets, r_new, np.array([r.est for r in near]).reshape(-1, 3),
                                           np.array([r.r_dc for r in near]), self.lo, self.hi, self._samples)
-            pick = choose(self.policy, targets, rng=self.rng, ship=ship.position, scores=scores)
-            return node, path, int(ks[pick])
+            k = int(ks[choose(self.policy, targets, rng=self.rng, ship=ship.position, scores=scores)])
+            return node, path, (m.r_dc - self.margin) * self.dirs[k], m.pos + m.r_dc * self.dirs[k]
         return None
+
+    def _find_repair(self, ship: _Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+        """A pending repair point (a hole the verifier found) and how to cover it: a target
+        within r_dc - margin of a reachable host along a clear line, and within the new
+        robot's range of the point (with ``repair_see``, seeing it). Straight toward the point
+        first, else from any of the sonar directions around it. Points no host can serve are
+        dropped."""
+        r_new = self.robots[ship.robots[ship.dropped]].r_dc
+        reach = self.graph.search(ship.root)
+        hosts = [self.robots[node] for node, _, _ in reach]
+        est = np.array([h.est for h in hosts])
+        pos = np.array([h.pos for h in hosts])
+        span = np.array([h.r_dc for h in hosts]) - self.margin
+        k = 0
+        while k < len(self.repair_points):
+            p = self.repair_points[k]
+            if any(np.linalg.norm(p - t) < r for t, r in self.claims.values()):
+                k += 1  # a moving robot will cover it, or it stays pending for the next one
+                continue
+            self.repair_points.pop(k)
+            gap = p - est
+            dist = np.linalg.norm(gap, axis=1)
+            # Stop half the new range short of the point: holes hug obstacles, robots should not.
+            step = np.clip(dist - 0.5 * r_new, 0.0, span)
+            offsets = gap * (step / np.maximum(dist, 1e-12))[:, None]
+            # A line-of-sight hole needs the new robot to see it: the whole way to it clear.
+            ok = (dist - step < r_new) & self.sensors.line_of_sight(pos, pos + (gap if self.repair_see else offsets))
+            if ok.any():
+                best = int(np.flatnonzero(ok)[np.argmin((dist - step)[ok])])
+                return hosts[best].id, reach[best][2], offsets[best], p
+            found = self._repair_around(p, r_new, hosts, est, pos, span) or self._advance(p, hosts, est, pos, span)
+            if found is not None:
+                best, offset = found
+                return hosts[best].id, reach[best][2], offset, p
+            self.repair_unserved += 1
+        return None
+
+    def _advance(self, p, hosts, est, pos, span) -> tuple[int, np.ndarray] | None:
+        """No host can cover ``p`` yet: a clear target that brings the network strictly
+        closer to it (by more than the margin), searched along a fine set of directions
+        that can thread gaps the Q sonar rays miss. ``p`` stays pending for the next robot."""
+        fine = fibonacci_directions(REPAIR_DIRECTIONS)
+        best, best_d = None, np.min(np.linalg.norm(est - p, axis=1)) - max(self.margin, 1.0)
+        for k in range(len(hosts)):
+            cand = est[k] + span[k] * fine
+            keep = self.world.in_workspace(cand) & (np.linalg.norm(cand - p, axis=1) < best_d)
+            if not keep.any():
+                continue
+            ends = pos[k] + span[k] * fine[keep]
+            clear = self.sensors.line_of_sight(np.broadcast_to(pos[k], ends.shape), ends)
+            if clear.any():
+                d = np.linalg.norm(cand[keep][clear] - p, axis=1)
+                j = int(np.argmin(d))
+                best, best_d = (k, span[k] * fine[keep][clear][j]), d[j]
+        if best is not None:
+            self.repair_points.insert(0, p)
+        return best
+
+    def _repair_around(self, p, r_new, hosts, est, pos, span) -> tuple[int, np.ndarray] | None:
+        """Targets half the new robot's range from ``p`` in every sonar direction; the first
+        host (in search order) that reaches one along a clear line, and the offset to it."""
+        cand = p + 0.5 * r_new * self.dirs
+        cand = cand[self.world.in_workspace(cand)]
+        if self.repair_see and len(cand):
+            cand = cand[self.sensors.line_of_sight(cand, np.broadcast_to(p, cand.shape))]
+        for k in range(len(hosts)):
+            near = cand[np.linalg.norm(cand - est[k], axis=1) <= span[k]]
+            if not len(near):
+                continue
+            ends = pos[k] + (near - est[k])
+            clear = self.sensors.line_of_sight(np.broadcast_to(pos[k], ends.shape), ends)
+            if clear.any():
+                return k, near[np.argmax(clear)] - est[k]
+        return None
+
+    def _repaired(self, p: np.ndarray, robot: _Robot) -> bool:
+        if np.linalg.norm(p - robot.est) >= robot.r_dc:
+            return False
+        return not self.repair_see or bool(self.sensors.line_of_sight(robot.pos[None], (robot.pos + p - robot.est)[None])[0])
+
+    def repair(self, points: np.ndarray, *, see: bool = False) -> Deployment:
+        """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
+        each), through the same loop, from where the run stopped; with ``see``, each robot
+        must also see its point along a clear line. Returns the new record."""
+        self.repair_points = [np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3)]
+        self.repair_see = see
+        self.repair_rounds += 1
+        for ship in self.ships:
+            ship.done = ship.waiting = False
+            self._push(self.t, _READY, ship.idx)
+        self._loop()
+        return self._finish()
 
     def _drop(self, ship: _Ship) -> _Robot:
         robot = self.robots[ship.robots[ship.dropped]]
@@ -281,6 +382,8 @@ class Engine:
         rel, _ = self.sensors.usbl(robot.pos, host.pos)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
+        if self.repair_points:
+            self.repair_points = [p for p in self.repair_points if not self._repaired(p, robot)]
         delay = self._settle(robot)
         ship = self.ships[robot.ship]
         self._push(self.t + delay, _READY, ship.idx)
