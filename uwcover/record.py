@@ -9,23 +9,28 @@ Timelines
     ``sim_time``    simulated seconds (duration), on every time-varying row;
     ``deployment``  robots dropped so far (sequence).
 
-Entities (z = 0 is the sea surface and depth grows with z, so the 3D view is Z-down)
+Entities (z = 0 is the sea surface and depth grows with z, so the 3D view is Z-down). A row
+of a batch entity holds the whole state at that instant: the latest row is what the viewer
+shows.
     ``world``                               view coordinates (static)
     ``world/workspace``                     Boxes3D, the known workspace box (static)
     ``world/obstacles``                     Mesh3D, every obstacle in one mesh (static, if any)
     ``world/ships``                         Points3D + labels, ship positions (static)
-    ``world/robots/<id>/position``          Points3D, one row per Step event of robot <id>
-    ``world/robots/<id>/path``              LineStrips3D, the trajectory so far: drop point,
-                                            every step, then the true arrival position
-    ``world/robots/<id>/route``             LineStrips3D, the planned waypoints (TargetChosen)
-    ``world/robots/<id>/target``            Points3D, the chosen frontierPoint (TargetChosen)
-    ``world/robots/<id>/placed``            Points3D, true position once arrived (grey if broken)
-    ``world/robots/<id>/sphere``            Ellipsoids3D, its Sphere^dc once placed (cleared
-                                            when it breaks)
-    ``world/robots/<id>/estimate``          Points3D, the localized position (Arrived)
-    ``world/robots/<id>/error``             LineStrips3D, true position -> estimate
-    ``world/robots/<id>/frontier``          Points3D, its open frontierPoints (empty = none)
-    ``world/graph/edges/<src>``             LineStrips3D, the traversable edges out of <src>
+    ``world/moving/<id>``                   Points3D, robot <id>, one row per Step event
+    ``world/robots``                        Points3D, every robot placed so far at its true
+                                            position (label = id, colour = ship, grey once
+                                            broken), and Ellipsoids3D, the Sphere^dc of every
+                                            working robot; a row per arrival and per break
+    ``world/estimates``                     Points3D, the localized positions, and
+                                            LineStrips3D, true position -> estimate
+    ``world/frontier``                      Points3D, every open frontierPoint of every robot
+                                            (empty = none left)
+    ``world/graph``                         LineStrips3D, every traversable edge src -> dst,
+                                            coloured by the source's ship
+    ``world/routes``                        LineStrips3D, the path each robot travels: the
+                                            TargetChosen waypoints (eqs. 10-13 follow them in
+                                            straight lines), one segment per leg; Points3D,
+                                            the chosen targets
     ``metrics/covered_fraction``            Scalars, of the workspace box (from Arrived)
     ``metrics/robots_placed``               Scalars
     ``metrics/pings``                       Scalars, all purposes so far
@@ -36,8 +41,15 @@ Entities (z = 0 is the sea surface and depth grows with z, so the 3D view is Z-d
                                             changes and edges
 
 Colours are by ship (:data:`SHIP_COLORS`: ship 0 yellow, ship 1 blue, as in the paper's
-figures). Step events are buffered per robot and sent as columns when the robot arrives (or
-every ``flush_steps`` steps), so a live viewer sees progress at least once per arrival.
+figures).
+
+Cost. The engine runs a paper-scene deployment in tens of milliseconds, and a Rerun call costs
+tens of microseconds, more with every entity the stream holds. So the recorder keeps few
+entities and makes few calls: rows are buffered in Python and sent as columns (one
+``send_columns`` for many rows). A moving robot's steps go out when it arrives (or every
+``flush_steps`` steps); the other rows when the recording closes, or at every arrival when a
+viewer watches live (``spawn`` / ``connect``). Rows of one entity at one instant collapse
+into the last, which is what the viewer would show anyway.
 """
 from __future__ import annotations
 
@@ -50,8 +62,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from uwcover import events as ev
-from uwcover.scene.meshes import combined_mesh
-from uwcover.scene.model import Scene
+from uwcover.scene.meshes import obstacle_meshes
+from uwcover.scene.model import Scene, Sphere
 
 #: RGB by ship index: ship 0 yellow and ship 1 blue as in the paper's Figures 2-4, then a
 #: fixed palette; ships beyond it cycle.
@@ -64,15 +76,26 @@ FRONTIER_COLOR = (60, 220, 120)
 ESTIMATE_COLOR = (255, 60, 60)
 WORKSPACE_COLOR = (200, 200, 200)
 OBSTACLE_COLOR = (170, 95, 70)
-SPHERE_ALPHA = 70
+SPHERE_ALPHA = 60
 
 SHIP_RADIUS = 3.0       # [m] marker sizes in the 3D view
 ROBOT_RADIUS = 2.0
-STEP_RADIUS = 1.2
+STEP_RADIUS = 1.0
+TARGET_RADIUS = 1.0
 FRONTIER_RADIUS = 0.6
 ESTIMATE_RADIUS = 1.0
-PATH_RADIUS = 0.3
+ROUTE_RADIUS = 0.3
+ERROR_RADIUS = 0.2
 EDGE_RADIUS = 0.15
+SPHERE_LINE_RADIUS = 0.1
+
+MOVING = "world/moving"
+ROBOTS = "world/robots"
+ESTIMATES = "world/estimates"
+FRONTIER = "world/frontier"
+GRAPH = "world/graph"
+ROUTES = "world/routes"
+LOG = "log"
 
 
 def ship_color(ship: int | None) -> tuple[int, int, int]:
@@ -82,9 +105,9 @@ def ship_color(ship: int | None) -> tuple[int, int, int]:
     return SHIP_COLORS[ship % len(SHIP_COLORS)]
 
 
-def robot_path(robot: int) -> str:
-    """Entity path of robot ``robot``'s subtree."""
-    return f"world/robots/{robot}"
+def moving_path(robot: int) -> str:
+    """Entity path of robot ``robot``'s steps."""
+    return f"{MOVING}/{robot}"
 
 
 def blueprint() -> rrb.Blueprint:
@@ -107,10 +130,102 @@ def blueprint() -> rrb.Blueprint:
     )
 
 
+def obstacle_arrays(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The obstacles as one mesh: ``(n, 3) float`` vertices [m], ``(m, 3) int64`` faces (the
+    same arrays as ``combined_mesh(scene)``, without building a trimesh object) and ``(n, 3)
+    float32`` unit vertex normals (exact for sphere obstacles)."""
+    meshes = obstacle_meshes(scene)
+    if not meshes:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.float32)
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+    normals = []
+    for obstacle, mesh in zip(scene.obstacles, meshes):
+        if isinstance(obstacle, Sphere):
+            v = np.asarray(mesh.vertices) - obstacle.center
+            normals.append((v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32))
+        else:
+            normals.append(vertex_normals(mesh.vertices, mesh.faces))
+    return (np.concatenate([np.asarray(m.vertices) for m in meshes]),
+            np.concatenate([np.asarray(m.faces) + o for m, o in zip(meshes, offsets)]),
+            np.concatenate(normals))
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals (Rerun lights a Mesh3D only when it has them).
+    ``vertices: (n, 3) float``, ``faces: (m, 3) int`` -> ``(n, 3) float32``, zero for
+    vertices no face uses."""
+    v = np.asarray(vertices, dtype=float)
+    f = np.asarray(faces, dtype=np.int64)
+    a = v[f[:, 0]]
+    u, w = v[f[:, 1]] - a, v[f[:, 2]] - a
+    # u x w, written out: np.cross is several times slower on many short rows.
+    face_n = np.empty_like(u)  # length = 2 * triangle area
+    face_n[:, 0] = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
+    face_n[:, 1] = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
+    face_n[:, 2] = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    idx = f.ravel()
+    out = np.stack([np.bincount(idx, weights=np.repeat(face_n[:, k], 3), minlength=len(v))
+                    for k in range(3)], axis=1)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return (out / np.where(norm > 0, norm, 1.0)).astype(np.float32)
+
+
 def _f32(values, shape: tuple[int, ...] = (-1, 3)) -> np.ndarray:
     # A fresh float32 array: Rerun keeps a reference to float32 input, so never hand it the
     # caller's array.
     return np.array(values, dtype=np.float32, copy=True).reshape(shape)
+
+
+def _rgba(rgb: tuple[int, ...], alpha: int = 255) -> int:
+    # Packed 0xRRGGBBAA: Rerun converts uint32 arrays several times faster than RGB tuples.
+    r, g, b = rgb[:3]
+    return (r << 24) | (g << 16) | (b << 8) | alpha
+
+
+def _u32(values) -> np.ndarray:
+    return np.array(values, dtype=np.uint32).reshape(-1)
+
+
+def _per_row(value: float, rows: int) -> np.ndarray:
+    # One radius per row: Rerun repeats a single value over all instances of the row.
+    return np.full(rows, value, dtype=np.float32)
+
+
+def _cat(arrays: list[np.ndarray], shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
+    if not arrays:
+        return np.zeros((0, *shape), dtype=dtype)
+    return np.concatenate([np.asarray(a, dtype=dtype).reshape(-1, *shape) for a in arrays])
+
+
+class _Rows:
+    """Buffered rows of one entity: ``(sim_time, deployment, payload)``. A ``state`` entity
+    keeps one row per instant (the viewer shows only the last); a series keeps every row."""
+
+    __slots__ = ("times", "drops", "payloads", "state")
+
+    def __init__(self, state: bool) -> None:
+        self.times: list[float] = []
+        self.drops: list[int] = []
+        self.payloads: list = []
+        self.state = state
+
+    def put(self, t: float, drops: int, payload) -> None:
+        if self.state and self.times and self.times[-1] == t and self.drops[-1] == drops:
+            self.payloads[-1] = payload
+            return
+        self.times.append(t)
+        self.drops.append(drops)
+        self.payloads.append(payload)
+
+    def indexes(self) -> list:
+        return _indexes(self.times, self.drops)
+
+
+def _indexes(times, drops) -> list:
+    # Whole nanoseconds, rounded: Rerun would truncate float seconds (0.3 s -> 299999999 ns).
+    ns = np.round(np.asarray(times, dtype=float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    return [rr.TimeColumn("sim_time", duration=ns),
+            rr.TimeColumn("deployment", sequence=np.asarray(drops, dtype=np.int64))]
 
 
 class Recorder:
@@ -133,6 +248,7 @@ class Recorder:
             raise ValueError(f"flush_steps must be >= 1, got {flush_steps}")
         self.scene = scene
         self.flush_steps = flush_steps
+        self.live = spawn or connect is not None
         self.stream = rr.RecordingStream("uwcover", recording_id=recording_id)
         # Wall-clock time would make every row differ between identical runs.
         self.stream.set_log_time_enabled(False)
@@ -149,21 +265,26 @@ class Recorder:
         self.stream.send_blueprint(blueprint())
 
         self._drops = 0
+        self._stream_drops = -1
         self._t = 0.0
         self._ship: dict[int, int] = {}
         self._r_dc: dict[int, float] = {}
         self._where: dict[int, np.ndarray] = {}          # last known true position [m]
-        self._trail: dict[int, list[np.ndarray]] = {}    # drop point + flushed steps [m]
         self._steps: dict[int, list[tuple[float, int, np.ndarray]]] = {}
-        self._edges: dict[int, dict[int, float]] = {}    # src -> {dst: weight}
-        self._dirty_edges: set[int] = set()
-        self._edge_t: float | None = None                # newest unsent EdgeAdded [s]
+        self._placed: dict[int, np.ndarray] = {}         # true position on arrival [m]
+        self._estimate: dict[int, np.ndarray] = {}       # [m]
+        self._broken: set[int] = set()
+        self._frontier: dict[int, np.ndarray] = {}       # robot -> (k, 3) open points [m]
+        self._edges: dict[tuple[int, int], float] = {}   # (src, dst) -> weight [m]
+        self._routes: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # robot -> waypoints, target
+        self._dirty: set[str] = set()                    # batch entities that changed
+        self._rows: dict[str, _Rows] = {}
         self._max_error = 0.0
         self._closed = False
         self._handlers: dict[type, Callable] = {
             ev.Dropped: self._dropped, ev.TargetChosen: self._target, ev.Arrived: self._arrived,
-            ev.FrontierChanged: self._frontier, ev.GraphsMerged: self._merged,
-            ev.Broken: self._broken, ev.Replaced: self._replaced, ev.Finished: self._finished,
+            ev.GraphsMerged: self._merged, ev.Broken: self._broken_event,
+            ev.Replaced: self._replaced, ev.Finished: self._finished,
         }
         self._log_scene()
 
@@ -179,20 +300,33 @@ class Recorder:
             if len(buf) >= self.flush_steps:
                 self._flush_steps(event.robot)
             return
-        if kind is ev.EdgeAdded:
-            # Edges come in bursts around an arrival: redraw each source's edges once, after
-            # the burst, when both ends' positions are known.
-            self._edges.setdefault(event.src, {})[event.dst] = event.weight
-            self._dirty_edges.add(event.src)
-            self._edge_t = float(event.t)
+        # Frontier changes and edges come in bursts around an arrival: one row after the burst.
+        if kind is ev.EdgeAdded or kind is ev.FrontierChanged:
+            self._now(float(event.t))
+            if kind is ev.EdgeAdded:
+                self._edges[(event.src, event.dst)] = event.weight
+                self._dirty.add(GRAPH)
+            else:
+                self._frontier[event.robot] = _f32(event.points)
+                self._dirty.add(FRONTIER)
             return
         handler = self._handlers.get(kind)
         if handler is None:
             raise TypeError(f"not an engine event: {event!r}")
-        self._at(event.t)
+        self._now(float(event.t))
         handler(event)
-        if self._dirty_edges:
-            self._send_edges()
+        self._snapshot()
+
+    def _now(self, t: float) -> None:
+        # Changes from an earlier instant get their row at that instant.
+        if t != self._t or self._drops != self._stream_drops:
+            self._snapshot()
+            self._t = t
+            # Rows go out as columns; the stream's own clock is for others who log into it
+            # (the verifier logs its verdict at the end of the run).
+            self.stream.set_time("sim_time", duration=np.timedelta64(round(t * 1e9), "ns"))
+            self.stream.set_time("deployment", sequence=self._drops)
+            self._stream_drops = self._drops
 
     def close(self) -> None:
         """Send everything still buffered, flush and finish the sinks (idempotent)."""
@@ -201,7 +335,8 @@ class Recorder:
         self._closed = True
         for robot in list(self._steps):
             self._flush_steps(robot)
-        self._send_edges()
+        self._snapshot()
+        self._send_rows()
         self.stream.flush()
         self.stream.disconnect()
 
@@ -212,18 +347,127 @@ class Recorder:
                  tb: TracebackType | None) -> None:
         self.close()
 
-    # -- helpers --------------------------------------------------------------------------
+    # -- rows -----------------------------------------------------------------------------
 
-    def _at(self, t: float) -> None:
-        self._t = float(t)
-        self.stream.set_time("sim_time", duration=self._t)
-        self.stream.set_time("deployment", sequence=self._drops)
+    def _put(self, entity: str, payload, *, state: bool = True) -> None:
+        rows = self._rows.get(entity)
+        if rows is None:
+            rows = self._rows[entity] = _Rows(state)
+        rows.put(self._t, self._drops, payload)
 
     def _text(self, text: str, level: str = "INFO") -> None:
-        self.stream.log("log", rr.TextLog(text, level=level))
+        self._put(LOG, (text, level), state=False)
 
     def _scalar(self, name: str, value: float) -> None:
-        self.stream.log(f"metrics/{name}", rr.Scalars(float(value)))
+        self._put(f"metrics/{name}", float(value), state=False)
+
+    def _snapshot(self) -> None:
+        """One row for each batch entity that changed since the last snapshot."""
+        if not self._dirty:
+            return
+        if GRAPH in self._dirty:
+            pairs = [p for p in sorted(self._edges) if p[0] in self._where and p[1] in self._where]
+            self._put(GRAPH, (np.array([[self._where[a], self._where[b]] for a, b in pairs],
+                                       dtype=np.float32).reshape(-1, 2, 3),
+                              _u32([_rgba(ship_color(self._ship.get(a))) for a, _ in pairs])))
+        if FRONTIER in self._dirty:
+            live = [self._frontier[r] for r in sorted(self._frontier) if r not in self._broken]
+            self._put(FRONTIER, _cat(live, (3,)))
+        if ROBOTS in self._dirty:
+            ids = sorted(self._placed)
+            working = [r for r in ids if r not in self._broken and r in self._r_dc]
+            self._put(ROBOTS, (
+                _cat([self._placed[r] for r in ids], (3,)),
+                _u32([_rgba(BROKEN_COLOR if r in self._broken else ship_color(self._ship.get(r)))
+                      for r in ids]),
+                [str(r) for r in ids],
+                _cat([self._placed[r] for r in working], (3,)),
+                _cat([[self._r_dc[r]] * 3 for r in working], (3,)),
+                _u32([_rgba(ship_color(self._ship.get(r)), SPHERE_ALPHA) for r in working])))
+        if ESTIMATES in self._dirty:
+            ids = sorted(self._estimate)
+            self._put(ESTIMATES, (
+                _cat([self._estimate[r] for r in ids], (3,)),
+                np.array([[self._placed[r], self._estimate[r]] for r in ids],
+                         dtype=np.float32).reshape(-1, 2, 3)))
+        if ROUTES in self._dirty:
+            ids = sorted(self._routes)
+            legs = [np.stack([w[:-1], w[1:]], axis=1) for w, _ in (self._routes[r] for r in ids)]
+            colors = [_rgba(ship_color(self._ship.get(r))) for r in ids]
+            self._put(ROUTES, (
+                _cat(legs, (2, 3)),
+                _u32([c for c, leg in zip(colors, legs) for _ in range(len(leg))]),
+                _cat([self._routes[r][1] for r in ids], (3,)),
+                _u32(colors)))
+        self._dirty.clear()
+
+    def _send_rows(self) -> None:
+        """Send every buffered row, one ``send_columns`` per entity."""
+        for entity, rows in self._rows.items():
+            if not rows.times:
+                continue
+            self.stream.send_columns(entity, indexes=rows.indexes(), columns=self._columns(entity, rows))
+        self._rows.clear()
+
+    def _columns(self, entity: str, rows: _Rows) -> list:
+        p, n = rows.payloads, len(rows.payloads)
+        if entity == LOG:
+            return rr.TextLog.columns(text=[x[0] for x in p], level=[x[1] for x in p])
+        if entity.startswith("metrics/"):
+            return rr.Scalars.columns(scalars=np.array(p, dtype=float))
+        if entity == FRONTIER:
+            return [*rr.Points3D.columns(positions=_cat(p, (3,))).partition([len(x) for x in p]),
+                    *rr.Points3D.columns(colors=_u32([_rgba(FRONTIER_COLOR)] * n),
+                                         radii=_per_row(FRONTIER_RADIUS, n))]
+        if entity == GRAPH:
+            return [*rr.LineStrips3D.columns(strips=_cat([x[0] for x in p], (2, 3)),
+                                             colors=_cat([x[1] for x in p], (), np.uint32)
+                                             ).partition([len(x[0]) for x in p]),
+                    *rr.LineStrips3D.columns(radii=_per_row(EDGE_RADIUS, n))]
+        if entity == ROBOTS:
+            return [*rr.Points3D.columns(positions=_cat([x[0] for x in p], (3,)),
+                                         colors=_cat([x[1] for x in p], (), np.uint32),
+                                         labels=[s for x in p for s in x[2]]
+                                         ).partition([len(x[0]) for x in p]),
+                    *rr.Points3D.columns(radii=_per_row(ROBOT_RADIUS, n)),
+                    *rr.Ellipsoids3D.columns(centers=_cat([x[3] for x in p], (3,)),
+                                             half_sizes=_cat([x[4] for x in p], (3,)),
+                                             colors=_cat([x[5] for x in p], (), np.uint32)
+                                             ).partition([len(x[3]) for x in p]),
+                    *rr.Ellipsoids3D.columns(fill_mode=["MajorWireframe"] * n,
+                                             line_radii=_per_row(SPHERE_LINE_RADIUS, n))]
+        if entity == ESTIMATES:
+            lengths = [len(x[0]) for x in p]
+            return [*rr.Points3D.columns(positions=_cat([x[0] for x in p], (3,))).partition(lengths),
+                    *rr.Points3D.columns(colors=_u32([_rgba(ESTIMATE_COLOR)] * n),
+                                         radii=_per_row(ESTIMATE_RADIUS, n)),
+                    *rr.LineStrips3D.columns(strips=_cat([x[1] for x in p], (2, 3))).partition(lengths),
+                    *rr.LineStrips3D.columns(colors=_u32([_rgba(ESTIMATE_COLOR)] * n),
+                                             radii=_per_row(ERROR_RADIUS, n))]
+        if entity == ROUTES:
+            return [*rr.LineStrips3D.columns(strips=_cat([x[0] for x in p], (2, 3)),
+                                             colors=_cat([x[1] for x in p], (), np.uint32)
+                                             ).partition([len(x[0]) for x in p]),
+                    *rr.LineStrips3D.columns(radii=_per_row(ROUTE_RADIUS, n)),
+                    *rr.Points3D.columns(positions=_cat([x[2] for x in p], (3,)),
+                                         colors=_cat([x[3] for x in p], (), np.uint32)
+                                         ).partition([len(x[2]) for x in p]),
+                    *rr.Points3D.columns(radii=_per_row(TARGET_RADIUS, n))]
+        raise KeyError(entity)
+
+    def _flush_steps(self, robot: int) -> None:
+        buf = self._steps.pop(robot, None)
+        if not buf:
+            return
+        n = len(buf)
+        self.stream.send_columns(
+            moving_path(robot), indexes=_indexes([b[0] for b in buf], [b[1] for b in buf]),
+            columns=rr.Points3D.columns(positions=_f32([b[2] for b in buf]),
+                                        colors=_u32([_rgba(ship_color(self._ship.get(robot)))] * n),
+                                        radii=_per_row(STEP_RADIUS, n)))
+        self._where[robot] = buf[-1][2]
+
+    # -- static scene ---------------------------------------------------------------------
 
     def _name(self, robot: int) -> str:
         ship = self._ship.get(robot)
@@ -237,110 +481,49 @@ class Recorder:
         ws = self.scene.workspace
         lo, hi = np.array(ws.min, dtype=float), np.array(ws.max, dtype=float)
         s.log("world/workspace", rr.Boxes3D(mins=_f32(lo), sizes=_f32(hi - lo),
-                                            colors=[WORKSPACE_COLOR], fill_mode="MajorWireframe",
-                                            labels=[self.scene.name]), static=True)
+                                            colors=_u32([_rgba(WORKSPACE_COLOR)]),
+                                            fill_mode="MajorWireframe", labels=[self.scene.name]),
+              static=True)
         if self.scene.obstacles:
-            mesh = combined_mesh(self.scene)
+            vertices, faces, normals = obstacle_arrays(self.scene)
             s.log("world/obstacles", rr.Mesh3D(
-                vertex_positions=_f32(mesh.vertices),
-                triangle_indices=np.array(mesh.faces, dtype=np.uint32, copy=True),
-                vertex_normals=_f32(mesh.vertex_normals),
-                albedo_factor=[*OBSTACLE_COLOR, 255]), static=True)
+                vertex_positions=_f32(vertices),
+                triangle_indices=np.array(faces, dtype=np.uint32, copy=True),
+                vertex_normals=normals,
+                albedo_factor=_rgba(OBSTACLE_COLOR)), static=True)
         ships = self.scene.ships
         s.log("world/ships", rr.Points3D(
             _f32([sh.position for sh in ships]), radii=SHIP_RADIUS,
-            colors=[ship_color(k) for k in range(len(ships))],
+            colors=_u32([_rgba(ship_color(k)) for k in range(len(ships))]),
             labels=[sh.name for sh in ships]), static=True)
-
-    def _flush_steps(self, robot: int) -> None:
-        buf = self._steps.pop(robot, None)
-        if not buf:
-            return
-        t = np.fromiter((b[0] for b in buf), dtype=float, count=len(buf))
-        drops = np.fromiter((b[1] for b in buf), dtype=np.int64, count=len(buf))
-        pos = _f32([b[2] for b in buf])
-        self.stream.send_columns(
-            f"{robot_path(robot)}/position",
-            indexes=[rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("deployment", sequence=drops)],
-            columns=rr.Points3D.columns(positions=pos))
-        trail = self._trail.setdefault(robot, [])
-        trail.extend(b[2] for b in buf)
-        self._where[robot] = buf[-1][2]
-        # The trajectory so far, stamped at its newest step.
-        self.stream.set_time("sim_time", duration=float(t[-1]))
-        self.stream.set_time("deployment", sequence=int(drops[-1]))
-        self._path_strip(robot, trail)
-        self._at(self._t)
-
-    def _path_strip(self, robot: int, points: list[np.ndarray]) -> None:
-        if len(points) < 2:
-            return
-        self.stream.log(f"{robot_path(robot)}/path", rr.LineStrips3D(
-            [_f32(points)], radii=PATH_RADIUS, colors=[ship_color(self._ship.get(robot))]))
-
-    def _send_edges(self) -> None:
-        if not self._dirty_edges:
-            return
-        self.stream.set_time("sim_time", duration=self._t if self._edge_t is None else self._edge_t)
-        for src in sorted(self._dirty_edges):
-            out = self._edges.get(src, {})
-            strips = [_f32([self._where[src], self._where[dst]]) for dst in sorted(out)
-                      if src in self._where and dst in self._where]
-            self.stream.log(f"world/graph/edges/{src}", rr.LineStrips3D(
-                strips, radii=EDGE_RADIUS, colors=[ship_color(self._ship.get(src))]))
-        self._dirty_edges.clear()
-        self._edge_t = None
-        self._at(self._t)
 
     # -- events ---------------------------------------------------------------------------
 
     def _dropped(self, e: ev.Dropped) -> None:
         self._drops += 1
-        self._at(e.t)
+        self.stream.set_time("deployment", sequence=self._drops)
+        self._stream_drops = self._drops
         self._ship[e.robot] = e.ship
         self._r_dc[e.robot] = float(e.r_dc)
-        where = np.array(e.position, dtype=float)
-        self._where[e.robot] = where
-        self._trail[e.robot] = [where]
+        self._where[e.robot] = np.array(e.position, dtype=float)
         self._text(f"dropped {self._name(e.robot)}: #{e.index} of its ship, r_dc {e.r_dc:g} m, "
                    f"speed {e.speed:g} m/s, at {_xyz(e.position)}")
 
     def _target(self, e: ev.TargetChosen) -> None:
-        base = robot_path(e.robot)
-        color = [ship_color(self._ship.get(e.robot))]
-        self.stream.log(f"{base}/route", rr.LineStrips3D([_f32(e.waypoints)], radii=PATH_RADIUS / 2,
-                                                         colors=color))
-        self.stream.log(f"{base}/target", rr.Points3D(_f32(e.target), radii=ROBOT_RADIUS / 2,
-                                                      colors=color))
+        self._routes[e.robot] = (_f32(e.waypoints), _f32(e.target))
+        self._dirty.add(ROUTES)
         self._text(f"target chosen: {self._name(e.robot)} takes a frontierPoint of robot {e.host} "
                    f"at {_xyz(e.target)}, {len(e.waypoints)} waypoints")
 
     def _arrived(self, e: ev.Arrived) -> None:
         self._flush_steps(e.robot)
-        base = robot_path(e.robot)
         pos = np.array(e.position, dtype=float)
         est = np.array(e.estimate, dtype=float)
-        self._where[e.robot] = pos
-        # Edges touching it were drawn from where it was before.
-        for src, out in self._edges.items():
-            if src == e.robot or e.robot in out:
-                self._dirty_edges.add(src)
-        trail = self._trail.setdefault(e.robot, [])
-        if len(trail) > 1:  # it moved: the path ends where placement noise left it
-            trail.append(pos)
-            self._path_strip(e.robot, trail)
-        color = ship_color(self._ship.get(e.robot))
-        s = self.stream
-        s.log(f"{base}/placed", rr.Points3D(_f32(pos), radii=ROBOT_RADIUS, colors=[color],
-                                            labels=[str(e.robot)]))
-        r_dc = self._r_dc.get(e.robot)
-        if r_dc is not None:
-            s.log(f"{base}/sphere", rr.Ellipsoids3D(
-                centers=_f32(pos), half_sizes=_f32([r_dc] * 3), colors=[[*color, SPHERE_ALPHA]],
-                fill_mode="MajorWireframe", line_radii=0.1))
-        s.log(f"{base}/estimate", rr.Points3D(_f32(est), radii=ESTIMATE_RADIUS, colors=[ESTIMATE_COLOR]))
-        s.log(f"{base}/error", rr.LineStrips3D([_f32([pos, est])], radii=PATH_RADIUS / 2,
-                                               colors=[ESTIMATE_COLOR]))
+        self._where[e.robot] = self._placed[e.robot] = pos
+        self._estimate[e.robot] = est
+        self._dirty |= {ROBOTS, ESTIMATES}
+        if any(e.robot in pair for pair in self._edges):
+            self._dirty.add(GRAPH)  # drawn from where it was before it settled
         error = float(np.linalg.norm(est - pos))
         self._max_error = max(self._max_error, error)
         self._scalar("covered_fraction", e.covered_fraction)
@@ -350,29 +533,23 @@ class Recorder:
         self._scalar("localization_error/max", self._max_error)
         self._text(f"arrived: {self._name(e.robot)} at {_xyz(pos)}, localized {error:.2f} m off, "
                    f"{e.hops} hops; {e.placed} placed, {100 * e.covered_fraction:.1f} % covered")
-
-    def _frontier(self, e: ev.FrontierChanged) -> None:
-        self.stream.log(f"{robot_path(e.robot)}/frontier", rr.Points3D(
-            _f32(e.points), radii=FRONTIER_RADIUS, colors=[FRONTIER_COLOR]))
+        if self.live:
+            self._snapshot()
+            self._send_rows()
 
     def _merged(self, e: ev.GraphsMerged) -> None:
         names = ", ".join(self.scene.ships[k].name if k < len(self.scene.ships) else str(k)
                           for k in e.ships)
         self._text(f"graphs merged: ships {names}")
 
-    def _broken(self, e: ev.Broken) -> None:
-        base = robot_path(e.robot)
-        s = self.stream
-        if e.robot in self._where:
-            s.log(f"{base}/placed", rr.Points3D(_f32(self._where[e.robot]), radii=ROBOT_RADIUS,
-                                                colors=[BROKEN_COLOR], labels=[f"{e.robot} broken"]))
-        s.log(f"{base}/sphere", rr.Clear(recursive=False))
-        s.log(f"{base}/frontier", rr.Points3D(np.zeros((0, 3), dtype=np.float32)))
-        if self._edges.pop(e.robot, None) is not None:
-            self._dirty_edges.add(e.robot)
-        for src, out in self._edges.items():
-            if out.pop(e.robot, None) is not None:
-                self._dirty_edges.add(src)
+    def _broken_event(self, e: ev.Broken) -> None:
+        self._broken.add(e.robot)
+        self._dirty |= {ROBOTS, FRONTIER}
+        gone = [pair for pair in self._edges if e.robot in pair]
+        for pair in gone:
+            del self._edges[pair]
+        if gone:
+            self._dirty.add(GRAPH)
         self._text(f"broken: {self._name(e.robot)}; its edges are gone", level="WARN")
 
     def _replaced(self, e: ev.Replaced) -> None:
