@@ -69,4 +69,5 @@ def test_settle_stops_short_of_an_obstacle_and_stays_in_the_box():
     ends = np.array([s.settle(target, 0.05) for _ in range(300)])
     assert not w.occupied(ends).any()
     assert w.segments_clear(np.broadcast_to(target, ends.shape), ends).all()
-    assert np.all((ends >= 0) & (ends <= 100))
+    assert np.all((ends >= w.lo) & (ends <= w.hi))
+    assert np.any(ends[:, 2] == 0.0)  # sigma = 30 m pushes some above the surface: clipped to it
