@@ -111,8 +111,9 @@ class Obstacles:
         np.subtract(b, a, out=rays[:, 3:])
         return self.occluded(rays) & np.any(b != a, axis=1)
 
-    def occluded(self, rays: np.ndarray) -> np.ndarray:
-        """Whether each segment ``origin -> origin + direction`` crosses an obstacle surface.
+    def occluded(self, rays: np.ndarray, tfar: float = 1.0) -> np.ndarray:
+        """Whether each segment ``origin -> origin + tfar * direction`` crosses an obstacle
+        surface.
 
         ``rays: (n, 6) float32`` rows ``[ox, oy, oz, dx, dy, dz]`` [m] -> ``(n,) bool``.
         """
@@ -121,7 +122,7 @@ class Obstacles:
             return out
         for s in range(0, len(rays), RAY_CHUNK):
             chunk = o3d.core.Tensor(np.ascontiguousarray(rays[s:s + RAY_CHUNK], dtype=np.float32))
-            out[s:s + RAY_CHUNK] = self._all.test_occlusions(chunk, tnear=0.0, tfar=1.0).numpy().astype(bool)
+            out[s:s + RAY_CHUNK] = self._all.test_occlusions(chunk, tnear=0.0, tfar=tfar).numpy().astype(bool)
         return out
 
     def sphere_touches(self, center: np.ndarray, radius: float) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 A robot at ``c`` with range ``r`` sees the voxel centre ``p`` when ``p`` is in its Sphere^dc
 (the rule of :mod:`verify.cover`) and the segment ``c -> p`` crosses no obstacle surface
-(one Open3D occlusion ray, ``tnear = 0``, ``tfar = 1``). The union over robots does not
+(one Open3D occlusion ray, ``tnear = 0``, ``tfar`` just short of 1: see
+:data:`SIGHT_TFAR`). The union over robots does not
 depend on their order, so the order is chosen to cast few rays: robots whose sphere reaches
 no obstacle's bounding box go first (they see their whole sphere without a ray), then the
 largest spheres. A voxel already seen is never cast again; rays go in bounded chunks.
@@ -18,6 +19,9 @@ from verify.cover import sphere_columns
 from verify.geometry import Obstacles
 from verify.grid import Grid
 
+# Rays stop this fraction short of the voxel centre: a centre lying exactly on an obstacle's
+# surface (on a mesh vertex, say) is free and must not block its own ray. At most 2 mm at 200 m.
+SIGHT_TFAR = 1.0 - 1e-5
 # Cells handled at once per robot: bounds the masks and the ray array (24 B a ray).
 CELLS_PER_SLAB = 4_000_000
 
@@ -72,7 +76,7 @@ def seen_mask(grid: Grid, free: np.ndarray, covered: np.ndarray, centers: np.nda
                 view = [None, None, None]
                 view[a] = slice(None)
                 rays[:, 3 + a] = np.broadcast_to(rel[tuple(view)], cand.shape)[cand]
-            visible = ~obstacles.occluded(rays)
+            visible = ~obstacles.occluded(rays, tfar=SIGHT_TFAR)
             stats.rays += n
             seen_sub = np.zeros(cand.shape, dtype=bool)
             seen_sub[cand] = visible

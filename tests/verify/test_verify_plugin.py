@@ -1,0 +1,41 @@
+"""The pytest plugin: other people's suites get an ``assert_no_holes`` fixture."""
+from __future__ import annotations
+
+import pytest
+
+import verify
+import vcases
+
+CASE = """
+from uwcover.deployment import Deployment, RobotRecord
+from uwcover.scene import parse_scene
+
+SCENE = parse_scene({"name": "box", "workspace": {"min": [0, 0, 0], "max": [20, 20, 20]},
+                     "ships": [{"position": [10, 10, 0], "robots": 1,
+                                "manifest": [{"r_dc": 5.0, "speed": 1.0}]}]})
+
+def test_covered(assert_no_holes):
+    assert_no_holes(Deployment(robots=[RobotRecord(id=0, r_dc=18.0, position=[10, 10, 10])]), SCENE,
+                    resolution=2.0)
+
+def test_holed(assert_no_holes):
+    assert_no_holes(Deployment(robots=[RobotRecord(id=0, r_dc=8.0, position=[10, 10, 10])]), SCENE,
+                    resolution=2.0)
+"""
+
+
+def test_fixture_passes_a_covered_box_and_fails_a_holed_one(pytester):
+    pytester.makepyfile(test_case=CASE)
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(passed=1, failed=1)
+    # The box minus the 8 m ball is one hole, its centroid the box centre.
+    result.stdout.fnmatch_lines(["*AssertionError: 1 holes at resolution 2 m:*",
+                                 "*hole: * m^3 (* voxels) at (10.00, 10.00, 10.00)*"])
+
+
+def test_helper_lists_the_holes():
+    sc = vcases.scene(hi=(60, 10, 10), ships=((30, 5, 0),))
+    dep = vcases.deployment([(10, 5, 5), (50, 5, 5)], [16.0, 16.0])
+    with pytest.raises(AssertionError, match=r"hole: \d+\.\d+ m\^3 \(\d+ voxels\) at \(30\.00, 5\.00, 5\.00\)"):
+        verify.assert_no_holes(dep, sc, resolution=1.0)
+    verify.assert_no_holes(dep, sc, resolution=1.0, hole_tolerance=1e4)   # small enough: passes
