@@ -70,6 +70,7 @@ def test_bad_scene_exits_2_with_one_line_naming_file_and_key(tmp_path, text, key
     (["--break", "99"], "faults.break"),
     (["--seed", "-1"], "--seed"),
     (["--margin", "-1"], "--margin"),
+    (["--margin", "50"], "smallest r_dc (50 m)"),
     (["--resolution", "0"], "--resolution"),
 ])
 def test_bad_flags_exit_2(tmp_path, flags, word):

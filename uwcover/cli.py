@@ -89,8 +89,10 @@ def apply_overrides(scene: Scene, args: argparse.Namespace) -> Scene:
     if args.policy is not None:
         policy = dataclasses.replace(policy, frontier=args.policy)
     if args.margin is not None:
-        if not args.margin >= 0:
-            raise InputError("--margin", "", f"must be >= 0, got {args.margin}")
+        smallest = min(spec.r_dc for ship in scene.ships for spec in ship.robots)
+        if not 0 <= args.margin < smallest:
+            raise InputError("--margin", "", f"must be >= 0 and below the smallest r_dc "
+                             f"({smallest:g} m), got {args.margin}")
         policy = dataclasses.replace(policy, margin=args.margin)
     scene = dataclasses.replace(scene, policy=policy)
     if args.break_count is not None:
