@@ -113,13 +113,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"verify: --resolution: {err}", file=sys.stderr)
         return EXIT_INPUT
     show = not args.quiet and sys.stderr.isatty()
-    last = [None]
+    last: list = [None]
 
     def progress(stage: str, fraction: float) -> None:
-        line = f"verify: {stage} {fraction * 100:3.0f} %"
-        if line != last[0]:
-            last[0] = line
-            print(line, file=sys.stderr, flush=True)
+        # One line per stage and tenth: a few dozen lines for a whole run.
+        key = (stage, int(fraction * 10))
+        if key != last[0]:
+            last[0] = key
+            print(f"verify: {stage} {key[1] * 10:3d} %", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
     try:

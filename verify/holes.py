@@ -50,7 +50,7 @@ class Hole:
 class HoleSet:
     """Every hole voxel of one check and its components, largest first.
 
-    ``cells: (n, 3) int64`` grid indices of the hole voxels; ``component: (n,) int64`` index
+    ``cells: (n, 3) int32`` grid indices of the hole voxels; ``component: (n,) int32`` index
     into ``holes`` of each.
     """
 
@@ -79,13 +79,15 @@ def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None 
     """
     labels, n = label(hole)
     if n == 0:
-        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64))
-    cells = np.argwhere(labels)  # C order, so voxels of one component keep a stable order
-    lab = labels[cells[:, 0], cells[:, 1], cells[:, 2]].astype(np.int64) - 1
+        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int32), np.zeros(0, dtype=np.int64))
+    flat = np.flatnonzero(labels)  # C order: voxels of one component keep a stable order
+    lab = labels.reshape(-1)[flat].astype(np.int64) - 1
+    cells = np.empty((len(flat), 3), dtype=np.int32)
+    for a, col in enumerate(np.unravel_index(flat, grid.shape)):
+        cells[:, a] = col
     counts = np.bincount(lab, minlength=n)
-    centres = grid.centres(cells)
-    sums = np.stack([np.bincount(lab, weights=centres[:, a], minlength=n) for a in range(3)], axis=1)
-    centroid = sums / counts[:, None]
+    mean_idx = np.stack([np.bincount(lab, weights=cells[:, a], minlength=n) for a in range(3)], axis=1)
+    centroid = np.asarray(grid.lo) + (mean_idx / counts[:, None] + 0.5) * grid.spacing
     boxes = ndimage.find_objects(labels)
     lo_idx = np.array([[sl.start for sl in b] for b in boxes])
     hi_idx = np.array([[sl.stop for sl in b] for b in boxes])
@@ -95,10 +97,10 @@ def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None 
     if reachable_space is None:
         reach = np.ones(n, dtype=bool)
     else:
-        # A hole lies inside one free component: its first voxel decides for all of it.
-        _, first = np.unique(lab, return_index=True)
-        c = cells[first]
-        reach = np.asarray(reachable_space)[c[:, 0], c[:, 1], c[:, 2]].astype(bool)
+        # A hole lies inside one free component: any of its voxels decides for all of it.
+        reach = np.zeros(n + 1, dtype=bool)
+        reach[labels[np.asarray(reachable_space, dtype=bool) & (labels > 0)]] = True
+        reach = reach[1:]
     vol = counts * grid.voxel_volume
     order = sorted(range(n), key=lambda k: (-counts[k], tuple(centroid[k])))
     rank = np.empty(n, dtype=np.int64)
@@ -107,4 +109,4 @@ def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None 
                   centroid=tuple(float(v) for v in centroid[k]),
                   bbox_min=tuple(float(v) for v in bmin[k]), bbox_max=tuple(float(v) for v in bmax[k]),
                   reachable=bool(reach[k])) for k in order]
-    return HoleSet(grid, holes, cells, rank[lab])
+    return HoleSet(grid, holes, cells, rank[lab].astype(np.int32))

@@ -181,3 +181,16 @@ def test_python_dash_m_verify(files, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stdout == ""
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_progress_goes_to_a_terminal_stderr_only(files, capsys, monkeypatch):
+    _, dep_path, _ = files
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    code, out, err = run_cli(dep_path, "--resolution", "3", capsys=capsys)
+    assert code == 0
+    lines = err.strip().splitlines()
+    assert "verify: line of sight 100 %" in lines and lines[-1] == "verify: done 100 %"
+    assert "verify: line of sight" not in out
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    code, out, err = run_cli(dep_path, "--resolution", "3", "--quiet", capsys=capsys)
+    assert code == 0 and err == ""
