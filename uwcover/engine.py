@@ -99,10 +99,10 @@ class Engine:
         self.scene = scene
         self.emit = on_event or (lambda event: None)
         self.rng = np.random.default_rng(scene.seed)
-        self.world = World(scene)
-        self.sensors = Sensors(self.world, scene.noise, self.rng)
+        self.sensors = Sensors(World(scene), scene.noise, self.rng)  # the only way to the world
         self.dirs = directions(scene.sensing)
-        self.lo, self.hi = self.world.lo, self.world.hi
+        self.lo = np.array(scene.workspace.min, dtype=float)
+        self.hi = np.array(scene.workspace.max, dtype=float)
         self.policy = scene.policy.frontier
         self.margin = scene.policy.margin
         self.graph = TraversableGraph()
@@ -126,7 +126,6 @@ class Engine:
         self.t = 0.0
         self.t_last_arrival = 0.0
         self.hit_time_limit = False
-        self.merged: set[frozenset[int]] = set()
         self._heap: list[tuple[float, int, int, int]] = []
         self._seq = itertools.count()
         self._samples = unit_ball_samples()
@@ -156,7 +155,7 @@ class Engine:
         status = self._status()
         self.emit(Finished(self.t, status, self._frontier_left(),
                            {"pings": self._ping_total(), "steps": self.steps,
-                            "repair_round": self.repair_rounds}))
+                            "repair_round": self.repair_rounds, "repair_unserved": self.repair_unserved}))
         return self._record(status)
 
     def _push(self, t: float, kind: int, who: int) -> None:
@@ -305,7 +304,7 @@ class Engine:
         best, best_d = None, np.min(np.linalg.norm(est - p, axis=1)) - max(self.margin, 1.0)
         for k in range(len(hosts)):
             cand = est[k] + span[k] * fine
-            keep = self.world.in_workspace(cand) & (np.linalg.norm(cand - p, axis=1) < best_d)
+            keep = self._in_box(cand) & (np.linalg.norm(cand - p, axis=1) < best_d)
             if not keep.any():
                 continue
             ends = pos[k] + span[k] * fine[keep]
@@ -322,7 +321,7 @@ class Engine:
         """Targets half the new robot's range from ``p`` in every sonar direction; the first
         host (in search order) that reaches one along a clear line, and the offset to it."""
         cand = p + 0.5 * r_new * self.dirs
-        cand = cand[self.world.in_workspace(cand)]
+        cand = cand[self._in_box(cand)]
         if self.repair_see and len(cand):
             cand = cand[self.sensors.line_of_sight(cand, np.broadcast_to(p, cand.shape))]
         for k in range(len(hosts)):
@@ -336,9 +335,12 @@ class Engine:
         return None
 
     def _repaired(self, p: np.ndarray, robot: _Robot) -> bool:
+        """Whether the newly placed ``robot`` covers (with ``repair_see``: sees) point ``p``."""
         if np.linalg.norm(p - robot.est) >= robot.r_dc:
             return False
-        return not self.repair_see or bool(self.sensors.line_of_sight(robot.pos[None], (robot.pos + p - robot.est)[None])[0])
+        if not self.repair_see:
+            return True
+        return bool(self.sensors.line_of_sight(robot.pos[None], (robot.pos + p - robot.est)[None])[0])
 
     def repair(self, points: np.ndarray, *, see: bool = False) -> Deployment:
         """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
@@ -397,6 +399,7 @@ class Engine:
         robot.t_arrive = self.t
         self.t_last_arrival = max(self.t_last_arrival, self.t)
         robot.free = self.sensors.sonar(robot.pos, self.dirs, robot.r_dc)
+        # Who hears whom is physics (true positions); what they learn is measured (USBL).
         neighbors = [r for r in self._placed() if r.id != robot.id and
                      np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
         rel = np.zeros((len(neighbors), 3))
@@ -406,7 +409,7 @@ class Engine:
         self.pings["neighbor"] += 5 * len(neighbors)
         radii = np.array([nb.r_dc for nb in neighbors])
         boundary = robot.r_dc * self.dirs
-        robot.frontier = frontier_mask(robot.free, boundary, self.world.in_workspace(robot.est + boundary),
+        robot.frontier = frontier_mask(robot.free, boundary, self._in_box(robot.est + boundary),
                                        rel, radii)
         self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
         for nb, rel_nb in zip(neighbors, rel):  # deletion, in robot's frame
@@ -454,7 +457,6 @@ class Engine:
         group = frozenset(s.idx for s in self.ships
                           if s.root is not None and s.root in self.graph.component(robot.id))
         if len(group) > 1 and group not in before:
-            self.merged.add(group)
             self.emit(GraphsMerged(self.t, tuple(sorted(group))))
 
     def _ship_groups(self) -> set[frozenset[int]]:
@@ -487,7 +489,7 @@ class Engine:
             self.pings["repair"] += 5 * len(neighbors)
             boundary = robot.r_dc * self.dirs
             robot.frontier = frontier_mask(robot.free, boundary,
-                                           self.world.in_workspace(robot.est + boundary), rel,
+                                           self._in_box(robot.est + boundary), rel,
                                            np.array([nb.r_dc for nb in neighbors]))
             self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
 
@@ -501,6 +503,10 @@ class Engine:
         return None
 
     # ---- bookkeeping -----------------------------------------------------------------------
+
+    def _in_box(self, points: np.ndarray) -> np.ndarray:
+        """Whether points lie in the known workspace box (the robots know it; not obstacles)."""
+        return np.all((points >= self.lo) & (points <= self.hi), axis=-1)
 
     def _placed(self) -> list[_Robot]:
         return [r for r in self.robots if r.status == "placed"]
