@@ -62,16 +62,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from uwcover import events as ev
+# Ship 0 yellow, ship 1 blue, as in the paper's figures: the plots' colours.
+from uwcover.plot import BROKEN_COLOR, SHIP_COLORS
 from uwcover.scene.meshes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
 
-#: RGB by ship index: ship 0 yellow and ship 1 blue as in the paper's Figures 2-4, then a
-#: fixed palette; ships beyond it cycle.
-SHIP_COLORS: tuple[tuple[int, int, int], ...] = (
-    (230, 190, 0), (30, 90, 230), (40, 160, 60), (210, 50, 50), (140, 70, 190),
-    (240, 120, 20), (20, 170, 190), (200, 60, 150),
-)
-BROKEN_COLOR = (128, 128, 128)
 FRONTIER_COLOR = (60, 220, 120)
 ESTIMATE_COLOR = (255, 60, 60)
 WORKSPACE_COLOR = (200, 200, 200)
@@ -249,7 +244,11 @@ class Recorder:
         self.scene = scene
         self.flush_steps = flush_steps
         self.live = spawn or connect is not None
-        self.stream = rr.RecordingStream("uwcover", recording_id=recording_id)
+        # Writing a file, nothing needs sending before close(): without the batcher's periodic
+        # tick, its thread stays out of the way of the engine's (Open3D uses every core).
+        self.stream = rr.RecordingStream(
+            "uwcover", recording_id=recording_id,
+            batcher_config=None if self.live else rr.ChunkBatcherConfig.NEVER())
         # Wall-clock time would make every row differ between identical runs.
         self.stream.set_log_time_enabled(False)
         sinks: list = []
