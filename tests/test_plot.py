@@ -14,8 +14,8 @@ import pytest
 from PIL import Image
 
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
-from uwcover.plot import (DPI, FIGSIZE, SHIP_COLORS, coverage_curve, decimate, figure, lattice,
-                          plot_deployment, ship_rgb, step_points)
+from uwcover.plot import (DPI, FIGSIZE, SEABED_GRID, SHIP_COLORS, coverage_curve, decimate, figure,
+                          lattice, plot_deployment, seabed_grid, ship_rgb, step_points)
 from uwcover.scene import parse_scene
 
 
@@ -250,3 +250,22 @@ def test_every_obstacle_kind_is_drawn(tmp_path):
     with_obstacles = brown(plot_deployment(dep, scene, tmp_path / "kinds.png"))
     without = brown(plot_deployment(dep, empty, tmp_path / "empty.png"))
     assert without < 200 < with_obstacles
+
+
+def test_a_seabed_is_drawn_as_its_floor(tmp_path):
+    """A heightfield is drawn as its sea floor inside the workspace, depths clipped to it."""
+    from uwcover.scene import load_scene
+    from uwcover.scene.meshes import load_depth_grid
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "seabed.toml")
+    seabed = scene.obstacles[0]
+    depth = load_depth_grid(seabed, str(scene.path), "obstacles")
+    x, y, z = seabed_grid(seabed, scene)
+    assert x.shape == y.shape == z.shape and max(x.shape) <= SEABED_GRID
+    i = np.rint((x - seabed.origin[0]) / seabed.cell[0]).astype(int)
+    j = np.rint((y - seabed.origin[1]) / seabed.cell[1]).astype(int)
+    np.testing.assert_array_equal(z, np.clip(depth[i, j], 0.0, scene.workspace.max[2]))
+    assert x.min() == 0.0 and y.min() == 0.0 and x.max() <= 297.5 and y.max() <= 225.0
+    assert z.max() > 250  # the deep channel is in the picture
+    dep = Deployment(robots=[robot(0, [20, 20, 0], 50, t=0)], ships=[ShipRecord("fuca", [20.0, 20.0, 0.0], 1, 1)])
+    assert plot_deployment(dep, scene, tmp_path / "seabed.png").stat().st_size > 50_000

@@ -231,9 +231,11 @@ def _obstacles(ax, scene: Scene, alpha: float) -> None:
                                                  edgecolor="none", alpha=alpha, shade=True))
 
 
-def _seabed(ax, obstacle: Heightfield, scene: Scene, alpha: float) -> None:
-    """The sea floor only (not the walls and floor that close it into a solid), inside the
-    workspace, at most ``SEABED_GRID`` samples a side."""
+def seabed_grid(obstacle: Heightfield, scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The sea floor of a heightfield inside the workspace, every k-th sample so that at most
+    ``SEABED_GRID`` remain a side: ``(x, y, z)`` arrays of one 2-D shape [m], depths clipped
+    to the workspace (land is a plateau at the surface). ``None`` if under two samples a side
+    fall inside."""
     depth = load_depth_grid(obstacle, str(scene.path or "<scene>"), "obstacles")
     xs = obstacle.origin[0] + obstacle.cell[0] * np.arange(depth.shape[0])
     ys = obstacle.origin[1] + obstacle.cell[1] * np.arange(depth.shape[1])
@@ -241,12 +243,18 @@ def _seabed(ax, obstacle: Heightfield, scene: Scene, alpha: float) -> None:
     ix = np.flatnonzero((xs >= lo[0]) & (xs <= hi[0]))
     iy = np.flatnonzero((ys >= lo[1]) & (ys <= hi[1]))
     if len(ix) < 2 or len(iy) < 2:
-        return
+        return None
     ix = ix[::max(1, math.ceil(len(ix) / SEABED_GRID))]
     iy = iy[::max(1, math.ceil(len(iy) / SEABED_GRID))]
     gx, gy = np.meshgrid(xs[ix], ys[iy], indexing="ij")
-    gz = np.clip(depth[np.ix_(ix, iy)], lo[2], hi[2])
-    ax.plot_surface(gx, gy, gz, color=OBSTACLE_COLOR, alpha=alpha, linewidth=0, shade=True)
+    return gx, gy, np.clip(depth[np.ix_(ix, iy)], lo[2], hi[2])
+
+
+def _seabed(ax, obstacle: Heightfield, scene: Scene, alpha: float) -> None:
+    # The floor only: the walls and bottom that close it into a solid would hide the rest.
+    grid = seabed_grid(obstacle, scene)
+    if grid is not None:
+        ax.plot_surface(*grid, color=OBSTACLE_COLOR, alpha=alpha, linewidth=0, shade=True)
 
 
 def _sphere_grid(center, radius: float, meridians: int, parallels: int):
