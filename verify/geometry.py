@@ -17,6 +17,11 @@ from uwcover._open3d import o3d
 
 # Occlusion rays per Open3D call: 2 M rays are 48 MB of float32.
 RAY_CHUNK = 2_000_000
+# Parity rays per occupancy query, majority vote: one ray through an edge or a vertex counts
+# a crossing twice, and voxel centres over a regular seabed grid meet edges often.
+OCCUPANCY_RAYS = 3
+# Cells per batch of columns in :meth:`Obstacles.solid_grid` (bounds its temporaries).
+COLUMN_CELLS = 4_000_000
 # Float32 geometry: distances closer than this to the bound are not trusted [m, relative].
 DISTANCE_SLACK = 1e-5
 
@@ -67,7 +72,7 @@ class Obstacles:
         near = np.all((points >= lo) & (points <= hi), axis=1)
         if near.any():
             q = o3d.core.Tensor(np.ascontiguousarray(points[near]))
-            out[near] = self._solids[k].compute_occupancy(q).numpy().astype(bool)
+            out[near] = self._solids[k].compute_occupancy(q, nsamples=OCCUPANCY_RAYS).numpy().astype(bool)
         return out
 
     def contains(self, points: np.ndarray) -> np.ndarray:
@@ -81,7 +86,12 @@ class Obstacles:
     def solid_grid(self, grid) -> np.ndarray:
         """Which voxel centres of ``grid`` lie inside an obstacle, ``grid.shape`` bool.
 
-        Only the centres inside each obstacle's bounding box are asked of Open3D.
+        Equal to asking :meth:`inside_each` of every centre in each obstacle's bounding box,
+        at a fraction of the queries: one vertical ray per column of cells lists where the
+        column crosses the obstacle's surface; between two crossings every centre shares one
+        state, asked of the first and the last centre of the run. When they disagree (a
+        crossing the ray missed) or a centre lies within float32 reach of a crossing, each
+        centre of the run is asked on its own.
         """
         solid = np.zeros(grid.shape, dtype=bool)
         for k in range(len(self)):
@@ -90,11 +100,59 @@ class Obstacles:
             if any(first > last for first, last in rng):
                 continue
             axes = [grid.axis(a)[first:last + 1] for a, (first, last) in enumerate(rng)]
-            pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-            sub = tuple(slice(first, last + 1) for first, last in rng)
-            inside = self.inside_each(k, pts.reshape(-1, 3)).reshape(pts.shape[:3])
-            solid[sub] |= inside
+            rows = max(1, COLUMN_CELLS // (len(axes[1]) * len(axes[2])))
+            for r0 in range(0, len(axes[0]), rows):
+                xs = axes[0][r0:r0 + rows]
+                sub = (slice(rng[0][0] + r0, rng[0][0] + r0 + len(xs)),
+                       slice(rng[1][0], rng[1][1] + 1), slice(rng[2][0], rng[2][1] + 1))
+                solid[sub] |= self._solid_columns(k, xs, axes[1], axes[2])
         return solid
+
+    def _solid_columns(self, k: int, xs: np.ndarray, ys: np.ndarray, zs: np.ndarray) -> np.ndarray:
+        """Occupancy of obstacle ``k`` at the centres ``xs x ys x zs`` [m]: ``(nx, ny, nz) bool``."""
+        lo, hi = self.boxes[k]
+        z0, z1 = float(lo[2]) - 1.0, float(hi[2]) + 1.0
+        nx, ny, nz = len(xs), len(ys), len(zs)
+        ncol = nx * ny
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        rays = np.zeros((ncol, 6), dtype=np.float32)
+        rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = gx.ravel(), gy.ravel(), z0, z1 - z0
+        lx = self._solids[k].list_intersections(o3d.core.Tensor(rays))
+        splits = lx["ray_splits"].numpy().astype(np.int64)
+        hit_z = z0 + lx["t_hit"].numpy().astype(np.float64) * (z1 - z0)
+        col_of_hit = np.repeat(np.arange(ncol), np.diff(splits))
+        # One sorted key for all columns: column, then height.
+        width = (z1 - z0) + 2.0
+        keys = np.sort(col_of_hit * width + (hit_z - z0))
+        hz = keys - np.repeat(np.arange(ncol), np.diff(splits)) * width + z0
+        vkey = (np.arange(ncol)[:, None] * width + (zs - z0)[None, :])
+        pos = np.searchsorted(keys, vkey.ravel()).reshape(ncol, nz)
+        run = pos - splits[:-1, None]                      # crossings below each centre
+        scale = max(1.0, float(np.abs(zs).max()), abs(z0), abs(z1))
+        eps = 1e-4 + 1e-6 * scale
+        hz = np.append(hz, np.inf)  # a sentinel: columns with no crossing index it harmlessly
+        below = np.where(pos > splits[:-1, None], zs[None, :] - hz[np.maximum(pos - 1, 0)], np.inf)
+        above = np.where(pos < splits[1:, None], hz[pos] - zs[None, :], np.inf)
+        near = (np.minimum(below, above) < eps).ravel()
+        start = np.ones((ncol, nz), dtype=bool)
+        start[:, 1:] = run[:, 1:] != run[:, :-1]
+        start = start.ravel()
+        seg = np.cumsum(start) - 1
+        first = np.flatnonzero(start)
+        last = np.append(first[1:] - 1, ncol * nz - 1)
+
+        def centres(flat: np.ndarray) -> np.ndarray:
+            c, kz = np.divmod(flat, nz)
+            i, j = np.divmod(c, ny)
+            return np.stack([xs[i], ys[j], zs[kz]], axis=1)
+
+        state = self.inside_each(k, centres(first))
+        bad = state != self.inside_each(k, centres(last))
+        out = state[seg]
+        redo = np.flatnonzero(bad[seg] | near)
+        if len(redo):
+            out[redo] = self.inside_each(k, centres(redo))
+        return out.reshape(nx, ny, nz)
 
     # -- segments --------------------------------------------------------------------------
     def blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -150,9 +208,16 @@ class Obstacles:
         half_diag = np.linalg.norm(hi - lo, axis=1) / 2
         scale = float(np.abs(self.boxes).max()) + float(np.abs(centre).max(initial=0.0))
         bound = half_diag + DISTANCE_SLACK * (1.0 + scale)
-        q = o3d.core.Tensor(np.ascontiguousarray(centre, dtype=np.float32))
-        free = self._all.compute_distance(q).numpy().astype(float) > bound
-        free &= ~self.contains(centre)
+        # A cell meeting no obstacle's bounding box is free without a distance query (the
+        # distance query is Open3D's slowest).
+        near = np.zeros(m, dtype=bool)
+        for blo, bhi in self.boxes:
+            near |= np.all((lo <= bhi + bound[:, None]) & (hi >= blo - bound[:, None]), axis=1)
+        free = ~near
+        if near.any():
+            q = o3d.core.Tensor(np.ascontiguousarray(centre[near], dtype=np.float32))
+            clear = self._all.compute_distance(q).numpy().astype(float) > bound[near]
+            free[near] = clear & ~self.contains(centre[near])
         solid = np.zeros(m, dtype=bool)
         for k in range(len(self)):
             inside = self.inside_each(k, centre) & ~solid

@@ -149,6 +149,25 @@ def test_free_space_equals_per_point_occupancy(obstacles, h):
     assert np.array_equal(solid.reshape(-1), solids_contain(sc, grid.all_centres()))
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(shape=st.tuples(st.integers(2, 8), st.integers(2, 8)), cell=st.sampled_from([1.0, 2.0, 2.5, 4.0, 5.0]),
+       seed=st.integers(0, 2 ** 16), h=st.sampled_from([0.5, 1.0, 1.5, 2.0]),
+       rock=st.booleans())
+def test_free_space_under_a_seabed_equals_per_point_occupancy(tmp_path_factory, shape, cell, seed, h, rock):
+    # Grid cells of whole metres put voxel centres exactly on the seabed triangles' diagonals,
+    # where vertical rays meet shared edges: the column method must still agree.
+    folder = tmp_path_factory.mktemp("seabed")
+    depth = np.random.default_rng(seed).uniform(5, 25, shape).round(1)
+    np.save(folder / "depth.npy", depth)
+    obstacles = [{"type": "heightfield", "file": "depth.npy", "cell": [cell, cell]}]
+    if rock:
+        obstacles.append(vcases.sphere((10, 10, 20), 6.0))      # overlaps the seabed
+    sc = vcases.scene(hi=(30, 30, 30), ships=((0, 0, 0),), obstacles=obstacles, path=folder / "scene.toml")
+    grid = make_grid((0, 0, 0), (30, 30, 30), h)
+    solid = Obstacles.from_scene(sc).solid_grid(grid)
+    assert np.array_equal(solid.reshape(-1), solids_contain(sc, grid.all_centres()))
+
+
 def _holds_corner(o: dict) -> bool:
     if o["type"] == "sphere":
         return np.linalg.norm(o["center"]) <= o["radius"] + 1e-6

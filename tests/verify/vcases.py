@@ -9,9 +9,11 @@ from uwcover.deployment import Deployment, RobotRecord, ShipRecord
 from uwcover.scene import parse_scene
 
 
-def scene(lo=(0, 0, 0), hi=(40, 40, 40), ships=((20, 20, 0),), obstacles=(), name="case"):
-    """A scene from plain values: ``obstacles`` are TOML-like dicts."""
-    return parse_scene({
+def scene(lo=(0, 0, 0), hi=(40, 40, 40), ships=((20, 20, 0),), obstacles=(), name="case", path=None):
+    """A scene from plain values: ``obstacles`` are TOML-like dicts; files they name are
+    relative to ``path`` (a scene file that need not exist)."""
+    extra = {} if path is None else {"path": path}
+    return parse_scene(**extra, data={
         "name": name, "seed": 1,
         "workspace": {"min": list(map(float, lo)), "max": list(map(float, hi))},
         "ships": [{"name": f"p{k + 1}", "position": list(map(float, p)), "robots": 1,
