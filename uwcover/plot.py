@@ -407,7 +407,7 @@ def _summary(ax, deployment: Deployment, scene: Scene, curve: CoverageCurve, ver
         lines.append(f"pings             {deployment.pings.get('total', sum(deployment.pings.values()))}")
     if errors:
         lines.append(f"localization      max {max(errors):.2f} m, mean {np.mean(errors):.2f} m")
-    lines.append(f"coverage (c)      {100 * curve.fraction[-1] if len(curve.fraction) else 0:.2f} % of free space"
+    lines.append(f"coverage (c)      {100 * curve.fraction[-1] if len(curve.fraction) else 0:.2f} % of free lattice points"
                  + (f", {100 * curve.after_breaks:.2f} % by working robots" if curve.broken_at is not None else ""))
     lines.append(f"                  lattice error: cells within {curve.half_diagonal:.2g} m of a sphere boundary")
     for name, status, note in _checks(verdict):

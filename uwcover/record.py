@@ -46,10 +46,11 @@ figures).
 Cost. The engine runs a paper-scene deployment in tens of milliseconds, and a Rerun call costs
 tens of microseconds, more with every entity the stream holds. So the recorder keeps few
 entities and makes few calls: rows are buffered in Python and sent as columns (one
-``send_columns`` for many rows). A moving robot's steps go out when it arrives (or every
-``flush_steps`` steps); the other rows when the recording closes, or at every arrival when a
-viewer watches live (``spawn`` / ``connect``). Rows of one entity at one instant collapse
-into the last, which is what the viewer would show anyway.
+``send_columns`` for many rows) when the recording closes, so that Rerun's threads stay out
+of the engine's way while it runs; a moving robot's steps also go out every ``flush_steps``
+steps. When a viewer watches live (``spawn`` / ``connect``), everything buffered goes out at
+every arrival. Rows of one entity at one instant collapse into the last, which is what the
+viewer would show anyway.
 """
 from __future__ import annotations
 
@@ -229,9 +230,9 @@ class Recorder:
     ``rrd``: write the recording to this file; ``spawn``: start a viewer and stream to it;
     ``connect``: stream to a viewer at this gRPC address (``rerun+http://HOST:PORT/proxy``).
     Any combination; at least one. ``flush_steps``: send a moving robot's buffered steps after
-    this many (they are always sent on arrival). ``stream`` is the RecordingStream, for others
-    (the verifier) to log into the same recording. Use as a context manager, or call
-    :meth:`close`.
+    this many (else at close, or on arrival when live). ``stream`` is the RecordingStream, for
+    others (the verifier) to log into the same recording at the run's current time. Use as a
+    context manager, or call :meth:`close`.
     """
 
     def __init__(self, scene: Scene, *, rrd: Path | None = None, spawn: bool = False,
@@ -365,8 +366,9 @@ class Recorder:
         if not self._dirty:
             return
         if GRAPH in self._dirty:
-            pairs = [p for p in sorted(self._edges) if p[0] in self._where and p[1] in self._where]
-            self._put(GRAPH, (np.array([[self._where[a], self._where[b]] for a, b in pairs],
+            where = {r: self._position(r) for pair in self._edges for r in pair}
+            pairs = [p for p in sorted(self._edges) if where[p[0]] is not None and where[p[1]] is not None]
+            self._put(GRAPH, (np.array([[where[a], where[b]] for a, b in pairs],
                                        dtype=np.float32).reshape(-1, 2, 3),
                               _u32([_rgba(ship_color(self._ship.get(a))) for a, _ in pairs])))
         if FRONTIER in self._dirty:
@@ -454,6 +456,16 @@ class Recorder:
                     *rr.Points3D.columns(radii=_per_row(TARGET_RADIUS, n))]
         raise KeyError(entity)
 
+    def _position(self, robot: int) -> np.ndarray | None:
+        """Where ``robot`` is at the current instant: placed, at its newest step so far, or
+        where it was dropped (or last sent)."""
+        if robot in self._placed:
+            return self._placed[robot]
+        for t, _, position in reversed(self._steps.get(robot, ())):
+            if t <= self._t:  # steps buffered past a pending row's instant do not count
+                return position
+        return self._where.get(robot)
+
     def _flush_steps(self, robot: int) -> None:
         buf = self._steps.pop(robot, None)
         if not buf:
@@ -515,7 +527,8 @@ class Recorder:
                    f"at {_xyz(e.target)}, {len(e.waypoints)} waypoints")
 
     def _arrived(self, e: ev.Arrived) -> None:
-        self._flush_steps(e.robot)
+        if self.live:
+            self._flush_steps(e.robot)
         pos = np.array(e.position, dtype=float)
         est = np.array(e.estimate, dtype=float)
         self._where[e.robot] = self._placed[e.robot] = pos
@@ -555,8 +568,9 @@ class Recorder:
         self._text(f"replaced: {self._name(e.robot)} closes the hole of broken robot {e.broken}")
 
     def _finished(self, e: ev.Finished) -> None:
-        for robot in list(self._steps):
-            self._flush_steps(robot)
+        if self.live:
+            for robot in list(self._steps):
+                self._flush_steps(robot)
         extra = "".join(f", {k} {v}" for k, v in sorted(e.extra.items()))
         self._text(f"finished: {e.status}, {e.frontier_left} frontierPoints left{extra}")
 
