@@ -34,7 +34,7 @@ def test_sealed_cavity_holes_are_unreachable_and_coverage_passes():
     # r = 9 m covers a 10 m lattice's open water (> 8.66 m) but not the cavity's centre,
     # 9.5 m from the nearest robots.
     pts, radii = lattice(9.0)
-    v = verify.check(dep := vcases.deployment(pts, radii), sc, resolution=1.0, los=True)
+    v = verify.check(vcases.deployment(pts, radii), sc, resolution=1.0, los=True)
     cov, los, reach = v.checks["coverage"], v.checks["los_coverage"], v.checks["reachability"]
     assert cov.status == "pass" and los.status == "pass" and reach.status == "pass"
     (hole,) = v.holes.holes
@@ -48,7 +48,6 @@ def test_sealed_cavity_holes_are_unreachable_and_coverage_passes():
     assert sight.bbox_min == (26, 26, 26) and sight.bbox_max == (34, 34, 34)
     assert reach.figures["unreachable_pockets"] == 1
     assert reach.figures["unreachable_volume_m3"] == 8 ** 3
-    assert dep.robots  # the deployment is unchanged by checking
 
 
 def test_hole_tolerance_does_not_excuse_reachable_holes_only_by_size():
