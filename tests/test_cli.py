@@ -26,7 +26,8 @@ def test_run_writes_the_deployment_and_prints_the_summary(tmp_path, capsys):
     assert f"robots dropped    {dropped} of 50" in out
     assert f"mission time      {dep['mission_time_s']:.0f} s" in out
     assert f"pings             {dep['pings']['total']}" in out
-    assert dep["scene"] == "../" * len(tmp_path.relative_to(tmp_path.anchor).parts) + str(PAPER.relative_to(PAPER.anchor))
+    assert not dep["scene"].startswith("/")  # relative to the file, so the run folder can move
+    assert (tmp_path / dep["scene"]).resolve() == PAPER.resolve()
 
 
 def test_flags_override_scene_keys(tmp_path):
@@ -91,3 +92,17 @@ def test_estimate_prints_the_robot_count_table(capsys):
     row = out[-1].split()
     assert row[0] == "first" and row[1] == "2"
     assert 20 <= float(row[2]) <= 40  # the paper reports 32; ours is 27 for seeds 1-2
+
+
+def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recording(tmp_path):
+    from tests.test_record import chunks_by_entity
+
+    status = main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "2"])
+    verdict = json.loads((tmp_path / "verdict.json").read_text())
+    assert status == (0 if verdict["passed"] else 1)
+    png = (tmp_path / "figure.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    entities = chunks_by_entity(tmp_path / "recording.rrd")
+    assert "world/verify/summary" in entities  # the verifier writes into the same recording
+    holes = verdict["checks"]["los_coverage"]["where"]
+    assert holes and any(e.startswith("world/verify/los_holes/") for e in entities)

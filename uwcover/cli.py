@@ -154,7 +154,7 @@ def _run(args: argparse.Namespace) -> int:
         if recorder is not None:
             from verify.record import log_verdict
 
-            log_verdict(recorder.stream, verdict, scene)
+            log_verdict(recorder.stream, verdict, scene, prefix="world/verify")  # in the 3D view
         status = EXIT_OK if verdict.passed else EXIT_FAILED
     deployment_io.write(dep, out / "deployment.json")
     print(summary(dep, wall))
