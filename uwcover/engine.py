@@ -33,6 +33,7 @@ import numpy as np
 
 from uwcover import __version__
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
+from uwcover import repair
 from uwcover.directions import directions, fibonacci_directions
 from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
                             GraphsMerged, Replaced, Step, TargetChosen)
@@ -120,6 +121,7 @@ class Engine:
         self.repair_unserved = 0
         self.repair_rounds = 0
         self.repair_see = False
+        self._fine = fibonacci_directions(REPAIR_DIRECTIONS)
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
         self.reports_lost = 0
         self.steps = 0
@@ -261,86 +263,36 @@ class Engine:
         return None
 
     def _find_repair(self, ship: _Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
-        """A pending repair point (a hole the verifier found) and how to cover it: a target
-        within r_dc - margin of a reachable host along a clear line, and within the new
-        robot's range of the point (with ``repair_see``, seeing it). Straight toward the point
-        first, else from any of the sonar directions around it. Points no host can serve are
-        dropped."""
+        """The first pending repair point no moving robot will cover, and how to reach it
+        (:mod:`uwcover.repair`): straight toward it, else from around it, else a step closer
+        (the point then stays pending). Points no robot can approach are dropped."""
         r_new = self.robots[ship.robots[ship.dropped]].r_dc
         reach = self.graph.search(ship.root)
         hosts = [self.robots[node] for node, _, _ in reach]
         est = np.array([h.est for h in hosts])
         pos = np.array([h.pos for h in hosts])
         span = np.array([h.r_dc for h in hosts]) - self.margin
+        clear, see = self.sensors.line_of_sight, self.repair_see
         k = 0
         while k < len(self.repair_points):
             p = self.repair_points[k]
             if any(np.linalg.norm(p - t) < r for t, r in self.claims.values()):
                 k += 1  # a moving robot will cover it, or it stays pending for the next one
                 continue
-            self.repair_points.pop(k)
-            gap = p - est
-            dist = np.linalg.norm(gap, axis=1)
-            # Stop half the new range short of the point: holes hug obstacles, robots should not.
-            step = np.clip(dist - 0.5 * r_new, 0.0, span)
-            offsets = gap * (step / np.maximum(dist, 1e-12))[:, None]
-            # A line-of-sight hole needs the new robot to see it: the whole way to it clear.
-            ok = (dist - step < r_new) & self.sensors.line_of_sight(pos, pos + (gap if self.repair_see else offsets))
-            if ok.any():
-                best = int(np.flatnonzero(ok)[np.argmin((dist - step)[ok])])
-                return hosts[best].id, reach[best][2], offsets[best], p
-            found = self._repair_around(p, r_new, hosts, est, pos, span) or self._advance(p, hosts, est, pos, span)
-            if found is not None:
-                best, offset = found
-                return hosts[best].id, reach[best][2], offset, p
-            self.repair_unserved += 1
+            found = (repair.toward(p, r_new, est, pos, span, clear, see)
+                     or repair.around(p, r_new, est, pos, span, self.dirs, clear, see, self.lo, self.hi))
+            if found is None:
+                found = repair.advance(p, est, pos, span, self._fine, clear, self.lo, self.hi,
+                                       max(self.margin, 1.0))
+                if found is None:
+                    self.repair_points.pop(k)
+                    self.repair_unserved += 1
+                    continue
+            else:
+                self.repair_points.pop(k)
+            best, offset = found
+            return hosts[best].id, reach[best][2], offset, p
         return None
-
-    def _advance(self, p, hosts, est, pos, span) -> tuple[int, np.ndarray] | None:
-        """No host can cover ``p`` yet: a clear target that brings the network strictly
-        closer to it (by more than the margin), searched along a fine set of directions
-        that can thread gaps the Q sonar rays miss. ``p`` stays pending for the next robot."""
-        fine = fibonacci_directions(REPAIR_DIRECTIONS)
-        best, best_d = None, np.min(np.linalg.norm(est - p, axis=1)) - max(self.margin, 1.0)
-        for k in range(len(hosts)):
-            cand = est[k] + span[k] * fine
-            keep = self._in_box(cand) & (np.linalg.norm(cand - p, axis=1) < best_d)
-            if not keep.any():
-                continue
-            ends = pos[k] + span[k] * fine[keep]
-            clear = self.sensors.line_of_sight(np.broadcast_to(pos[k], ends.shape), ends)
-            if clear.any():
-                d = np.linalg.norm(cand[keep][clear] - p, axis=1)
-                j = int(np.argmin(d))
-                best, best_d = (k, span[k] * fine[keep][clear][j]), d[j]
-        if best is not None:
-            self.repair_points.insert(0, p)
-        return best
-
-    def _repair_around(self, p, r_new, hosts, est, pos, span) -> tuple[int, np.ndarray] | None:
-        """Targets half the new robot's range from ``p`` in every sonar direction; the first
-        host (in search order) that reaches one along a clear line, and the offset to it."""
-        cand = p + 0.5 * r_new * self.dirs
-        cand = cand[self._in_box(cand)]
-        if self.repair_see and len(cand):
-            cand = cand[self.sensors.line_of_sight(cand, np.broadcast_to(p, cand.shape))]
-        for k in range(len(hosts)):
-            near = cand[np.linalg.norm(cand - est[k], axis=1) <= span[k]]
-            if not len(near):
-                continue
-            ends = pos[k] + (near - est[k])
-            clear = self.sensors.line_of_sight(np.broadcast_to(pos[k], ends.shape), ends)
-            if clear.any():
-                return k, near[np.argmax(clear)] - est[k]
-        return None
-
-    def _repaired(self, p: np.ndarray, robot: _Robot) -> bool:
-        """Whether the newly placed ``robot`` covers (with ``repair_see``: sees) point ``p``."""
-        if np.linalg.norm(p - robot.est) >= robot.r_dc:
-            return False
-        if not self.repair_see:
-            return True
-        return bool(self.sensors.line_of_sight(robot.pos[None], (robot.pos + p - robot.est)[None])[0])
 
     def repair(self, points: np.ndarray, *, see: bool = False) -> Deployment:
         """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
@@ -385,7 +337,8 @@ class Engine:
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
         if self.repair_points:
-            self.repair_points = [p for p in self.repair_points if not self._repaired(p, robot)]
+            self.repair_points = [p for p in self.repair_points if not repair.covers(
+                p, robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight, self.repair_see)]
         delay = self._settle(robot)
         ship = self.ships[robot.ship]
         self._push(self.t + delay, _READY, ship.idx)
