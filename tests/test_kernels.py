@@ -86,8 +86,11 @@ def test_noise_free_relative_position_is_exact(n, m):
     n, m = np.array(n), np.array(m)
     nm = n - m
     rel = relative_position(np.arctan2(nm[1], nm[0]), float(np.linalg.norm(nm)), n[2], m[2])
-    np.testing.assert_allclose(rel, nm, atol=1e-9)
-    np.testing.assert_allclose(chain(m, rel), n, atol=1e-9)
+    # eq. 8 recovers the horizontal range from rng^2 - dz^2: nearly vertical pairs cancel, so
+    # the error bound is sqrt(eps) * |nm| (about 1.5e-8 |nm|), not eps.
+    tol = 1e-9 + 1e-7 * float(np.linalg.norm(nm))
+    np.testing.assert_allclose(rel, nm, rtol=0, atol=tol)
+    np.testing.assert_allclose(chain(m, rel), n, rtol=0, atol=tol + 1e-12 * float(np.abs(m).max()))
 
 
 # ---- traversable graph ----
