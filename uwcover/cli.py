@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
@@ -29,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"uwcover: {err}", file=sys.stderr)
         return EXIT_INPUT
+    except BrokenPipeError:  # the reader left (| head): stop quietly, as other tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILED
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -126,6 +130,7 @@ def _run(args: argparse.Namespace) -> int:
     engine = Engine(scene, recorder)
     dep = engine.run()
     wall = time.perf_counter() - t0
+    print(summary(dep, wall))
     status = EXIT_OK
     verdict = None
     if not args.no_verify:
@@ -150,6 +155,9 @@ def _run(args: argparse.Namespace) -> int:
             if added == 0:
                 break
             verdict = _verify(verify, dep, scene, args.resolution)
+        if rounds:
+            print(f"after {rounds} repair round{'s' if rounds > 1 else ''}:")
+            print(summary(dep, wall))
         _write_json(out / "verdict.json", verdict.to_json())
         if recorder is not None:
             from verify.record import log_verdict
@@ -157,7 +165,6 @@ def _run(args: argparse.Namespace) -> int:
             log_verdict(recorder.stream, verdict, scene, prefix="world/verify")  # in the 3D view
         status = EXIT_OK if verdict.passed else EXIT_FAILED
     deployment_io.write(dep, out / "deployment.json")
-    print(summary(dep, wall))
     print(f"wrote {out / 'deployment.json'}")
     if verdict is not None:
         print(verdict.summary())
