@@ -244,7 +244,7 @@ def _estimate(args: argparse.Namespace) -> int:
           f"(Section 4.1)")
     print(HEADER)
     for policy in policies:
-        result = estimate(scene, args.seeds, policy)
+        result = estimate(scene, args.seeds, policy, progress=_progress(policy))
         print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
     return EXIT_OK
 
@@ -259,8 +259,20 @@ def _stats(args: argparse.Namespace) -> int:
     print(f"{scene.name}: robots that moved and mission time (simulated) per run")
     print(STATS_HEADER)
     for policy in policies:
-        print(seed_stats(scene, args.seeds, policy).row())
+        print(seed_stats(scene, args.seeds, policy, progress=_progress(policy)).row())
     return EXIT_OK
+
+
+def _progress(label: str):
+    """Runs done, on one stderr line that rewrites itself; nothing when stderr is no terminal."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        end = "\r" if done < total else "\r" + " " * 40 + "\r"
+        print(f"{label}: run {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+    return show
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -55,8 +56,11 @@ def open_scene(scene: Scene, supply: int = SUPPLY_PER_SHIP) -> Scene:
         scene.faults, break_count=0, break_ids=()))
 
 
+Progress = Callable[[int, int], None]  # (runs done, runs in all)
+
+
 def estimate(scene: Scene, seeds: int = 20, policy: str | None = None,
-             supply: int = SUPPLY_PER_SHIP) -> Estimate:
+             supply: int = SUPPLY_PER_SHIP, progress: Progress | None = None) -> Estimate:
     """Robot count over ``seeds`` runs (seeds scene.seed, scene.seed + 1, ...)."""
     base = open_scene(scene, supply)
     if policy is not None:
@@ -68,6 +72,8 @@ def estimate(scene: Scene, seeds: int = 20, policy: str | None = None,
         counts.append(sum(s.dropped for s in dep.ships))
         times.append(float(dep.mission_time_s or 0.0))
         exhausted += dep.status == "out_of_robots"
+        if progress:
+            progress(k + 1, seeds)
     return Estimate(base.policy.frontier, tuple(used), tuple(counts), tuple(times), exhausted)
 
 
@@ -99,7 +105,8 @@ STATS_HEADER = (f"{'policy':<15} {'seeds':>5} {'moved: median':>14} {'min':>6} {
                 f"{'mission_s: median':>17} {'min':>6} {'max':>6}   runs ended")
 
 
-def seed_stats(scene: Scene, seeds: int = 20, policy: str | None = None) -> SeedStats:
+def seed_stats(scene: Scene, seeds: int = 20, policy: str | None = None,
+               progress: Progress | None = None) -> SeedStats:
     """Run ``scene`` as it is (obstacles and supply kept) over ``seeds`` seeds."""
     if policy is not None:
         scene = dataclasses.replace(scene, policy=dataclasses.replace(scene.policy, frontier=policy))
@@ -111,5 +118,7 @@ def seed_stats(scene: Scene, seeds: int = 20, policy: str | None = None) -> Seed
         moved.append(sum(1 for r in dep.robots if r.host is not None))
         times.append(float(dep.mission_time_s or 0.0))
         statuses.append(dep.status)
+        if progress:
+            progress(k + 1, seeds)
     return SeedStats(scene.policy.frontier, tuple(used), tuple(dropped), tuple(moved), tuple(times),
                      tuple(statuses))
