@@ -259,3 +259,28 @@ def test_every_waypoint_stays_in_the_workspace(paper_scene):
         for r in dep.placed():
             pts = np.array(r.path + [r.position])
             assert np.all((pts >= lo) & (pts <= hi)), (seed, r.id)
+
+
+def test_a_ship_woken_twice_at_one_instant_still_moves_one_robot():
+    from uwcover.engine import _READY, Engine
+
+    engine = Engine(small_scene())
+    engine._push(0.0, _READY, 0)  # as when two other ships' robots arrive at the same second
+    dep = engine.run()
+    legs = sorted((r.t_drop, r.t_arrive) for r in dep.robots if r.host is not None)
+    assert all(b0 >= a1 for (_, a1), (b0, _) in zip(legs, legs[1:]))
+
+
+def test_one_moving_robot_per_ship_with_three_ships():
+    """Three ships wake each other at the same instants; each still moves one robot at a time,
+    and no two robots ever head for the same target."""
+    ships = [{"position": p, "robots": 20} for p in ([20, 20, 0], [140, 20, 0], [80, 140, 0])]
+    for seed in range(6):
+        dep = run(small_scene(seed=seed, ships=ships))
+        assert dep.status == "complete"
+        for s in range(3):
+            legs = sorted((r.t_drop, r.t_arrive) for r in dep.robots
+                          if r.ship == s and r.host is not None and r.t_arrive is not None)
+            assert all(b0 >= a1 for (_, a1), (b0, _) in zip(legs, legs[1:]))
+        targets = [tuple(r.target) for r in dep.robots if r.host is not None]
+        assert len(set(targets)) == len(targets)

@@ -85,6 +85,7 @@ class _Ship:
     robots: list[int]
     dropped: int = 0
     root: int | None = None
+    moving: int | None = None  # its robot under way: one at a time per ship
     done: bool = False
     waiting: bool = False
 
@@ -184,7 +185,7 @@ class Engine:
     # ---- lines 8-12: choose a target, drop, travel -----------------------------------------
 
     def _ready(self, ship: _Ship) -> None:
-        if ship.done:
+        if ship.done or ship.moving is not None:  # woken twice at one instant, or still busy
             return
         ship.waiting = False
         if ship.empty:
@@ -211,6 +212,7 @@ class Engine:
         robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
         robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)
         robot.status = "moving"
+        ship.moving = robot.id
         robot.replaces = self._replaces(frontier_point)
         self.claims[robot.id] = (robot.target_est, robot.r_dc)
         self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
@@ -341,6 +343,7 @@ class Engine:
                 p, robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight, self.repair_see)]
         delay = self._settle(robot)
         ship = self.ships[robot.ship]
+        ship.moving = None
         self._push(self.t + delay, _READY, ship.idx)
         for other in self.ships:  # an arrival may open frontierPoints for a waiting ship
             if other.waiting:
