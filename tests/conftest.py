@@ -43,3 +43,22 @@ def small_scene(**overrides):
     }
     data.update(overrides)
     return parse_scene(data)
+
+
+def window_crossings(points) -> list:
+    """Where the polyline ``points: (k, 3)`` crosses the narrow passage's wall plane x = 100
+    (``scenes/narrow-passage.toml``), as ``(y, z)`` pairs [m]."""
+    import numpy as np
+
+    pts = np.asarray(points, dtype=float)
+    out = []
+    for a, b in zip(pts[:-1], pts[1:]):
+        if (a[0] - 100) * (b[0] - 100) < 0:
+            x = a + (100 - a[0]) / (b[0] - a[0]) * (b - a)
+            out.append((x[1], x[2]))
+    return out
+
+
+def through_the_window(points) -> bool:
+    """Every crossing of the wall is inside its 12 m window (y and z in [44, 56])."""
+    return all(44 <= y <= 56 and 44 <= z <= 56 for y, z in window_crossings(points))

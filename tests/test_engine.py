@@ -10,7 +10,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from tests.conftest import ROOT, small_scene
+from tests.conftest import ROOT, small_scene, through_the_window, window_crossings
 from uwcover import deployment as deployment_io
 from uwcover.engine import run
 from uwcover.events import Arrived, Dropped, GraphsMerged, Replaced, Step, TargetChosen
@@ -241,12 +241,8 @@ def test_narrow_passage_threads_the_window():
     dep = run(sc)
     far = [r for r in dep.placed() if r.position[0] > 105]
     assert far, "no robot reached the far side of the wall"
-    for r in far:  # crossing x = 100 only inside the 12 m window
-        pts = np.array(r.path)
-        for a, b in zip(pts[:-1], pts[1:]):
-            if (a[0] - 100) * (b[0] - 100) < 0:
-                x = a + (100 - a[0]) / (b[0] - a[0]) * (b - a)
-                assert 44 <= x[1] <= 56 and 44 <= x[2] <= 56
+    for r in far:
+        assert window_crossings(r.path) and through_the_window(r.path + [r.position])
     assert _holes_fraction(dep, dataclasses.replace(sc, obstacles=()), h=4.0) < 0.02
 
 

@@ -118,27 +118,6 @@ def chunks_by_entity(path: Path) -> dict[str, list]:
     return out
 
 
-def rows(chunks, component: str, timeline: str = "sim_time"):
-    """``[(time, value)]`` of ``component`` over ``chunks``, sorted by time (static: time None)."""
-    out = []
-    for c in chunks:
-        b = c.to_record_batch()
-        if component not in b.schema.names:
-            continue
-        values = b.column(component).to_pylist()
-        if timeline in b.schema.names:
-            times = b.column(timeline)
-            if pa.types.is_duration(times.type):
-                times = (times.cast(pa.int64()).to_numpy() / 1e9).tolist()
-            else:
-                times = times.to_pylist()
-        else:
-            times = [None] * len(values)
-        out += list(zip(times, values))
-    return sorted(out, key=lambda tv: (-1 if tv[0] is None else tv[0]))
-
-
-
 # -- reading a recording back --------------------------------------------------------------
 
 def chunks_by_entity(path: Path) -> dict[str, list]:

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, through_the_window
 from uwcover.cli import main
 
 
@@ -39,12 +39,8 @@ def test_repair_closes_every_hole_through_the_window(tmp_path):
     dep = json.loads((tmp_path / "b/deployment.json").read_text())
     far = [r for r in dep["robots"] if r["status"] == "placed" and r["position"][0] > 105]
     assert far
-    for r in far:  # every crossing of the wall plane is inside the 12 m window
-        pts = np.array(r["path"] + [r["position"]])
-        for a, b in zip(pts[:-1], pts[1:]):
-            if (a[0] - 100) * (b[0] - 100) < 0:
-                x = a + (100 - a[0]) / (b[0] - a[0]) * (b - a)
-                assert 44 <= x[1] <= 56 and 44 <= x[2] <= 56
+    for r in far:
+        assert through_the_window(r["path"] + [r["position"]])
 
 
 # ---- the target kernels, on one host with exact answers ----
