@@ -18,9 +18,10 @@ from unittest import mock
 
 import numpy as np
 
-from uwcover import engine, frontier
+from uwcover.sim import engine
+from uwcover.algorithm import frontier
 from uwcover.scene import load_scene
-from uwcover.sensors import Sensors
+from uwcover.sim.sensors import Sensors
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 

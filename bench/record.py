@@ -16,8 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from uwcover import engine
-from uwcover.record import Recorder
+from uwcover.sim import engine
+from uwcover.sinks.recording import Recorder
 from uwcover.scene import load_scene
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -37,13 +37,13 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 def paper_deployment(scene):
     """(deployment, source): the engine's run, or a fixed seeded robot set."""
     try:
-        from uwcover.engine import run
+        from uwcover.sim.engine import run
     except ImportError:
         run = None
     if run is not None:
         return run(scene), "engine run of scenes/paper.toml (seed from the scene)"
     from uwcover.deployment import Deployment, RobotRecord
-    from uwcover.scene.meshes import solids_contain
+    from uwcover.geometry.world import solids_contain
 
     rng = np.random.default_rng(20210511)
     robots = []

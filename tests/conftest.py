@@ -26,7 +26,7 @@ def paper_scene():
 @pytest.fixture(scope="session")
 def paper_run(paper_scene):
     """The paper scene's deployment and every event, run once per test session."""
-    from uwcover.engine import run
+    from uwcover.sim.engine import run
 
     events = []
     return run(paper_scene, events.append), events

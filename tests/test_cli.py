@@ -14,7 +14,7 @@ PAPER = ROOT / "scenes" / "paper.toml"
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "uwcover.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "uwcover", *map(str, args)], capture_output=True,
                           text=True, cwd=cwd or ROOT)
 
 
@@ -95,7 +95,7 @@ def test_estimate_prints_the_robot_count_table(capsys):
 
 
 def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recording(tmp_path):
-    from tests.test_record import chunks_by_entity
+    from tests.rrd import chunks_by_entity
 
     status = main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "2"])
     verdict = json.loads((tmp_path / "verdict.json").read_text())

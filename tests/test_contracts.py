@@ -1,4 +1,5 @@
-"""The verifier's independence: the import-linter contract must name every engine module."""
+"""The architecture in pyproject.toml's import-linter contracts must name every module: the
+layers of uwcover, and what the independent verifier may read."""
 from __future__ import annotations
 
 import pkgutil
@@ -7,22 +8,51 @@ import tomllib
 import uwcover
 from tests.conftest import ROOT
 
-ALLOWED = {"uwcover", "uwcover._open3d", "uwcover.deployment"}
+#: What verify may import from uwcover: the file formats and the shapes they name.
+ALLOWED = {"uwcover", "uwcover._version", "uwcover.deployment", "uwcover.errors", "uwcover.files",
+           "uwcover.geometry", "uwcover.geometry._open3d", "uwcover.geometry.shapes",
+           "uwcover.geometry.heightfield"}
+
+
+def _contracts() -> list[dict]:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+
+
+def _modules() -> set[str]:
+    return {m.name for m in pkgutil.walk_packages(uwcover.__path__, "uwcover.")}
+
+
+def _covers(names: set[str], module: str) -> bool:
+    return any(module == n or module.startswith(n + ".") for n in names)
 
 
 def _forbidden() -> set[str]:
-    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    contracts = cfg["tool"]["importlinter"]["contracts"]
-    (contract,) = [c for c in contracts if c["source_modules"] == ["verify"]]
+    (contract,) = [c for c in _contracts() if c.get("source_modules") == ["verify"]]
     return set(contract["forbidden_modules"])
 
 
+def _layers() -> list[set[str]]:
+    (contract,) = [c for c in _contracts() if c["type"] == "layers"]
+    return [{name.strip() for name in layer.split("|")} for layer in contract["layers"]]
+
+
 def test_every_engine_module_is_forbidden_to_verify():
-    modules = {m.name for m in pkgutil.walk_packages(uwcover.__path__, "uwcover.")} | {"uwcover"}
-    engine = {m for m in modules if m not in ALLOWED and not m.startswith("uwcover.scene")}
-    missing = engine - _forbidden()
+    engine = {m for m in _modules() if m not in ALLOWED and not m.startswith("uwcover.scene")}
+    missing = {m for m in engine if not _covers(_forbidden(), m)}
     assert not missing, f"add to the verify contract in pyproject.toml: {sorted(missing)}"
 
 
 def test_the_contract_forbids_nothing_verify_needs():
-    assert not {m for m in _forbidden() if m in ALLOWED or m.startswith("uwcover.scene")}
+    assert not {m for m in ALLOWED | {"uwcover.scene"} if _covers(_forbidden(), m)}
+
+
+def test_every_module_is_in_a_layer():
+    named = set().union(*_layers())
+    missing = {m for m in _modules() if not _covers(named, m)}
+    assert not missing, f"add to the layers contract in pyproject.toml: {sorted(missing)}"
+
+
+def test_layers_list_each_module_once():
+    names = [n for layer in _layers() for n in layer]
+    assert len(names) == len(set(names))
+    assert _layers()[1] == {"uwcover.cli"} and "uwcover.errors" in _layers()[-1]

@@ -12,7 +12,7 @@ import pytest
 
 from tests.conftest import ROOT, small_scene, through_the_window, window_crossings
 from uwcover import deployment as deployment_io
-from uwcover.engine import run
+from uwcover.sim.engine import run
 from uwcover.events import Arrived, Dropped, GraphsMerged, Replaced, Step, TargetChosen
 from uwcover.scene import InputError, load_scene
 
@@ -258,10 +258,11 @@ def test_every_waypoint_stays_in_the_workspace(paper_scene):
 
 
 def test_a_ship_woken_twice_at_one_instant_still_moves_one_robot():
-    from uwcover.engine import _READY, Engine
+    from uwcover.sim.engine import Engine
+    from uwcover.sim.schedule import READY
 
     engine = Engine(small_scene())
-    engine._push(0.0, _READY, 0)  # as when two other ships' robots arrive at the same second
+    engine.schedule.push(0.0, READY, 0)  # as when two other ships' robots arrive at the same second
     dep = engine.run()
     legs = sorted((r.t_drop, r.t_arrive) for r in dep.robots if r.host is not None)
     assert all(b0 >= a1 for (_, a1), (b0, _) in zip(legs, legs[1:]))

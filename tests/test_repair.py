@@ -45,7 +45,7 @@ def test_repair_closes_every_hole_through_the_window(tmp_path):
 
 # ---- the target kernels, on one host with exact answers ----
 
-from uwcover import repair  # noqa: E402
+from uwcover.algorithm import repair  # noqa: E402
 
 ORIGIN = np.zeros((1, 3))
 SPAN = np.array([47.0])

@@ -14,14 +14,14 @@ import json
 import math
 import os
 import re
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uwcover.scene.errors import InputError
+from uwcover.errors import InputError
+from uwcover.files import write_text_atomic
 
 SCHEMA = "uwcover.deployment/1"
 ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit
@@ -94,6 +94,41 @@ class Deployment:
         """r_dc of placed robots, ``(n,) float`` [m]."""
         return np.array([r.r_dc for r in self.placed()], dtype=float)
 
+    def estimates(self) -> np.ndarray:
+        """Localized positions of placed robots, ``(n, 3) float`` [m] (NaN where unknown)."""
+        return np.array([r.estimate if r.estimate is not None else [np.nan] * 3
+                         for r in self.placed()], dtype=float).reshape(-1, 3)
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Every robot as columns of equal length (no pandas needed; ``pandas.DataFrame(
+        dep.table())`` makes a frame): ``id``, ``ship``, ``index``, ``status``, ``r_dc`` [m],
+        ``speed`` [m/s], ``x``, ``y``, ``z`` and ``est_x``, ``est_y``, ``est_z`` [m] (NaN in
+        the ship), ``t_drop``, ``t_arrive`` [s] (NaN when not), ``host``, ``hops`` (-1 when
+        none)."""
+        def col(name, dtype, missing):
+            return np.array([missing if getattr(r, name) is None else getattr(r, name)
+                             for r in self.robots], dtype=dtype)
+
+        def xyz(name):
+            v = np.array([getattr(r, name) if getattr(r, name) is not None else [np.nan] * 3
+                          for r in self.robots], dtype=float).reshape(-1, 3)
+            return v[:, 0], v[:, 1], v[:, 2]
+
+        x, y, z = xyz("position")
+        ex, ey, ez = xyz("estimate")
+        return {"id": col("id", np.int64, -1), "ship": col("ship", np.int64, -1),
+                "index": col("index", np.int64, -1), "status": col("status", object, ""),
+                "r_dc": col("r_dc", float, np.nan), "speed": col("speed", float, np.nan),
+                "x": x, "y": y, "z": z, "est_x": ex, "est_y": ey, "est_z": ez,
+                "t_drop": col("t_drop", float, np.nan), "t_arrive": col("t_arrive", float, np.nan),
+                "host": col("host", np.int64, -1), "hops": col("hops", np.int64, -1)}
+
+    def __repr__(self) -> str:
+        placed = sum(r.status == "placed" for r in self.robots)
+        return (f"Deployment(scene={self.scene!r}, seed={self.seed}, status={self.status!r}, "
+                f"robots={len(self.robots)}, placed={placed}, edges={len(self.edges)}, "
+                f"mission_time_s={self.mission_time_s})")
+
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         order = ["schema", "scene", "scene_sha256", "seed", "engine_version", "status",
@@ -112,22 +147,6 @@ def write(deployment: Deployment, path: str | Path) -> None:
         data["scene"] = os.path.relpath(Path(data["scene"]).resolve(), path.parent.resolve())
     text = _NUMBER_LIST.sub(_inline, json.dumps(data, indent=1, allow_nan=False)) + "\n"
     write_text_atomic(path, text)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temp file in the same folder and a rename, so a
-    reader never sees half a file. The file gets the usual permissions (0666 less umask)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 # A JSON array holding only numbers, spread over lines by indent=1: written on one line.

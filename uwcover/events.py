@@ -6,7 +6,7 @@ them. Arrays are ``float`` numpy arrays owned by the event (never mutated after 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Union
+from typing import Union
 
 import numpy as np
 
@@ -57,7 +57,9 @@ class Arrived:
     hops: int                   # directed hops from its ship's first robot
     pings: int                  # pings so far, all purposes
     placed: int                 # robots placed so far
-    covered_fraction: float     # of the workspace box inside some Sphere^dc (obstacles unknown)
+    # The lattice coverage estimate (uwcover.algorithm.coverage) of the workspace box around
+    # the localized positions; obstacles are unknown to the robots, so not subtracted.
+    coverage_estimate: float
 
 
 @dataclass(frozen=True)
@@ -117,4 +119,3 @@ class Finished:
 
 Event = Union[Dropped, TargetChosen, Step, Arrived, FrontierChanged, EdgeAdded, GraphsMerged,
               Broken, Replaced, Finished]
-EventSink = Callable[[Event], None]

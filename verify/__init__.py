@@ -2,7 +2,7 @@
 
 It shares no logic with the deployment engine: from ``uwcover`` it reads only the two file
 formats (``uwcover.scene``, ``uwcover.deployment``) and loads Open3D through
-``uwcover._open3d``. It voxelises the scene's free space, builds its own ray-casting queries on
+``uwcover.geometry._open3d``. It voxelises the scene's free space, builds its own ray-casting queries on
 the obstacle meshes and judges a deployment: geometric and line-of-sight coverage, reachable
 free space, connectivity, localization error and path safety.
 

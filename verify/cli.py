@@ -14,7 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-from uwcover.scene import InputError, load_scene
+from uwcover.errors import InputError
+from uwcover.scene import load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 
@@ -140,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"verified in {elapsed:.2f} s")
     try:
         if args.json is not None:
-            from uwcover.deployment import write_text_atomic
+            from uwcover.files import write_text_atomic
 
             args.json.parent.mkdir(parents=True, exist_ok=True)
             write_text_atomic(args.json, json.dumps(data, indent=1, allow_nan=False) + "\n")

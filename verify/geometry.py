@@ -1,6 +1,6 @@
 """The verifier's own ground truth: Open3D queries built from the scene's obstacle meshes.
 
-The meshes come from the scene file format (``uwcover.scene.meshes``); every query here is
+The meshes come from the scene file format (``uwcover.geometry.shapes``); every query here is
 built by the verifier itself. Occupancy is asked of one obstacle at a time, because ray
 parity counts the overlap of two solids (a rock on the seabed) as outside. Segment tests use
 one scene holding every obstacle (any surface crossed blocks the segment).
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uwcover._open3d import o3d
+from uwcover.geometry._open3d import o3d
 
 # Occlusion rays per Open3D call: 2 M rays are 48 MB of float32.
 RAY_CHUNK = 2_000_000
@@ -56,7 +56,7 @@ class Obstacles:
 
     @classmethod
     def from_scene(cls, scene) -> "Obstacles":
-        from uwcover.scene.meshes import obstacle_meshes
+        from uwcover.geometry.shapes import obstacle_meshes
 
         return cls(obstacle_meshes(scene))
 

@@ -55,7 +55,7 @@ def _strips(positions: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     return _f32(np.stack([positions[pairs[:, 0]], positions[pairs[:, 1]]], axis=1), (-1, 2, 3))
 
 
-def log_verdict(rec: rr.RecordingStream, verdict, scene, prefix: str = "verify") -> None:
+def log_verdict(rec: rr.RecordingStream, verdict, prefix: str = "verify") -> None:
     """Log ``verdict`` under ``prefix`` at the stream's current time: holes and line-of-sight
     holes (component boxes; voxel boxes for small sets), one-way and blocked links, robots no
     first robot reaches, unsafe path segments, and the summary as a text log."""
@@ -110,6 +110,6 @@ def write_recording(path: str | Path, verdict, scene) -> None:
         rec.log("scene/robots", rr.Points3D(_f32(verdict.positions), colors=_colors(len(verdict.positions), ROBOT),
                                             radii=np.array([1.5], dtype=np.float32),
                                             labels=[str(i) for i in verdict.robot_ids]), static=True)
-    log_verdict(rec, verdict, scene)
+    log_verdict(rec, verdict)
     rec.flush()
     rec.disconnect()

@@ -71,6 +71,12 @@ class Verdict:
     def passed(self) -> bool:
         return not any(c.failed for c in self.checks.values())
 
+    def __repr__(self) -> str:
+        state = "PASS" if self.passed else f"FAIL {self.failed_checks}"
+        return (f"Verdict({state}, scene={self.inputs.get('scene')!r}, "
+                f"robots_placed={self.inputs.get('robots_placed')}, "
+                f"resolution_m={self.inputs.get('resolution_m')})")
+
     @property
     def failed_checks(self) -> list[str]:
         return [name for name, c in self.checks.items() if c.failed]

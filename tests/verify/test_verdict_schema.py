@@ -8,7 +8,7 @@ import jsonschema
 import pytest
 
 import verify
-from uwcover.engine import run
+from uwcover.sim.engine import run
 from uwcover.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import verify
 import vcases
-from uwcover.scene.meshes import solids_contain
+from uwcover.geometry.world import solids_contain
 from verify.geometry import Obstacles
 
 ROCK = ((10.0, 10.0, 10.0), (20.0, 20.0, 20.0))

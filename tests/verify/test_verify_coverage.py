@@ -12,7 +12,7 @@ from scipy.integrate import quad
 
 import verify
 import vcases
-from uwcover.scene.meshes import solids_contain
+from uwcover.geometry.world import solids_contain
 from verify.cover import covered_mask
 from verify.geometry import Obstacles
 from verify.grid import make_grid

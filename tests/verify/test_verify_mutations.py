@@ -14,7 +14,7 @@ import pytest
 
 import verify
 import vcases
-from uwcover.engine import run
+from uwcover.sim.engine import run
 from uwcover.scene import load_scene
 
 PAPER = Path(__file__).resolve().parents[2] / "scenes" / "paper.toml"
@@ -35,7 +35,7 @@ def lattice():
 def unique_voxels(verdict, dep, scene) -> dict[int, np.ndarray]:
     """For each placed robot, the free voxel centres only its sphere holds: brute force on the
     verdict's grid, independent of the voxel kernel."""
-    from uwcover.scene.meshes import solids_contain
+    from uwcover.geometry.world import solids_contain
 
     p = verdict.grid.all_centres()
     free = ~solids_contain(scene, p) if scene.obstacles else np.ones(len(p), dtype=bool)

@@ -1,32 +1,14 @@
 """The verdict in Rerun: read the .rrd back and find each hole, link and segment logged."""
 from __future__ import annotations
 
-from collections import defaultdict
-
 import numpy as np
 import pytest
 import rerun as rr
 
 import verify
 import vcases
+from tests.rrd import chunks_by_entity, column
 from verify.record import log_verdict, write_recording
-
-
-def chunks(path) -> dict[str, list]:
-    out = defaultdict(list)
-    for chunk in rr.chunk.RrdReader(path).stream():
-        out[chunk.entity_path.lstrip("/")].append(chunk)
-    return out
-
-
-def column(chunk_list, name: str) -> list:
-    values = []
-    for c in chunk_list:
-        b = c.to_record_batch()
-        if name in b.schema.names:
-            for row in b.column(name).to_pylist():
-                values += row
-    return values
 
 
 @pytest.fixture
@@ -43,7 +25,7 @@ def test_log_verdict_logs_every_finding(verdict, tmp_path):
     sc, v = verdict
     path = tmp_path / "v.rrd"
     write_recording(path, v, sc)
-    ent = chunks(path)
+    ent = chunks_by_entity(path)
     assert {"scene/workspace", "scene/obstacles/0", "scene/robots", "verify/holes/components",
             "verify/holes/voxels", "verify/los_holes/components", "verify/links/one_way",
             "verify/robots/unreached", "verify/paths/unsafe", "verify/summary"} <= set(ent)
@@ -72,10 +54,10 @@ def test_log_verdict_into_another_stream_under_a_prefix(verdict, tmp_path):
     rec = rr.RecordingStream("uwcover", recording_id="run")
     rec.save(str(path))
     rec.set_time("sim_time", duration=12.0)
-    log_verdict(rec, v, sc, prefix="world/verify")
+    log_verdict(rec, v, prefix="world/verify")
     rec.flush()
     rec.disconnect()
-    ent = chunks(path)
+    ent = chunks_by_entity(path)
     assert "world/verify/holes/components" in ent and "verify/holes/components" not in ent
     summary = column(ent["world/verify/summary"], "TextLog:text")
     assert summary == [v.summary()]

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 import verify
 import vcases
-from uwcover._open3d import o3d
-from uwcover.scene.meshes import obstacle_meshes
+from uwcover.geometry._open3d import o3d
+from uwcover.geometry.shapes import obstacle_meshes
 from verify.cover import covered_mask
 from verify.geometry import Obstacles
 from verify.grid import make_grid

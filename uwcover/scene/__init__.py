@@ -1,10 +1,12 @@
-"""The scene file format (TOML): its model, its loader and the obstacle geometry it defines.
+"""The scene file format (TOML): its model and its loader (tomllib and numpy only).
 
-``verify`` may import this package: it is a file format, not engine logic.
+The obstacle geometry a scene names lives in :mod:`uwcover.geometry`. ``verify`` may import
+this package: it is a file format, not engine logic.
 """
-from uwcover.scene.errors import InputError
+from uwcover.errors import InputError
 from uwcover.scene.load import load_scene, parse_scene
 from uwcover.scene.model import (
+    POLICIES,
     Box,
     Cylinder,
     Delays,
@@ -24,7 +26,7 @@ from uwcover.scene.model import (
 )
 
 __all__ = [
-    "Box", "Cylinder", "Delays", "Faults", "Heightfield", "InputError", "MeshFile", "Noise",
+    "POLICIES", "Box", "Cylinder", "Delays", "Faults", "Heightfield", "InputError", "MeshFile", "Noise",
     "Obstacle", "Policy", "RobotSpec", "Scene", "Sensing", "Ship", "Sphere", "Workspace",
     "load_scene", "paper_robot", "parse_scene",
 ]

@@ -5,16 +5,18 @@ Unknown keys are errors: a typo must never fall back silently to a default.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import hashlib
 import math
 import tomllib
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
-from uwcover.scene.errors import InputError
+from uwcover.errors import InputError
 from uwcover.scene.model import (
+    POLICIES,
     Box,
     Cylinder,
     Delays,
@@ -33,7 +35,6 @@ from uwcover.scene.model import (
     paper_robot,
 )
 
-POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
 SCHEMES = ("rotation", "fibonacci")
 # TOML integers are 64-bit; Python's reader accepts any size, so the loader enforces it.
 INT64_MAX = 2**63 - 1
@@ -225,8 +226,41 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
     )
     _check_margin(r, data, scene)
     _check_faults(r, scene)
-    _check_ships_free(r, scene)
-    return scene
+    return dataclasses.replace(scene, source=data)
+
+
+#: Short names :meth:`Scene.with_` accepts, and the dotted key each stands for.
+SHORT_KEYS = {"policy": "policy.frontier", "margin": "policy.margin", "breaks": "faults.break",
+              "scheme": "sensing.scheme", "steps": "sensing.steps", "q": "sensing.q",
+              "placement_sigma": "noise.placement_sigma"}
+
+
+def override(scene: Scene, changes: dict[str, Any]) -> Scene:
+    """``scene`` with ``changes`` (see :meth:`Scene.with_`) applied to its source document,
+    parsed and validated again."""
+    if scene.source is None:
+        raise ValueError("this scene was not read from a file or a document; build a new one")
+    data = copy.deepcopy(scene.source)
+    for name, value in changes.items():
+        key = SHORT_KEYS.get(name, name)
+        table, _, leaf = key.rpartition(".")
+        if table:
+            if table not in TABLE_KEYS or table in ("ships", "manifest", "workspace"):
+                raise InputError(scene.path or "<scene>", key, "cannot be overridden this way; "
+                                 "edit the scene file")
+            section = data.setdefault(table, {})
+            if not isinstance(section, dict):
+                raise InputError(scene.path or "<scene>", table, "must be a table")
+            section[leaf] = value
+            if key == "faults.break":
+                section.pop("ids", None)
+        else:
+            if key not in TOP_KEYS or key in ("workspace", "ships", "obstacles"):
+                raise InputError(scene.path or "<scene>", key, f"unknown scene key (allowed: "
+                                 f"{', '.join(sorted({'name', 'seed', 'dt', 'time_limit_s', *SHORT_KEYS}))}, "
+                                 f"or a dotted table key)")
+            data[key] = value
+    return parse_scene(data, path=scene.path or "<scene>", sha256=scene.sha256)
 
 
 def _scene_name(r: _Reader, data: dict, path: Path) -> str:
@@ -392,32 +426,6 @@ def _faults(r: _Reader, data: dict) -> Faults:
                      "or ids, not both")
     return Faults(break_count=r.integer(d, "break", "faults", default=0, minimum=0),
                   break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True))
-
-
-def _check_ships_free(r: _Reader, scene: Scene) -> None:
-    """Build the obstacle geometry (which checks the mesh files) and reject ships inside it."""
-    if not scene.obstacles:
-        return
-    from uwcover.scene.meshes import load_depth_grid, occupancy, surface_depth
-
-    ships = np.array([s.position for s in scene.ships], dtype=float)
-    # A ship exactly on a seabed is on the solid's boundary, where ray parity may go either
-    # way: compare with the surface itself.
-    for o_k, o in enumerate(scene.obstacles):
-        if isinstance(o, Heightfield):
-            grid = load_depth_grid(o, str(r.path), f"obstacles[{o_k}]")
-            floor = surface_depth(grid, o.cell, o.origin, ships[:, :2])
-            for k, z in enumerate(floor):
-                if not np.isnan(z) and ships[k, 2] >= z:
-                    raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is on or "
-                                 f"under the seabed obstacles[{o_k}] (seabed z = {z:g} m there, "
-                                 f"ship z = {ships[k, 2]:g} m)")
-    occupied = occupancy(scene, ships)  # (obstacles, ships)
-    for k in range(len(ships)):
-        hits = np.flatnonzero(occupied[:, k])
-        if len(hits):
-            raise r.fail(f"ships[{k}].position", f"ship {scene.ships[k].name} is inside "
-                         f"obstacles[{hits[0]}] ({scene.obstacles[hits[0]].kind})")
 
 
 def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:

@@ -121,6 +121,10 @@ class Noise:
     depth_sigma: float = 0.05
 
 
+#: Frontier choice policies (:func:`uwcover.algorithm.frontier.choose` documents each rule).
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
+
+
 @dataclass(frozen=True)
 class Policy:
     """Frontier choice (``first``, ``random``, ``nearest_ship``, ``max_new_volume``) and the
@@ -170,8 +174,31 @@ class Scene:
     policy: Policy = Policy()
     delays: Delays = Delays()
     faults: Faults = Faults()
+    #: The parsed TOML document the scene came from (``None`` for a scene built in code);
+    #: :meth:`with_` edits it and validates it again. Not part of equality or the hash.
+    source: dict | None = field(default=None, compare=False, repr=False)
 
     @property
     def robot_count(self) -> int:
         """Robots carried by all ships together."""
         return sum(len(s.robots) for s in self.ships)
+
+    def with_(self, **changes) -> "Scene":
+        """This scene with some keys changed, validated exactly as the file would be.
+
+        Keywords are the scene file's keys: top-level ones (``seed``, ``dt``, ...), dotted
+        table keys given through a dict (``**{"noise.placement_sigma": 0.5}``), or these
+        short names: ``policy`` (``policy.frontier``), ``margin`` (``policy.margin``),
+        ``breaks`` (``faults.break``, replacing any ``faults.ids``), ``scheme``, ``steps``,
+        ``q`` (``sensing.*``), ``placement_sigma`` (``noise.placement_sigma``). Raises
+        :class:`~uwcover.errors.InputError` naming the file and key, like the loader.
+        """
+        from uwcover.scene.load import override
+
+        return override(self, changes)
+
+    def __repr__(self) -> str:
+        obstacles = ", ".join(o.kind for o in self.obstacles) or "none"
+        return (f"Scene({self.name!r}, seed={self.seed}, ships={len(self.ships)}, "
+                f"robots={self.robot_count}, obstacles=[{obstacles}], "
+                f"policy={self.policy.frontier!r}, margin={self.policy.margin:g})")

@@ -1,9 +1,7 @@
-"""The deployment figure: its size and bytes, its panels, and the coverage curve on known cases.
-
-Coverage cases have analytic answers: one sphere inside the box, two overlapping spheres (the
-lens formula), a box obstacle filling half the workspace. The lattice's error bracket (cells
-within half a cell diagonal of a sphere boundary) is the stated tolerance.
-"""
+"""uwcover/sinks/figure.py: the deployment figure's size and bytes, its panels, and the coverage curve."""
+# Coverage cases have analytic answers: one sphere inside the box, two overlapping spheres (the
+# lens formula), a box obstacle filling half the workspace. The lattice's error bracket (cells
+# within half a cell diagonal of a sphere boundary) is the stated tolerance.
 from __future__ import annotations
 
 import math
@@ -14,9 +12,9 @@ import pytest
 from PIL import Image
 
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
-from uwcover.plot import (DPI, FIGSIZE, SEABED_GRID, SHIP_COLORS, coverage_curve, decimate, figure,
-                          lattice, plot_deployment, seabed_grid, ship_rgb, step_points)
 from uwcover.scene import parse_scene
+from uwcover.sinks.figure import (DPI, FIGSIZE, SEABED_GRID, SHIP_COLORS, coverage_curve, decimate, figure,
+                                  lattice, plot_deployment, seabed_grid, ship_rgb, step_points)
 
 
 def ball(r: float) -> float:
@@ -189,7 +187,7 @@ def test_panels_and_ship_colours():
     want_4 = len(step_points(dep.robots[3].path, 3.0, scene.dt))
     assert stars == {"paths from p1 (1 robots)": want_1, "paths from p2 (1 robots)": want_4}
     # Panel (c): one point per arrival, in percent.
-    (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label() == "coverage"]
+    (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label() == "coverage estimate (lattice)"]
     curve = coverage_curve(dep, scene)
     np.testing.assert_allclose(line.get_ydata(), 100 * curve.fraction)
     np.testing.assert_allclose(line.get_xdata(), [1, 2, 3, 4])
@@ -205,7 +203,7 @@ def test_broken_robots_are_grey_crosses_and_the_curve_drops():
     broken = [c for c in fig.axes[0].collections if c.get_label().startswith("broken")]
     assert len(broken) == 1 and len(broken[0].get_offsets()) == 1
     np.testing.assert_allclose(broken[0].get_facecolor()[0][:3], ship_rgb(None), atol=1e-6)
-    (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label() == "coverage"]
+    (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label() == "coverage estimate (lattice)"]
     curve = coverage_curve(dep, scene)
     assert curve.broken_at == 4
     y = line.get_ydata()
@@ -224,6 +222,26 @@ def test_verdict_lines_in_the_summary(tmp_path):
     long = next(line for line in text.splitlines() if "localization" in line and "verify" in line)
     assert long.endswith("...") and len(long) == 78
     assert fig.axes[3].get_title(loc="left").endswith("and verification")
+
+
+def test_the_figure_shows_the_verdicts_holes_and_coverage():
+    """Panel (a) marks reachable geometric and line-of-sight holes; panel (c) ends with the
+    verifier's coverage figures next to the lattice estimate."""
+    scene, dep = cube_scene(), small_deployment()
+    verdict = {"checks": {
+        "coverage": {"status": "fail", "figures": {"covered_fraction": 0.999994},
+                     "where": [{"centroid": [5.0, 5.0, 5.0], "reachable": True}]},
+        "los_coverage": {"status": "fail", "figures": {"covered_fraction": 0.9925},
+                         "where": [{"centroid": [1.0, 2.0, 3.0], "reachable": True},
+                                   {"centroid": [9.0, 9.0, 9.0], "reachable": True},
+                                   {"centroid": [7.0, 7.0, 7.0], "reachable": False}]}}}
+    fig = figure(dep, scene, verdict=verdict)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "holes (1)" in legend and "line-of-sight holes (2)" in legend
+    marks = {ln.get_label(): ln.get_ydata()[0] for ln in fig.axes[2].get_lines()
+             if ln.get_label().startswith("verified")}
+    assert marks == {"verified coverage: 99.9994 % (voxels)": pytest.approx(99.9994),
+                     "verified line of sight: 99.2500 % (voxels)": pytest.approx(99.25)}
 
 
 def test_every_obstacle_kind_is_drawn(tmp_path):
@@ -255,7 +273,7 @@ def test_every_obstacle_kind_is_drawn(tmp_path):
 def test_a_seabed_is_drawn_as_its_floor(tmp_path):
     """A heightfield is drawn as its sea floor inside the workspace, depths clipped to it."""
     from uwcover.scene import load_scene
-    from uwcover.scene.meshes import load_depth_grid
+    from uwcover.geometry.heightfield import load_depth_grid
 
     scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "seabed.toml")
     seabed = scene.obstacles[0]

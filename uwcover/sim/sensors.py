@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from uwcover.localize import relative_position
+from uwcover.algorithm.localize import relative_position
 from uwcover.scene import Noise
-from uwcover.world import World
+from uwcover.geometry.world import World
 
 
 class Sensors:

@@ -19,172 +19,151 @@ Read top to bottom:
    network (line 19). Then robots may break (Section 3.2): their neighbours regenerate
    frontierPoints and the ships send replacements through the same loop.
 
-The engine touches the world only through :class:`~uwcover.sensors.Sensors` and emits
+The engine touches the world only through :class:`~uwcover.sim.sensors.Sensors` and emits
 :mod:`uwcover.events` to one callback; it never logs or plots.
 """
 from __future__ import annotations
 
-import heapq
-import itertools
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from uwcover import __version__
-from uwcover.deployment import Deployment, RobotRecord, ShipRecord
-from uwcover import repair
-from uwcover.directions import directions, fibonacci_directions
+from uwcover.algorithm.coverage import LatticeCoverage
+from uwcover.algorithm.directions import directions
+from uwcover.algorithm.faults import choose_broken
+from uwcover.algorithm.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
+from uwcover.algorithm.graph import TraversableGraph
+from uwcover.algorithm.localize import chain
+from uwcover.algorithm.motion import trajectory
+from uwcover.deployment import Deployment
 from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
                             GraphsMerged, Replaced, Step, TargetChosen)
-from uwcover.faults import choose_broken
-from uwcover.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
-from uwcover.graph import TraversableGraph
-from uwcover.localize import chain
-from uwcover.motion import trajectory
 from uwcover.scene import Scene
-from uwcover.sensors import Sensors
+from uwcover.sim.repairs import RepairQueue
+from uwcover.sim.schedule import ARRIVE, BREAK, READY, STEP, Schedule
+from uwcover.sim.sensors import Sensors
+from uwcover.sim.state import Robot, Ship, deployment_of
 from uwcover.tol import TOL
-from uwcover.world import World
-
-# Heap priorities at equal times: steps, then arrivals, then ships deciding (so a ship that is
-# ready at the instant a robot arrives sees the new frontier).
-_STEP, _ARRIVE, _READY = 0, 1, 2
-COVERAGE_LATTICE = 24  # points per axis of the lattice behind Arrived.covered_fraction
-REPAIR_DIRECTIONS = 4096  # about 3 degrees apart: the repair loop's search for a way through
-
-
-@dataclass
-class _Robot:
-    id: int
-    ship: int
-    index: int
-    r_dc: float
-    speed: float
-    status: str = "in_ship"           # in_ship, moving, placed, broken
-    pos: np.ndarray | None = None     # true [m]
-    est: np.ndarray | None = None     # localized [m]
-    target: np.ndarray | None = None  # true target the robot steers to [m]
-    target_est: np.ndarray | None = None
-    path: list[np.ndarray] = field(default_factory=list)
-    traj: np.ndarray | None = None
-    t_drop: float | None = None
-    t_arrive: float | None = None
-    host: int | None = None
-    hops: int | None = None
-    replaces: int | None = None
-    free: np.ndarray | None = None      # (q,) freePoints
-    frontier: np.ndarray | None = None  # (q,) open frontierPoints
-
-
-@dataclass
-class _Ship:
-    idx: int
-    name: str
-    position: np.ndarray
-    robots: list[int]
-    dropped: int = 0
-    root: int | None = None
-    moving: int | None = None  # its robot under way: one at a time per ship
-    done: bool = False
-    waiting: bool = False
-
-    @property
-    def empty(self) -> bool:
-        return self.dropped >= len(self.robots)
 
 
 class Engine:
-    """One run of Algorithm 1 on ``scene``. Use :func:`run`."""
+    """One run of Algorithm 1 on ``scene``.
 
-    def __init__(self, scene: Scene, on_event: Callable[[Event], None] | None = None):
+    ``sensors``: the robots' only way to the world (default: :class:`Sensors` over the
+    scene's :class:`~uwcover.geometry.world.World`, with noise from one generator seeded by
+    the scene). ``on_event``: called with every :mod:`uwcover.events` record, in order.
+    Drive it with :meth:`run` (to the end, or ``until`` a simulated time) or :meth:`step`.
+    """
+
+    def __init__(self, scene: Scene, on_event: Callable[[Event], None] | None = None, *,
+                 sensors: Sensors | None = None):
         self.scene = scene
         self.emit = on_event or (lambda event: None)
-        self.rng = np.random.default_rng(scene.seed)
-        self.sensors = Sensors(World(scene), scene.noise, self.rng)  # the only way to the world
+        if sensors is None:
+            from uwcover.geometry.world import World
+
+            sensors = Sensors(World(scene), scene.noise, np.random.default_rng(scene.seed))
+        self.sensors = sensors
+        self.rng = sensors.rng  # one generator per run: the sensors' noise and the policies
         self.dirs = directions(scene.sensing)
         self.lo = np.array(scene.workspace.min, dtype=float)
         self.hi = np.array(scene.workspace.max, dtype=float)
         self.policy = scene.policy.frontier
         self.margin = scene.policy.margin
         self.graph = TraversableGraph()
-        self.robots: list[_Robot] = []
-        self.ships: list[_Ship] = []
+        self.robots: list[Robot] = []
+        self.ships: list[Ship] = []
         for s, ship in enumerate(scene.ships):
             ids = []
             for i, spec in enumerate(ship.robots, start=1):
                 ids.append(len(self.robots))
-                self.robots.append(_Robot(len(self.robots), s, i, spec.r_dc, spec.speed))
-            self.ships.append(_Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
+                self.robots.append(Robot(len(self.robots), s, i, spec.r_dc, spec.speed))
+            self.ships.append(Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
         self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
-        self.repair_points: list[np.ndarray] = []  # holes to cover, from outside the engine
-        self.repair_unserved = 0
-        self.repair_rounds = 0
-        self.repair_see = False
-        self._fine = fibonacci_directions(REPAIR_DIRECTIONS)
+        self.repairs = RepairQueue()  # holes to cover, from outside the engine
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
         self.reports_lost = 0
         self.steps = 0
         self.t = 0.0
         self.t_last_arrival = 0.0
         self.hit_time_limit = False
-        self._heap: list[tuple[float, int, int, int]] = []
-        self._seq = itertools.count()
+        self.faults_due = bool(scene.faults.break_count or scene.faults.break_ids)
+        self.schedule = Schedule()
+        for ship in self.ships:
+            self.schedule.push(0.0, READY, ship.idx)
         self._samples = unit_ball_samples()
-        g = [np.linspace(lo, hi, COVERAGE_LATTICE + 1)[:-1] + (hi - lo) / (2 * COVERAGE_LATTICE)
-             for lo, hi in zip(self.lo, self.hi)]
-        self._lattice = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
-        self._lattice_covered = np.zeros(len(self._lattice), dtype=bool)
+        self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
 
     # ---- the loop -------------------------------------------------------------------------
 
-    def run(self) -> Deployment:
+    def run(self, until: float | None = None) -> Deployment:
+        """Process events until the run is over, or until the next one lies after ``until``
+        [s] of simulated time; return the record of the state reached. Same scene and seed,
+        same record."""
+        while True:
+            upcoming = self.schedule.next_time()
+            if until is not None and upcoming is not None and upcoming > until:
+                return self._record(self._status())
+            if not self.step():
+                return self._finish()
+
+    def step(self) -> bool:
+        """Process the next event. ``False`` once nothing is left that could change the run."""
+        if not len(self.schedule) and not self._idle():
+            return False
+        t, kind, who = self.schedule.pop()
+        if t > self.scene.time_limit_s:
+            self.hit_time_limit = True
+            self.schedule.clear()
+            self._idle()
+            return False
+        self.t = t
+        if kind == STEP:
+            self._step(who)
+        elif kind == ARRIVE:
+            self._arrive(self.robots[who])
+        elif kind == BREAK:
+            self._inject_faults()
+        else:
+            self._ready(self.ships[who])
+        return True
+
+    def _idle(self) -> bool:
+        """Nothing is scheduled: ships still waiting have nothing left that could open a
+        frontierPoint for them (line 19). Then robots may break (Section 3.2), once. Returns
+        whether something new was scheduled."""
         for ship in self.ships:
-            self._push(0.0, _READY, ship.idx)
-        self._loop()
+            if ship.waiting:
+                ship.waiting, ship.done = False, True
+        if self.faults_due and not self.hit_time_limit:
+            self.faults_due = False
+            self.schedule.push(self.t, BREAK, 0)
+            return True
+        return False
+
+    def _inject_faults(self) -> None:
         faults = self.scene.faults
-        if (faults.break_count or faults.break_ids) and not self.hit_time_limit:
-            self._break(choose_broken(self._placed_ids(), {s.root for s in self.ships}, faults,
-                                      self.rng, self.scene.path or "<scene>"))
-            if faults.replace:
-                for ship in self.ships:
-                    ship.done = ship.waiting = False
-                    self._push(self.t, _READY, ship.idx)
-                self._loop()
-        return self._finish()
+        self._break(choose_broken(self._placed_ids(), {s.root for s in self.ships}, faults,
+                                  self.rng, self.scene.path or "<scene>"))
+        if faults.replace:
+            self._wake_all()
+
+    def _wake_all(self) -> None:
+        for ship in self.ships:
+            ship.done = ship.waiting = False
+            self.schedule.push(self.t, READY, ship.idx)
 
     def _finish(self) -> Deployment:
         status = self._status()
         self.emit(Finished(self.t, status, self._frontier_left(),
                            {"pings": self._ping_total(), "steps": self.steps,
-                            "repair_round": self.repair_rounds, "repair_unserved": self.repair_unserved}))
+                            "repair_round": self.repairs.rounds, "repair_unserved": self.repairs.unserved}))
         return self._record(status)
-
-    def _push(self, t: float, kind: int, who: int) -> None:
-        heapq.heappush(self._heap, (t, kind, next(self._seq), who))
-
-    def _loop(self) -> None:
-        while self._heap:
-            t, kind, _, who = heapq.heappop(self._heap)
-            if t > self.scene.time_limit_s:
-                self.hit_time_limit = True
-                self._heap.clear()
-                break
-            self.t = t
-            if kind == _STEP:
-                self._step(who)
-            elif kind == _ARRIVE:
-                self._arrive(self.robots[who])
-            else:
-                self._ready(self.ships[who])
-        for ship in self.ships:  # nothing left that could open a frontierPoint for them
-            if ship.waiting:
-                ship.waiting, ship.done = False, True
 
     # ---- lines 8-12: choose a target, drop, travel -----------------------------------------
 
-    def _ready(self, ship: _Ship) -> None:
+    def _ready(self, ship: Ship) -> None:
         if ship.done or ship.moving is not None:  # woken twice at one instant, or still busy
             return
         ship.waiting = False
@@ -218,9 +197,9 @@ class Engine:
         self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
         start = self.t + self.scene.delays.path_search_s
         if len(robot.traj):
-            self._push(start + self.scene.dt, _STEP, self._step_key(robot.id, 0))
+            self.schedule.push(start + self.scene.dt, STEP, self._step_key(robot.id, 0))
         else:
-            self._push(start, _ARRIVE, robot.id)
+            self.schedule.push(start, ARRIVE, robot.id)
 
     def _step_key(self, robot: int, k: int) -> int:
         # Steps carry (robot, step index) in one int so the heap holds plain tuples.
@@ -233,11 +212,11 @@ class Engine:
         robot.pos = robot.traj[k].copy()
         self.emit(Step(self.t, rid, robot.pos.copy()))
         if k + 1 < len(robot.traj):
-            self._push(self.t + self.scene.dt, _STEP, self._step_key(rid, k + 1))
+            self.schedule.push(self.t + self.scene.dt, STEP, self._step_key(rid, k + 1))
         else:
-            self._push(self.t, _ARRIVE, rid)
+            self.schedule.push(self.t, ARRIVE, rid)
 
-    def _find_target(self, ship: _Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+    def _find_target(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
         """Directed BFS from n_1^s to the nearest robot with an unclaimed frontierPoint;
         returns (host, path root..host, target relative to the host, the frontierPoint) or
         None."""
@@ -264,52 +243,25 @@ class Engine:
             return node, path, (m.r_dc - self.margin) * self.dirs[k], m.pos + m.r_dc * self.dirs[k]
         return None
 
-    def _find_repair(self, ship: _Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
-        """The first pending repair point no moving robot will cover, and how to reach it
-        (:mod:`uwcover.repair`): straight toward it, else from around it, else a step closer
-        (the point then stays pending). Points no robot can approach are dropped."""
-        r_new = self.robots[ship.robots[ship.dropped]].r_dc
+    def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+        """A pending repair point and how to reach it (:class:`~uwcover.sim.repairs.RepairQueue`)."""
+        if not self.repairs:
+            return None
         reach = self.graph.search(ship.root)
-        hosts = [self.robots[node] for node, _, _ in reach]
-        est = np.array([h.est for h in hosts])
-        pos = np.array([h.pos for h in hosts])
-        span = np.array([h.r_dc for h in hosts]) - self.margin
-        clear, see = self.sensors.line_of_sight, self.repair_see
-        k = 0
-        while k < len(self.repair_points):
-            p = self.repair_points[k]
-            if any(np.linalg.norm(p - t) < r for t, r in self.claims.values()):
-                k += 1  # a moving robot will cover it, or it stays pending for the next one
-                continue
-            found = (repair.toward(p, r_new, est, pos, span, clear, see)
-                     or repair.around(p, r_new, est, pos, span, self.dirs, clear, see, self.lo, self.hi))
-            if found is None:
-                found = repair.advance(p, est, pos, span, self._fine, clear, self.lo, self.hi,
-                                       max(self.margin, 1.0))
-                if found is None:
-                    self.repair_points.pop(k)
-                    self.repair_unserved += 1
-                    continue
-            else:
-                self.repair_points.pop(k)
-            best, offset = found
-            return hosts[best].id, reach[best][2], offset, p
-        return None
+        return self.repairs.find(self.robots[ship.robots[ship.dropped]].r_dc,
+                                 [self.robots[node] for node, _, _ in reach], [p for _, _, p in reach],
+                                 list(self.claims.values()), self.dirs, self.sensors.line_of_sight,
+                                 self.lo, self.hi, self.margin)
 
     def repair(self, points: np.ndarray, *, see: bool = False) -> Deployment:
         """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
         each), through the same loop, from where the run stopped; with ``see``, each robot
         must also see its point along a clear line. Returns the new record."""
-        self.repair_points = [np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3)]
-        self.repair_see = see
-        self.repair_rounds += 1
-        for ship in self.ships:
-            ship.done = ship.waiting = False
-            self._push(self.t, _READY, ship.idx)
-        self._loop()
-        return self._finish()
+        self.repairs.reset(points, see)
+        self._wake_all()
+        return self.run()
 
-    def _drop(self, ship: _Ship) -> _Robot:
+    def _drop(self, ship: Ship) -> Robot:
         robot = self.robots[ship.robots[ship.dropped]]
         ship.dropped += 1
         robot.t_drop = self.t
@@ -318,7 +270,7 @@ class Engine:
                           ship.position.copy()))
         return robot
 
-    def _drop_root(self, ship: _Ship) -> None:
+    def _drop_root(self, ship: Ship) -> None:
         """Lines 2-5: n_1^s stays at the ship and is localized by its GPS. (Also a ship's
         next robot after its first one broke.)"""
         robot = self._drop(ship)
@@ -328,28 +280,26 @@ class Engine:
         robot.est = ship.position.copy()
         robot.hops = 0
         self._settle(robot)
-        self._push(self.t, _READY, ship.idx)
+        self.schedule.push(self.t, READY, ship.idx)
 
     # ---- lines 13-16: arrival --------------------------------------------------------------
 
-    def _arrive(self, robot: _Robot) -> None:
+    def _arrive(self, robot: Robot) -> None:
         host = self.robots[robot.host]
         robot.pos = self.sensors.settle(robot.target, TOL.clearance)
         rel, _ = self.sensors.usbl(robot.pos, host.pos)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
-        if self.repair_points:
-            self.repair_points = [p for p in self.repair_points if not repair.covers(
-                p, robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight, self.repair_see)]
+        self.repairs.served_by(robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight)
         delay = self._settle(robot)
         ship = self.ships[robot.ship]
         ship.moving = None
-        self._push(self.t + delay, _READY, ship.idx)
+        self.schedule.push(self.t + delay, READY, ship.idx)
         for other in self.ships:  # an arrival may open frontierPoints for a waiting ship
             if other.waiting:
-                self._push(self.t, _READY, other.idx)
+                self.schedule.push(self.t, READY, other.idx)
 
-    def _settle(self, robot: _Robot) -> float:
+    def _settle(self, robot: Robot) -> float:
         """Sense, update frontiers and edges, count pings; return the report delay [s]."""
         robot.status = "placed"
         robot.t_arrive = self.t
@@ -381,11 +331,10 @@ class Engine:
         ship = self.ships[robot.ship]
         self.pings["broadcast"] += len(self.graph.component(robot.id))
         hops = self.graph.hops(robot.id, ship.root) if robot.id != ship.root else 0
-        self._lattice_covered |= (np.einsum("ij,ij->i", self._lattice - robot.est, self._lattice - robot.est)
-                                  < robot.r_dc ** 2)
+        self.coverage.add(robot.est, robot.r_dc)
         self.emit(Arrived(self.t, robot.id, robot.pos.copy(), robot.est.copy(), robot.hops,
                           self._ping_total() + (hops or 0), len(self._placed_ids()),
-                          float(self._lattice_covered.mean())))
+                          self.coverage.fraction()))
         if robot.replaces is not None:
             self.emit(Replaced(self.t, robot.replaces, robot.id))
         if hops is None:  # line 16 needs a directed route back; the ship times out instead
@@ -394,7 +343,7 @@ class Engine:
         self.pings["report"] += hops
         return hops * self.scene.delays.per_hop_s
 
-    def _add_edges(self, robot: _Robot, neighbors: list[_Robot], ranges: np.ndarray) -> None:
+    def _add_edges(self, robot: Robot, neighbors: list[Robot], ranges: np.ndarray) -> None:
         self.graph.add_node(robot.id)
         if not neighbors:
             return
@@ -464,7 +413,7 @@ class Engine:
         """Whether points lie in the known workspace box (the robots know it; not obstacles)."""
         return np.all((points >= self.lo) & (points <= self.hi), axis=-1)
 
-    def _placed(self) -> list[_Robot]:
+    def _placed(self) -> list[Robot]:
         return [r for r in self.robots if r.status == "placed"]
 
     def _placed_ids(self) -> list[int]:
@@ -486,36 +435,9 @@ class Engine:
         return "stalled"
 
     def _record(self, status: str) -> Deployment:
-        def vec(v: np.ndarray | None) -> list[float] | None:
-            return None if v is None else [float(x) for x in v]
-
-        robots = []
-        for r in self.robots:
-            rec = RobotRecord(id=r.id, r_dc=r.r_dc, position=vec(r.pos) if r.status != "in_ship" else None,
-                              ship=r.ship, index=r.index, speed=r.speed, status=r.status,
-                              estimate=vec(r.est), target=vec(r.target),
-                              path=[vec(p) for p in r.path], t_drop=r.t_drop, t_arrive=r.t_arrive,
-                              host=r.host, hops=r.hops, replaces=r.replaces)
-            robots.append(rec)
-        scene = self.scene
-        return Deployment(
-            robots=robots,
-            scene=str(scene.path) if scene.path else None,
-            scene_sha256=scene.sha256 or None,
-            seed=scene.seed,
-            engine_version=__version__,
-            ships=[ShipRecord(s.name, [float(x) for x in s.position], len(s.robots), s.dropped)
-                   for s in self.ships],
-            edges=[[s, d, w] for s, d, w in self.graph.edges()],
-            pings={**self.pings, "total": self._ping_total()},
-            mission_time_s=self.t_last_arrival,
-            status=status,
-            policy=self.policy,
-            margin=self.margin,
-            steps=self.steps,
-            frontier_left=self._frontier_left(),
-            reports_lost=self.reports_lost,
-        )
+        return deployment_of(self.scene, self.robots, self.ships, self.graph.edges(), self.pings,
+                             status=status, mission_time_s=self.t_last_arrival, steps=self.steps,
+                             frontier_left=self._frontier_left(), reports_lost=self.reports_lost)
 
 
 def run(scene: Scene, on_event: Callable[[Event], None] | None = None) -> Deployment:

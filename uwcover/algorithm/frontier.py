@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
+from uwcover.scene.model import POLICIES
+
 
 
 def outside_spheres(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:

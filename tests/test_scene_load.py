@@ -1,20 +1,17 @@
-"""The scene TOML format: every bad input is one InputError naming file, key and problem;
-good input loads to exactly the fields it says (manifests, the paper's rule, defaults)."""
+"""uwcover/scene/load.py: reading scene TOML; every bad input is one InputError naming file, key and problem."""
 from __future__ import annotations
 
-import copy
 import hashlib
-import json
 import math
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.scene_files import DELETE, base_doc, expect_error, mutate, to_toml, with_obstacle, write
 from uwcover.scene import (
     Box,
     Cylinder,
@@ -32,110 +29,6 @@ from uwcover.scene import (
     load_scene,
     paper_robot,
 )
-
-# --------------------------------------------------------------------------- TOML text
-
-
-def toml_value(v) -> str:
-    """One TOML value; tables become inline tables (so any nesting fits on one line)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)  # repr round-trips every float exactly
-    if isinstance(v, str):
-        return json.dumps(v)  # the strings used here are plain: JSON escapes are TOML escapes
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(v)
-
-
-def toml_key(k: str) -> str:
-    return k if k.replace("_", "").isalnum() else json.dumps(k)
-
-
-def to_toml(doc: dict) -> str:
-    """A document: scalars and inline values at the top, then [tables] and [[arrays]]."""
-    lines, tables = [], []
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            tables.append(f"\n[{toml_key(k)}]")
-            tables += [f"{toml_key(kk)} = {toml_value(vv)}" for kk, vv in v.items()]
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            for item in v:
-                tables.append(f"\n[[{toml_key(k)}]]")
-                tables += [f"{toml_key(kk)} = {toml_value(vv)}" for kk, vv in item.items()]
-        else:
-            lines.append(f"{toml_key(k)} = {toml_value(v)}")
-    return "\n".join(lines + tables) + "\n"
-
-
-def base_doc() -> dict:
-    return {
-        "name": "t",
-        "workspace": {"min": [0.0, 0.0, 0.0], "max": [200.0, 200.0, 200.0]},
-        "ships": [
-            {"name": "a", "position": [50.0, 50.0, 0.0], "robots": 3, "manifest": "paper"},
-            {"name": "b", "position": [150.0, 150.0, 0.0],
-             "manifest": [{"r_dc": 60.0, "speed": 2.0}, {"r_d": 80.0, "r_c": 70.0, "speed": 1.0}]},
-        ],
-        "obstacles": [
-            {"type": "sphere", "center": [100.0, 100.0, 100.0], "radius": 20.0},
-            {"type": "box", "min": [10.0, 150.0, 150.0], "max": [40.0, 190.0, 200.0]},
-            {"type": "cylinder", "center": [150.0, 40.0, 150.0], "radius": 10.0, "height": 60.0},
-        ],
-        "sensing": {"scheme": "rotation", "steps": 12},
-        "noise": {"placement_sigma": 1.0},
-        "policy": {"frontier": "first"},
-        "delays": {"per_hop_s": 0.5},
-        "faults": {"break": 1, "replace": True},
-    }
-
-
-def write(tmp_path: Path, doc_or_text, name: str = "scene.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(doc_or_text if isinstance(doc_or_text, str) else to_toml(doc_or_text))
-    return path
-
-
-def expect_error(path: Path, key: str, word: str) -> InputError:
-    with pytest.raises(InputError) as info:
-        load_scene(path)
-    err = info.value
-    assert err.key == key, str(err)
-    assert err.path == str(path)
-    line = str(err)
-    assert "\n" not in line
-    assert line.startswith(f"{path}: {key}: " if key else f"{path}: ")
-    assert word.lower() in err.problem.lower(), line
-    return err
-
-
-def mutate(doc: dict, dotted: str, value) -> dict:
-    """Set ``a.b[2].c`` in a copy of ``doc`` (``value = DELETE`` removes it)."""
-    doc = copy.deepcopy(doc)
-    parts = dotted.replace("]", "").replace("[", ".").split(".")
-    node = doc
-    for p in parts[:-1]:
-        node = node[int(p)] if p.isdigit() else node[p]
-    last = parts[-1]
-    if value is DELETE:
-        del node[int(last) if last.isdigit() else last]
-    elif last.isdigit():
-        node[int(last)] = value
-    else:
-        node[last] = value
-    return doc
-
-
-DELETE = object()
 
 
 def test_base_scene_loads(tmp_path):
@@ -225,10 +118,7 @@ BAD = [
     ("ships[0].position", [-1.0, 50.0, 0.0], "ships[0].position", "outside the workspace (x"),
     ("ships[0].position", [50.0, 200.5, 0.0], "ships[0].position", "outside the workspace (y"),
     ("ships[0].position", [50.0, 50.0, -0.1], "ships[0].position", "outside the workspace (z"),
-    # ships inside an obstacle
-    ("ships[0].position", [100.0, 100.0, 100.0], "ships[0].position", "inside obstacles[0] (sphere)"),
-    ("ships[1].position", [20.0, 160.0, 160.0], "ships[1].position", "inside obstacles[1] (box)"),
-    ("ships[0].position", [150.0, 40.0, 150.0], "ships[0].position", "inside obstacles[2] (cylinder)"),
+    # (ships inside an obstacle: tests/test_validate.py)
     # empty workspace
     ("workspace.max", [200.0, 0.0, 200.0], "workspace.max", "y must exceed"),
     ("workspace.max", [-1.0, 200.0, 200.0], "workspace.max", "x must exceed"),
@@ -302,233 +192,12 @@ def test_byte_order_mark_is_accepted(tmp_path):
 
 
 # --------------------------------------------------------------------------- files named by a scene
-
-
-def _with_obstacle(obstacle: dict, ships=None) -> dict:
-    doc = base_doc()
-    doc["obstacles"] = [obstacle]
-    if ships is not None:
-        for ship, pos in zip(doc["ships"], ships):
-            ship["position"] = pos
-    return doc
+# (what is in them is checked with the geometry: tests/test_validate.py)
 
 
 def test_missing_mesh_file(tmp_path):
-    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "rock.stl"}))
+    path = write(tmp_path, with_obstacle({"type": "mesh", "file": "rock.stl"}))
     expect_error(path, "obstacles[0].file", "file not found: rock.stl")
-
-
-@pytest.mark.parametrize("name,content", [
-    ("notes.stl", b"this is a text file, not a mesh\n"),
-    ("empty.stl", b"solid empty\nendsolid empty\n"),
-    ("zeros.stl", bytes(60)),
-    ("blank.obj", b"# nothing here\n"),
-    ("junk.ply", b"ply\nformat nonsense\n"),
-])
-def test_file_that_is_not_a_mesh(tmp_path, name, content):
-    (tmp_path / name).write_bytes(content)
-    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": name}))
-    expect_error(path, "obstacles[0].file", name)
-
-
-def test_open_mesh_is_rejected(tmp_path):
-    mesh = trimesh.creation.icosphere(subdivisions=2, radius=5.0)
-    mesh.update_faces(np.arange(len(mesh.faces) - 4))  # punch a hole
-    mesh.apply_translation([100.0, 100.0, 100.0])
-    mesh.export(tmp_path / "open.stl")
-    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "open.stl"}))
-    expect_error(path, "obstacles[0].file", "not a closed (watertight)")
-
-
-def test_inconsistently_wound_mesh_is_rejected(tmp_path):
-    mesh = trimesh.creation.box(extents=[10.0, 10.0, 10.0])
-    faces = mesh.faces.copy()
-    faces[0] = faces[0, ::-1]
-    trimesh.Trimesh(mesh.vertices + 100.0, faces, process=False).export(tmp_path / "twisted.ply")
-    path = write(tmp_path, _with_obstacle({"type": "mesh", "file": "twisted.ply"}))
-    expect_error(path, "obstacles[0].file", "inconsistently oriented")
-
-
-def test_ship_inside_mesh_file(tmp_path):
-    trimesh.creation.box(extents=[10.0, 10.0, 10.0]).export(tmp_path / "cube.obj")
-    doc = _with_obstacle({"type": "mesh", "file": "cube.obj", "scale": 2.0,
-                          "translate": [50.0, 50.0, 5.0]})
-    expect_error(write(tmp_path, doc), "ships[0].position", "inside obstacles[0] (mesh)")
-    doc["obstacles"][0]["scale"] = 0.9  # cube now spans z in [0.5, 9.5]: the ship at z = 0 is free
-    assert load_scene(write(tmp_path, doc)).obstacles[0].scale == 0.9
-
-
-def _heightfield(tmp_path, grid, name="seabed.npy", **arrays):
-    if arrays:
-        np.savez(tmp_path / name, **arrays)
-    else:
-        np.save(tmp_path / name, grid)
-    return {"type": "heightfield", "file": name, "cell": [10.0, 10.0]}
-
-
-@pytest.mark.parametrize("depth_at_ship,word", [(-5.0, "under the seabed"), (0.0, "on or under")])
-def test_ship_on_land(tmp_path, depth_at_ship, word):
-    grid = np.full((21, 21), 150.0)
-    grid[4:7, 4:7] = depth_at_ship  # an island around the ship at (50, 50)
-    doc = _with_obstacle(_heightfield(tmp_path, grid))
-    err = expect_error(write(tmp_path, doc), "ships[0].position", word)
-    assert f"seabed z = {depth_at_ship:g} m" in err.problem
-
-
-def test_ship_over_water_loads(tmp_path):
-    grid = np.full((21, 21), 150.0)
-    grid[4:7, 4:7] = 0.5
-    scene = load_scene(write(tmp_path, _with_obstacle(_heightfield(tmp_path, grid))))
-    assert scene.obstacles[0].cell == (10.0, 10.0)
-
-
-@pytest.mark.parametrize("case,key,word", [
-    ("two arrays", "obstacles[0].key", "missing: seabed.npz holds a, b"),
-    ("wrong key", "obstacles[0].key", "no array named 'depth'"),
-    ("no arrays", "obstacles[0].file", "holds no arrays"),
-    ("1-D", "obstacles[0].file", "2-D"),
-    ("1 x n", "obstacles[0].file", "at least 2 x 2"),
-    ("NaN", "obstacles[0].file", "finite"),
-    ("inf", "obstacles[0].file", "finite"),
-    ("complex", "obstacles[0].file", "real numbers"),
-    ("strings", "obstacles[0].file", "real numbers"),
-    ("text", "obstacles[0].file", "not a NumPy"),
-    ("key on .npy", "obstacles[0].key", "only a .npz file"),
-    ("empty key", "obstacles[0].key", "empty"),
-    ("zero cell", "obstacles[0].cell[0]", "> 0"),
-    ("negative cell", "obstacles[0].cell[1]", "> 0"),
-    ("three cells", "obstacles[0].cell", "list of 2"),
-])
-def test_bad_heightfield(tmp_path, case, key, word):
-    good = np.full((5, 5), 150.0)
-    o = {"type": "heightfield", "file": "seabed.npy", "cell": [10.0, 10.0]}
-    if case == "two arrays":
-        np.savez(tmp_path / "seabed.npz", a=good, b=good)
-        o["file"] = "seabed.npz"
-    elif case == "wrong key":
-        np.savez(tmp_path / "seabed.npz", a=good)
-        o.update(file="seabed.npz", key="depth")
-    elif case == "no arrays":
-        np.savez(tmp_path / "seabed.npz")
-        o["file"] = "seabed.npz"
-    elif case == "text":
-        (tmp_path / "seabed.npy").write_text("0 1 2\n3 4 5\n")
-    else:
-        grid = {"1-D": good[0], "1 x n": good[:1], "NaN": np.where(np.eye(5) > 0, np.nan, good),
-                "inf": np.where(np.eye(5) > 0, np.inf, good), "complex": good + 1j,
-                "strings": good.astype(str)}.get(case, good)
-        np.save(tmp_path / "seabed.npy", grid)
-        if case == "key on .npy":
-            o["key"] = "depth"
-        elif case == "empty key":
-            o["key"] = ""
-        elif case == "zero cell":
-            o["cell"] = [0.0, 10.0]
-        elif case == "negative cell":
-            o["cell"] = [10.0, -1.0]
-        elif case == "three cells":
-            o["cell"] = [10.0, 10.0, 10.0]
-    expect_error(write(tmp_path, _with_obstacle(o)), key, word)
-
-
-def test_npz_with_several_arrays_and_a_key(tmp_path):
-    np.savez(tmp_path / "g.npz", other=np.zeros((3, 3)), depth=np.full((4, 6), 150.0))
-    doc = _with_obstacle({"type": "heightfield", "file": "g.npz", "key": "depth", "cell": [50.0, 40.0]})
-    scene = load_scene(write(tmp_path, doc))
-    from uwcover.scene.meshes import obstacle_meshes
-
-    # Floor at max(150, 200) + 10: the solid spans 150 m x 200 m x (210 - 150) m.
-    assert obstacle_meshes(scene)[0].volume == pytest.approx(150.0 * 200.0 * 60.0, rel=1e-12)
-
-
-# --------------------------------------------------------------------------- good input
-
-
-@pytest.mark.parametrize("count,size", [(5, 2), (1, 2), (7, 3), (4, 1)])
-def test_manifest_cycles(tmp_path, count, size):
-    specs = [{"r_dc": 10.0 + j, "speed": 1.0 + j} for j in range(size)]
-    doc = base_doc()
-    doc["ships"][1]["manifest"] = specs
-    doc["ships"][1]["robots"] = count
-    ship = load_scene(write(tmp_path, doc)).ships[1]
-    assert ship.robots == tuple(RobotSpec(10.0 + i % size, 1.0 + i % size) for i in range(count))
-
-
-def test_manifest_without_count_carries_each_robot_once(tmp_path):
-    ship = load_scene(write(tmp_path, base_doc())).ships[1]
-    assert ship.robots == (RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.0))
-
-
-def test_five_robots_from_two_robot_manifest(tmp_path):
-    doc = base_doc()
-    doc["ships"][1]["robots"] = 5
-    a, b = RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.0)
-    assert load_scene(write(tmp_path, doc)).ships[1].robots == (a, b, a, b, a)
-
-
-PAPER = {0: (100.0, 5.0), 1: (50.0, 3.0), 2: (75.0, 2.0)}  # Section 4: i mod 3 -> r_dc, U
-
-
-@pytest.mark.parametrize("count", [1, 2, 3, 7, 25])
-def test_paper_rule(tmp_path, count):
-    doc = base_doc()
-    doc["ships"][0]["robots"] = count
-    ship = load_scene(write(tmp_path, doc)).ships[0]
-    assert len(ship.robots) == count
-    for i, spec in enumerate(ship.robots, start=1):  # the paper numbers robots from 1
-        assert (spec.r_dc, spec.speed) == PAPER[i % 3], i
-        assert spec == paper_robot(i)
-
-
-def test_paper_rule_is_default_manifest(tmp_path):
-    doc = base_doc()
-    del doc["ships"][0]["manifest"]
-    assert load_scene(write(tmp_path, doc)).ships[0].robots[:3] == (
-        RobotSpec(50.0, 3.0), RobotSpec(75.0, 2.0), RobotSpec(100.0, 5.0))
-
-
-@pytest.mark.parametrize("r_d,r_c", [(40.0, 60.0), (70.0, 30.0), (55.5, 55.5), (1e-3, 1e3)])
-def test_r_dc_is_min_of_r_d_and_r_c(tmp_path, r_d, r_c):
-    doc = base_doc()
-    doc["ships"][1]["manifest"] = [{"r_d": r_d, "r_c": r_c, "speed": 1.0}]
-    doc["policy"]["margin"] = 0.0
-    assert load_scene(write(tmp_path, doc)).ships[1].robots[0].r_dc == min(r_d, r_c)  # eq. 1
-
-
-@pytest.mark.parametrize("sigma,margin,expected", [
-    (1.0, None, 3.0), (2.5, None, 7.5), (0.0, None, 0.0), (2.0, 1.5, 1.5), (2.0, 0.0, 0.0),
-    (None, None, 3.0), (None, 10.0, 10.0),
-])
-def test_margin_default_is_three_sigma(tmp_path, sigma, margin, expected):
-    doc = base_doc()
-    doc["noise"] = {} if sigma is None else {"placement_sigma": sigma}
-    doc["policy"] = {} if margin is None else {"margin": margin}
-    scene = load_scene(write(tmp_path, doc))
-    assert scene.policy.margin == expected
-    assert scene.noise.placement_sigma == (1.0 if sigma is None else sigma)
-
-
-def test_defaults(tmp_path):
-    doc = {"workspace": base_doc()["workspace"], "ships": [{"position": [1.0, 2.0, 0.0], "robots": 2}]}
-    path = write(tmp_path, doc, name="bare.toml")
-    scene = load_scene(path)
-    assert scene == Scene(
-        name="bare", path=path, sha256=hashlib.sha256(path.read_bytes()).hexdigest(), seed=0,
-        dt=1.0, time_limit_s=1.0e6, workspace=Workspace((0.0, 0.0, 0.0), (200.0, 200.0, 200.0)),
-        ships=(Ship("p1", (1.0, 2.0, 0.0), (paper_robot(1), paper_robot(2))),),
-        obstacles=(), sensing=Sensing("rotation", 36, 1296), noise=Noise(1.0, 0.1, 0.1, 0.05),
-        policy=Policy("first", 3.0), delays=Delays(0.0, 0.0, 30.0), faults=Faults(0, (), True))
-
-
-def test_cylinder_axis_is_normalised(tmp_path):
-    doc = base_doc()
-    doc["obstacles"][2]["axis"] = [0.0, 3.0, 4.0]
-    assert load_scene(write(tmp_path, doc)).obstacles[2].axis == (0.0, 0.6, 0.8)
-
-
-def test_sha256_is_of_the_file_bytes(tmp_path):
-    path = write(tmp_path, base_doc())
-    assert load_scene(path).sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 # --------------------------------------------------------------------------- properties
@@ -756,21 +425,6 @@ def test_single_key_corruption_raises_input_error(scratch, case):
 
 
 # --------------------------------------------------------------------------- the documentation
-
-
-def test_readme_example_loads_as_documented(tmp_path):
-    text = (Path(__file__).resolve().parents[1] / "scenes" / "README.md").read_text()
-    example = text.split("## A complete example", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
-    scene = load_scene(write(tmp_path, example, name="example.toml"))
-    p1, p2 = scene.ships
-    assert [s.r_dc for s in p1.robots[:3]] == [50.0, 75.0, 100.0]
-    a, b = RobotSpec(60.0, 2.0), RobotSpec(70.0, 1.5)
-    assert p2.robots == (a, b, a, b, a)
-    assert scene.policy.margin == 3.0
-    assert [o.kind for o in scene.obstacles] == ["sphere", "box", "cylinder"]
-    norm = math.hypot(0.3, 1.0)
-    assert scene.obstacles[2].axis == (0.3 / norm, 0.0, 1.0 / norm)
-    assert (scene.faults.break_count, scene.sensing.steps, scene.seed) == (2, 36, 3)
 
 
 def test_readme_names_every_key():

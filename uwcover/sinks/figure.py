@@ -3,15 +3,17 @@
 One PNG of four panels:
 
 (a) the final configuration: every Sphere^dc as a translucent wireframe, robots as diamonds
-    coloured by ship (ship 0 yellow, ship 1 blue), ships as circles, obstacles shaded
-    (Figure 2);
+    coloured by ship (ship 0 yellow, ship 1 blue), ships as circles, obstacles shaded, and,
+    when a verdict is given, its reachable holes and line-of-sight holes (Figure 2);
 (b) the paths by ship: an asterisk at every dt step along each robot's route (Figure 3);
-(c) coverage of the free space against robots placed, in arrival order, measured on a lattice;
+(c) the coverage estimate of the free space against robots placed, in arrival order, and the
+    verifier's figures at the end when given (the estimate may say 100 % where voxels find
+    a hole: the verified figure is the one that counts);
 (d) the run's figures and, when given, the verifier's checks.
 
-The coverage curve is computed here from the deployment record alone: a cell-centred lattice
-over the workspace box, points inside obstacles dropped, and after each arrival the share of
-the remaining points inside some Sphere^dc. Same inputs, same PNG bytes.
+The coverage estimate is :mod:`uwcover.algorithm.coverage` computed from the deployment record
+alone: its lattice over the workspace box, points inside obstacles dropped, and after each
+arrival the share of the remaining points inside some Sphere^dc. Same inputs, same PNG bytes.
 """
 from __future__ import annotations
 
@@ -22,20 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from uwcover.deployment import Deployment, RobotRecord
-from uwcover.scene.meshes import load_depth_grid, obstacle_meshes, solids_contain
+from uwcover.algorithm.coverage import COVERAGE_LATTICE, in_sphere
+from uwcover.algorithm.coverage import lattice as coverage_lattice
+from uwcover.algorithm.motion import trajectory
+from uwcover.geometry.heightfield import load_depth_grid
+from uwcover.geometry.shapes import obstacle_meshes
+from uwcover.geometry.world import solids_contain
 from uwcover.scene.model import Box, Cylinder, Heightfield, Scene, Sphere
+from uwcover.sinks.palette import HOLE_COLOR, LOS_HOLE_COLOR, OBSTACLE_COLOR, SHIP_COLORS, ship_color, unit  # noqa: F401
 
-#: RGB by ship index: ship 0 yellow and ship 1 blue as in the paper's figures, then a fixed
-#: palette; ships beyond it cycle. The Rerun recording uses the same colours.
-SHIP_COLORS: tuple[tuple[int, int, int], ...] = (
-    (230, 190, 0), (30, 90, 230), (40, 160, 60), (210, 50, 50), (140, 70, 190),
-    (240, 120, 20), (20, 170, 190), (200, 60, 150),
-)
-BROKEN_COLOR = (128, 128, 128)
-OBSTACLE_COLOR = "#a0603f"
-HOLE_COLOR = "#d62728"
-
-COVERAGE_LATTICE = 64        # lattice points along the workspace's longest side
 MAX_OBSTACLE_FACES = 3000    # per mesh obstacle drawn; more are merged away
 SEABED_GRID = 60             # samples a side of a seabed drawn
 FIGSIZE = (14.0, 11.5)       # [in]
@@ -47,8 +44,7 @@ SUMMARY_WIDTH = 78           # characters of panel (d) that fit its width
 
 def ship_rgb(ship: int | None) -> tuple[float, float, float]:
     """Matplotlib colour (0-1 floats) of ``ship``; ``None`` is grey."""
-    rgb = BROKEN_COLOR if ship is None else SHIP_COLORS[ship % len(SHIP_COLORS)]
-    return tuple(c / 255 for c in rgb)
+    return unit(ship_color(ship))
 
 
 # -- coverage ------------------------------------------------------------------------------
@@ -88,16 +84,8 @@ class CoverageCurve:
 
 
 def lattice(scene: Scene, points_on_longest: int = COVERAGE_LATTICE) -> tuple[np.ndarray, np.ndarray]:
-    """Cell centres of a lattice tiling the workspace box: ``(n, 3) float`` [m] and the
-    ``(3,)`` spacing [m] (nearly cubic cells, ``points_on_longest`` along the longest side)."""
-    lo = np.array(scene.workspace.min, dtype=float)
-    hi = np.array(scene.workspace.max, dtype=float)
-    extent = hi - lo
-    counts = np.maximum(1, np.ceil(extent / (extent.max() / points_on_longest)).astype(int))
-    spacing = extent / counts
-    axes = [lo[k] + spacing[k] * (np.arange(counts[k]) + 0.5) for k in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return grid, spacing
+    """The coverage estimate's lattice over ``scene``'s workspace box (points, spacing)."""
+    return coverage_lattice(scene.workspace.min, scene.workspace.max, points_on_longest)
 
 
 def arrival_order(deployment: Deployment) -> list[RobotRecord]:
@@ -142,8 +130,7 @@ def _share(covered: np.ndarray) -> float:
 def _covered(points: np.ndarray, robots: list[RobotRecord]) -> np.ndarray:
     covered = np.zeros(len(points), dtype=bool)
     for r in robots:
-        d = points - np.asarray(r.position, dtype=float)
-        covered |= np.einsum("ij,ij->i", d, d) <= r.r_dc ** 2
+        covered |= in_sphere(points, r.position, r.r_dc)
     return covered
 
 
@@ -168,7 +155,7 @@ def figure(deployment: Deployment, scene: Scene, *, verdict=None,
     ax_d = fig.add_subplot(grid[1, 1])
     _configuration(ax_a, deployment, scene, verdict)
     _paths(ax_b, deployment, scene)
-    _coverage(ax_c, curve)
+    _coverage(ax_c, curve, verified_coverage(verdict))
     _summary(ax_d, deployment, scene, curve, verdict)
     fig.suptitle(f"uwcover: scene {scene.name}, seed {deployment.seed if deployment.seed is not None else scene.seed}, "
                  f"status {deployment.status}", fontsize=13, y=0.985)
@@ -213,13 +200,13 @@ def _obstacles(ax, scene: Scene, alpha: float) -> None:
     for obstacle, mesh in zip(scene.obstacles, obstacle_meshes(scene)):
         if isinstance(obstacle, Sphere):
             x, y, z = _sphere_grid(obstacle.center, obstacle.radius, 24, 13)
-            ax.plot_surface(x, y, z, color=OBSTACLE_COLOR, alpha=alpha, linewidth=0, shade=True)
+            ax.plot_surface(x, y, z, color=unit(OBSTACLE_COLOR), alpha=alpha, linewidth=0, shade=True)
         elif isinstance(obstacle, Box):
             lo, hi = np.array(obstacle.min), np.array(obstacle.max)
             c = np.array([[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [lo[0], hi[1], lo[2]],
                           [lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], [lo[0], hi[1], hi[2]]])
             quads = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 3, 7, 4]]
-            ax.add_collection3d(Poly3DCollection([c[q] for q in quads], facecolor=OBSTACLE_COLOR,
+            ax.add_collection3d(Poly3DCollection([c[q] for q in quads], facecolor=unit(OBSTACLE_COLOR),
                                                  edgecolor="0.3", linewidth=0.3, alpha=alpha))
         elif isinstance(obstacle, Heightfield):
             _seabed(ax, obstacle, scene, alpha)
@@ -227,7 +214,7 @@ def _obstacles(ax, scene: Scene, alpha: float) -> None:
             vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
             if not isinstance(obstacle, Cylinder):
                 vertices, faces = decimate(vertices, faces, MAX_OBSTACLE_FACES)
-            ax.add_collection3d(Poly3DCollection(vertices[faces], facecolors=OBSTACLE_COLOR,
+            ax.add_collection3d(Poly3DCollection(vertices[faces], facecolors=unit(OBSTACLE_COLOR),
                                                  edgecolor="none", alpha=alpha, shade=True))
 
 
@@ -254,7 +241,7 @@ def _seabed(ax, obstacle: Heightfield, scene: Scene, alpha: float) -> None:
     # The floor only: the walls and bottom that close it into a solid would hide the rest.
     grid = seabed_grid(obstacle, scene)
     if grid is not None:
-        ax.plot_surface(*grid, color=OBSTACLE_COLOR, alpha=alpha, linewidth=0, shade=True)
+        ax.plot_surface(*grid, color=unit(OBSTACLE_COLOR), alpha=alpha, linewidth=0, shade=True)
 
 
 def _sphere_grid(center, radius: float, meridians: int, parallels: int):
@@ -301,10 +288,14 @@ def _configuration(ax, deployment: Deployment, scene: Scene, verdict) -> None:
     if len(broken):
         ax.scatter(*broken.T, marker="X", s=50, color=ship_rgb(None), edgecolor="k", linewidth=0.5,
                    depthshade=False, zorder=6, label=f"broken ({len(broken)})")
-    holes = _hole_centroids(verdict)
+    holes = _hole_centroids(verdict, "holes")
     if len(holes):
-        ax.scatter(*holes.T, marker="x", s=40, color=HOLE_COLOR, depthshade=False, zorder=7,
+        ax.scatter(*holes.T, marker="x", s=40, color=unit(HOLE_COLOR), depthshade=False, zorder=7,
                    label=f"holes ({len(holes)})")
+    shadows = _hole_centroids(verdict, "los_holes")
+    if len(shadows):
+        ax.scatter(*shadows.T, marker="+", s=40, color=unit(LOS_HOLE_COLOR), depthshade=False, zorder=7,
+                   label=f"line-of-sight holes ({len(shadows)})")
     _ships(ax, deployment, scene)
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     placed = sum(r.status == "placed" for r in robots)
@@ -320,24 +311,13 @@ def _ship_name(deployment: Deployment, ship: int | None) -> str:
 
 
 def step_points(path: list, speed: float | None, dt: float) -> np.ndarray:
-    """Positions every dt step along ``path`` (waypoints [m]) at ``speed`` [m/s]: the dots of
-    eqs. 10-13, which move U dt along straight legs. ``(k, 3) float``; the waypoints when the
-    speed is unknown."""
+    """Positions every dt step along ``path`` (waypoints [m]) at ``speed`` [m/s], starting
+    point included: the motion of eqs. 10-13 (:func:`uwcover.algorithm.motion.trajectory`).
+    ``(k, 3) float``; the waypoints when the speed is unknown."""
     waypoints = np.asarray(path, dtype=float).reshape(-1, 3)
     if len(waypoints) < 2 or not speed:
         return waypoints
-    legs = np.diff(waypoints, axis=0)
-    lengths = np.linalg.norm(legs, axis=1)
-    total = lengths.sum()
-    if total == 0:
-        return waypoints[:1]
-    s = np.append(np.arange(0.0, total, speed * dt), total)
-    ends = np.cumsum(lengths)
-    leg = np.minimum(np.searchsorted(ends, s, side="left"), len(legs) - 1)
-    start = ends[leg] - lengths[leg]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(lengths[leg] > 0, (s - start) / lengths[leg], 0.0)
-    return waypoints[leg] + legs[leg] * frac[:, None]
+    return np.vstack([waypoints[:1], trajectory(waypoints, speed, dt)])
 
 
 def _paths(ax, deployment: Deployment, scene: Scene) -> None:
@@ -361,7 +341,24 @@ def _paths(ax, deployment: Deployment, scene: Scene) -> None:
     ax.set_title(f"(b) Paths by ship: asterisks {every} (dt = {scene.dt:g} s)", fontsize=11)
 
 
-def _coverage(ax, curve: CoverageCurve) -> None:
+def verified_coverage(verdict) -> dict[str, float]:
+    """The verifier's covered share of the free space per check (``coverage``,
+    ``los_coverage``), from the verdict object or its JSON; empty without a verdict."""
+    out = {}
+    for name, c in (_check_map(verdict) or {}).items():
+        figures = c.get("figures", {}) if isinstance(c, dict) else getattr(c, "figures", {})
+        if name in ("coverage", "los_coverage") and "covered_fraction" in figures:
+            out[name] = float(figures["covered_fraction"])
+    return out
+
+
+def _check_map(verdict) -> dict:
+    if verdict is None:
+        return {}
+    return verdict.get("checks", {}) if isinstance(verdict, dict) else getattr(verdict, "checks", {})
+
+
+def _coverage(ax, curve: CoverageCurve, verified: dict[str, float] | None = None) -> None:
     k = np.arange(1, len(curve.fraction) + 1)
     x, y = list(k), list(100 * curve.fraction)
     if curve.broken_at is not None:  # the breaks: a drop at the last arrival before them
@@ -373,7 +370,14 @@ def _coverage(ax, curve: CoverageCurve) -> None:
         ax.annotate(f"robots broke: {100 * curve.restart:.2f} % left", (n, 100 * curve.restart),
                     textcoords="offset points", xytext=(-6, -28), ha="right", fontsize=8,
                     color="0.35", arrowprops={"arrowstyle": "-", "color": "0.5", "linewidth": 0.6})
-    ax.plot(x, y, color="k", linewidth=1.2, marker="o", markersize=3.5, label="coverage")
+    ax.plot(x, y, color="k", linewidth=1.2, marker="o", markersize=3.5, label="coverage estimate (lattice)")
+    for name, style in (("coverage", ("s", unit(HOLE_COLOR))), ("los_coverage", ("D", unit(LOS_HOLE_COLOR)))):
+        if verified and name in verified and len(x):
+            label = {"coverage": "verified coverage", "los_coverage": "verified line of sight"}[name]
+            ax.plot([x[-1]], [100 * verified[name]], linestyle="none", marker=style[0], color=style[1],
+                    markersize=7, label=f"{label}: {100 * verified[name]:.4f} % (voxels)")
+    if verified:
+        ax.legend(loc="lower right", fontsize=8, framealpha=0.85)
     ax.axhline(100, color="0.7", linewidth=0.8, linestyle="--")
     ax.set_xlabel("robots placed (in arrival order)")
     ax.set_ylabel("free space covered [%]")
@@ -384,7 +388,7 @@ def _coverage(ax, curve: CoverageCurve) -> None:
         ax.annotate(f"{100 * curve.fraction[-1]:.2f} %", (k[-1], 100 * curve.fraction[-1]),
                     textcoords="offset points", xytext=(-8, -16), ha="right", fontsize=9)
     spacing = " x ".join(f"{s:.2g}" for s in curve.spacing)
-    ax.set_title(f"(c) Coverage of the free space (lattice {curve.free_points} points, "
+    ax.set_title(f"(c) Coverage estimate of the free space (lattice {curve.free_points} points, "
                  f"cells {spacing} m)", fontsize=11)
 
 
@@ -407,7 +411,7 @@ def _summary(ax, deployment: Deployment, scene: Scene, curve: CoverageCurve, ver
         lines.append(f"pings             {deployment.pings.get('total', sum(deployment.pings.values()))}")
     if errors:
         lines.append(f"localization      max {max(errors):.2f} m, mean {np.mean(errors):.2f} m")
-    lines.append(f"coverage (c)      {100 * curve.fraction[-1] if len(curve.fraction) else 0:.2f} % of free lattice points"
+    lines.append(f"coverage est. (c) {100 * curve.fraction[-1] if len(curve.fraction) else 0:.2f} % of free lattice points"
                  + (f", {100 * curve.after_breaks:.2f} % by working robots" if curve.broken_at is not None else ""))
     lines.append(f"                  lattice error: cells within {curve.half_diagonal:.2g} m of a sphere boundary")
     for name, status, note in _checks(verdict):
@@ -419,11 +423,8 @@ def _summary(ax, deployment: Deployment, scene: Scene, curve: CoverageCurve, ver
 
 
 def _checks(verdict) -> list[tuple[str, str, str]]:
-    if verdict is None:
-        return []
-    checks = verdict.get("checks", {}) if isinstance(verdict, dict) else getattr(verdict, "checks", {})
     out = []
-    for name, c in checks.items():
+    for name, c in _check_map(verdict).items():
         status = c.get("status", "") if isinstance(c, dict) else getattr(c, "status", "")
         note = c.get("note", "") if isinstance(c, dict) else getattr(c, "note", "")
         out.append((str(name), {"pass": "pass", "fail": "FAIL", "not_applicable": "n/a"}.get(status, status),
@@ -431,8 +432,14 @@ def _checks(verdict) -> list[tuple[str, str, str]]:
     return out
 
 
-def _hole_centroids(verdict) -> np.ndarray:
-    holes = getattr(getattr(verdict, "holes", None), "holes", None) or []
+def _hole_centroids(verdict, kind: str) -> np.ndarray:
+    """Centroids of the verdict's reachable holes of ``kind`` (``holes``, ``los_holes``),
+    from the verdict object or its JSON."""
+    if isinstance(verdict, dict):
+        where = verdict.get("checks", {}).get({"holes": "coverage", "los_holes": "los_coverage"}[kind], {})
+        return np.array([w["centroid"] for w in where.get("where", []) if w.get("reachable", True)],
+                        dtype=float).reshape(-1, 3)
+    holes = getattr(getattr(verdict, kind, None), "holes", None) or []
     return np.array([h.centroid for h in holes if getattr(h, "reachable", True)], dtype=float).reshape(-1, 3)
 
 

@@ -31,7 +31,9 @@ shows.
                                             TargetChosen waypoints (eqs. 10-13 follow them in
                                             straight lines), one segment per leg; Points3D,
                                             the chosen targets
-    ``metrics/covered_fraction``            Scalars, of the workspace box (from Arrived)
+    ``metrics/coverage_estimate``           Scalars, the lattice coverage estimate of the
+                                            workspace box (from Arrived); the verified
+                                            figure is the verdict's
     ``metrics/robots_placed``               Scalars
     ``metrics/pings``                       Scalars, all purposes so far
     ``metrics/localization_error/newest``   Scalars, |estimate - position| of the newest
@@ -63,15 +65,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from uwcover import events as ev
-# Ship 0 yellow, ship 1 blue, as in the paper's figures: the plots' colours.
-from uwcover.plot import BROKEN_COLOR, SHIP_COLORS
-from uwcover.scene.meshes import obstacle_meshes
+from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
+from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
+                                   SHIP_COLORS, WORKSPACE_COLOR, ship_color)
 
-FRONTIER_COLOR = (60, 220, 120)
-ESTIMATE_COLOR = (255, 60, 60)
-WORKSPACE_COLOR = (200, 200, 200)
-OBSTACLE_COLOR = (170, 95, 70)
 SPHERE_ALPHA = 60
 
 SHIP_RADIUS = 3.0       # [m] marker sizes in the 3D view
@@ -94,13 +92,6 @@ ROUTES = "world/routes"
 LOG = "log"
 
 
-def ship_color(ship: int | None) -> tuple[int, int, int]:
-    """RGB of ``ship`` (``None``: grey)."""
-    if ship is None:
-        return BROKEN_COLOR
-    return SHIP_COLORS[ship % len(SHIP_COLORS)]
-
-
 def moving_path(robot: int) -> str:
     """Entity path of robot ``robot``'s steps."""
     return f"{MOVING}/{robot}"
@@ -112,7 +103,7 @@ def blueprint() -> rrb.Blueprint:
         rrb.Horizontal(
             rrb.Spatial3DView(origin="/world", name="Deployment"),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="/metrics/covered_fraction", name="Covered fraction"),
+                rrb.TimeSeriesView(origin="/metrics/coverage_estimate", name="Coverage estimate (lattice)"),
                 rrb.TimeSeriesView(origin="/metrics/robots_placed", name="Robots placed"),
                 rrb.TimeSeriesView(origin="/metrics/pings", name="Pings"),
                 rrb.TimeSeriesView(origin="/metrics/localization_error",
@@ -538,13 +529,13 @@ class Recorder:
             self._dirty.add(GRAPH)  # drawn from where it was before it settled
         error = float(np.linalg.norm(est - pos))
         self._max_error = max(self._max_error, error)
-        self._scalar("covered_fraction", e.covered_fraction)
+        self._scalar("coverage_estimate", e.coverage_estimate)
         self._scalar("robots_placed", e.placed)
         self._scalar("pings", e.pings)
         self._scalar("localization_error/newest", error)
         self._scalar("localization_error/max", self._max_error)
         self._text(f"arrived: {self._name(e.robot)} at {_xyz(pos)}, localized {error:.2f} m off, "
-                   f"{e.hops} hops; {e.placed} placed, {100 * e.covered_fraction:.1f} % covered")
+                   f"{e.hops} hops; {e.placed} placed, {100 * e.coverage_estimate:.1f} % covered (estimate)")
         if self.live:
             self._snapshot()
             self._send_rows()

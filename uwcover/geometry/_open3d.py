@@ -2,7 +2,7 @@
 
 Open3D's wheels link against ``libusb-1.0`` and fail at import on machines without it. When
 the system has none, load the copy shipped by the ``libusb-package`` wheel into the global
-symbol table first. Everyone imports Open3D as ``from uwcover._open3d import o3d``.
+symbol table first. Everyone imports Open3D as ``from uwcover.geometry._open3d import o3d``.
 """
 from __future__ import annotations
 

@@ -1,0 +1,66 @@
+"""Reading a Rerun .rrd file back for the tests: chunks per entity, rows of one component."""
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import pyarrow as pa
+import rerun as rr
+
+
+def chunks_by_entity(path: Path) -> dict[str, list]:
+    """Every chunk of the recording at ``path``, keyed by entity path (no leading slash)."""
+    out = defaultdict(list)
+    for chunk in rr.chunk.RrdReader(path).stream():
+        out[chunk.entity_path.lstrip("/")].append(chunk)
+    return out
+
+
+def seconds(column) -> list:
+    """A timeline column as plain values: durations in seconds, sequences as they are."""
+    if pa.types.is_duration(column.type):
+        return (column.cast(pa.int64()).to_numpy() / 1e9).tolist()
+    return column.to_pylist()
+
+
+def rows(chunks, component: str, timeline: str = "sim_time") -> list[tuple]:
+    """``[(time, value)]`` of ``component`` in ``chunks``, in time order (stable: rows of one
+    instant keep their logging order); static rows have time None."""
+    out = []
+    for c in chunks:
+        b = c.to_record_batch()
+        if component not in b.schema.names:
+            continue
+        values = b.column(component).to_pylist()
+        times = seconds(b.column(timeline)) if timeline in b.schema.names else [None] * len(values)
+        out += list(zip(times, values))
+    return sorted(out, key=lambda tv: -1 if tv[0] is None else tv[0])
+
+
+def per_instant(chunks, component: str) -> dict[tuple[float, int], object]:
+    """The last row of each instant, keyed by (sim_time, deployment)."""
+    out = {}
+    for (t, v), (d, _) in zip(rows(chunks, component), rows(chunks, component, timeline="deployment")):
+        out[(t, d)] = v
+    return out
+
+
+def last_per_instant(chunks, component: str) -> dict[float, object]:
+    """What the viewer shows at each instant that has rows: the last row of that instant."""
+    return {t: v for t, v in rows(chunks, component)}
+
+
+def column(chunks, component: str) -> list:
+    """Every element of every row of ``component`` in ``chunks``, flattened, in chunk order."""
+    values = []
+    for c in chunks:
+        b = c.to_record_batch()
+        if component in b.schema.names:
+            for row in b.column(component).to_pylist():
+                values += row
+    return values
+
+
+def unpack(packed: int) -> tuple[int, int, int]:
+    """A Rerun colour (packed 0xRRGGBBAA) as its (r, g, b)."""
+    return (packed >> 24) & 255, (packed >> 16) & 255, (packed >> 8) & 255

@@ -1,0 +1,41 @@
+"""uwcover/algorithm/frontier.py: frontier points, the new-volume score and the choice policies."""
+from __future__ import annotations
+
+import numpy as np
+
+from uwcover.algorithm.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
+
+
+def test_point_on_a_boundary_is_outside():
+    pts = np.array([[1.0, 0, 0], [0.999, 0, 0], [1.001, 0, 0]])
+    assert outside_spheres(pts, np.zeros((1, 3)), np.array([1.0])).tolist() == [True, False, True]
+
+
+def test_frontier_mask_combines_free_box_and_neighbours():
+    boundary = np.array([[10.0, 0, 0], [-10.0, 0, 0], [0, 10.0, 0], [0, -10.0, 0]])
+    free = np.array([True, True, True, False])
+    in_box = np.array([True, True, False, True])
+    # a neighbour 15 m along +x with range 6 m swallows the +x point only
+    mask = frontier_mask(free, boundary, in_box, np.array([[15.0, 0, 0]]), np.array([6.0]))
+    assert mask.tolist() == [False, True, False, False]
+
+
+def test_new_volume_score_known_cases():
+    s = unit_ball_samples()
+    lo, hi = np.zeros(3), np.full(3, 100.0)
+    t = np.array([[50.0, 50, 50], [0.0, 50, 50]])
+    none = new_volume_score(t, 10.0, np.zeros((0, 3)), np.zeros(0), lo, hi, s)
+    assert none[0] == 1.0
+    assert none[1] == 0.5  # half the ball beyond x = 0; the lattice is symmetric about it
+    covered = new_volume_score(t[:1], 10.0, np.array([[50.0, 50, 50]]), np.array([20.0]), lo, hi, s)
+    assert covered[0] == 0.0
+
+
+def test_choose_policies():
+    c = np.array([[0.0, 0, 5], [0.0, 0, 1], [0.0, 0, 3]])
+    rng = np.random.default_rng(0)
+    assert choose("first", c, rng=rng) == 0
+    assert choose("nearest_ship", c, rng=rng, ship=np.zeros(3)) == 1
+    assert choose("max_new_volume", c, rng=rng, scores=np.array([0.1, 0.2, 0.9])) == 2
+    picks = {choose("random", c, rng=rng) for _ in range(50)}
+    assert picks == {0, 1, 2}

@@ -1,0 +1,149 @@
+"""uwcover/sinks/recording.py: the Recorder as a stream (live mode, copies, time stamps, flushing, refusals)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun as rr
+
+from tests.recording_cases import F32, check_batches, hand_made_run, record
+from tests.rrd import chunks_by_entity, per_instant, rows, seconds
+from uwcover import events as ev
+from uwcover.sinks.recording import Recorder, moving_path
+
+
+# -- properties of the recorder ------------------------------------------------------------
+
+def test_live_mode_sends_the_same_rows(tmp_path):
+    """A live viewer gets rows at every arrival instead of at the end: same rows, same values."""
+    scene, events = hand_made_run()
+    path = tmp_path / "live.rrd"
+    rec = Recorder(scene, rrd=path, recording_id="live")
+    rec.live = True  # as with spawn/connect, but into a file we can read back
+    for e in events:
+        rec(e)
+    rec.close()
+    ent = chunks_by_entity(path)
+    assert len(ent["world/robots"]) > 1  # sent in several pieces
+    assert check_batches(ent, events) > 15
+    file_only = chunks_by_entity(record(tmp_path, events, scene))
+    for name in ("log", "metrics/pings"):
+        component = {"log": "TextLog:text", "metrics/pings": "Scalars:scalars"}[name]
+        assert rows(ent[name], component) == rows(file_only[name], component), name
+    for name in ("world/robots", "world/frontier", "world/graph", "world/estimates", "world/routes"):
+        component = {"world/graph": "LineStrips3D:strips",
+                     "world/routes": "LineStrips3D:strips"}.get(name, "Points3D:positions")
+        assert per_instant(ent[name], component) == per_instant(file_only[name], component), name
+
+
+def test_logged_arrays_are_copies(tmp_path):
+    """Mutating an event's arrays after the recorder saw them must not change the file."""
+    scene, _ = hand_made_run()
+    start = np.array([5, 5, 0], dtype=np.float32)
+    step = np.array([6, 5, 0], dtype=np.float32)
+    frontier = np.array([[15, 5, 0], [5, 15, 0]], dtype=np.float32)
+    waypoints = np.array([[5, 5, 0], [8, 5, 0]], dtype=np.float32)
+    path = tmp_path / "copy.rrd"
+    with Recorder(scene, rrd=path) as rec:
+        rec(ev.Dropped(0.0, 0, 0, 1, 10.0, 2.0, start))
+        rec(ev.TargetChosen(0.0, 0, 0, waypoints[-1], waypoints))
+        waypoints[:] = -7.0
+        rec(ev.Step(1.0, 0, step))
+        step += 100.0                     # an engine reusing its buffer for the next step
+        rec(ev.Step(2.0, 0, step))
+        rec(ev.FrontierChanged(2.0, 0, frontier))
+        frontier[:] = -1.0
+        rec(ev.Arrived(2.0, 0, step, step, 0, 0, 1, 0.1))
+        step[:] = 0.0
+        start[:] = 0.0
+    ent = chunks_by_entity(path)
+    got = [v[0] for _, v in rows(ent[moving_path(0)], "Points3D:positions")]
+    np.testing.assert_allclose(got, [[6, 5, 0], [106, 105, 100]], atol=F32)
+    np.testing.assert_allclose(rows(ent["world/frontier"], "Points3D:positions")[0][1],
+                               [[15, 5, 0], [5, 15, 0]], atol=F32)
+    np.testing.assert_allclose(rows(ent["world/robots"], "Points3D:positions")[0][1][0],
+                               [106, 105, 100], atol=F32)
+    np.testing.assert_allclose(rows(ent["world/routes"], "LineStrips3D:strips")[0][1][0],
+                               [[5, 5, 0], [8, 5, 0]], atol=F32)
+
+
+def test_times_are_whole_nanoseconds(tmp_path):
+    """Simulated time summed from dt = 0.1 s reaches 0.7999999999999999 s after 8 steps:
+    that is 800 000 000 ns, not the 799 999 999 that truncating t * 1e9 gives."""
+    scene, _ = hand_made_run()
+    t = 0.0
+    for _ in range(8):
+        t += 0.1
+    assert int(t * 1e9) == 799_999_999
+    path = tmp_path / "t.rrd"
+    with Recorder(scene, rrd=path) as rec:
+        rec(ev.Dropped(0.1, 0, 0, 1, 10.0, 2.0, np.array([5.0, 5.0, 0.0])))
+        rec(ev.Step(t, 0, np.array([5.2, 5.0, 0.0])))
+        rec(ev.Arrived(t, 0, np.array([5.2, 5.0, 0.0]), np.array([5.2, 5.0, 0.0]), 0, 0, 1, 0.1))
+    for name in (moving_path(0), "world/robots", "metrics/pings"):
+        (chunk,) = chunks_by_entity(path)[name]
+        ns = chunk.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist()
+        assert ns == [800_000_000], name
+
+
+def test_edges_follow_a_robot_that_settles_later(tmp_path):
+    """An edge drawn before its robot settled is redrawn from where the robot settled."""
+    scene, _ = hand_made_run()
+    path = tmp_path / "late.rrd"
+    p0, p1 = np.array([5.0, 5.0, 0.0]), np.array([12.0, 5.0, 0.0])
+    events = [ev.Dropped(0.0, 0, 0, 1, 10.0, 2.0, p0), ev.Arrived(0.0, 0, p0, p0, 0, 0, 1, 0.1),
+              ev.Dropped(1.0, 1, 0, 2, 10.0, 2.0, p0), ev.EdgeAdded(1.0, 0, 1, 0.0),
+              ev.Step(2.0, 1, np.array([7.0, 5.0, 0.0])),
+              ev.Arrived(3.0, 1, p1, p1, 1, 5, 2, 0.2)]
+    with Recorder(scene, rrd=path) as rec:
+        for e in events:
+            rec(e)
+    graph = rows(chunks_by_entity(path)["world/graph"], "LineStrips3D:strips")
+    assert [t for t, _ in graph] == [1.0, 3.0]
+    np.testing.assert_allclose(graph[0][1], [[p0, p0]], atol=F32)  # robot 1 still at the ship
+    np.testing.assert_allclose(graph[1][1], [[p0, p1]], atol=F32)
+
+
+def test_stream_clock_follows_the_run(tmp_path):
+    """Others (the verifier) log into the stream at its current time: the end of the run."""
+    scene, events = hand_made_run()
+    path = tmp_path / "clock.rrd"
+    with Recorder(scene, rrd=path) as rec:
+        for e in events:
+            rec(e)
+        rec.stream.log("verify/marker", rr.Points3D(np.zeros((1, 3), dtype=np.float32)))
+    (chunk,) = chunks_by_entity(path)["verify/marker"]
+    b = chunk.to_record_batch()
+    assert seconds(b.column("sim_time")) == [pytest.approx(events[-1].t)]
+    assert b.column("deployment").to_pylist() == [sum(isinstance(e, ev.Dropped) for e in events)]
+
+
+def test_unfinished_moves_are_flushed_on_close(tmp_path):
+    scene, _ = hand_made_run()
+    path = tmp_path / "partial.rrd"
+    rec = Recorder(scene, rrd=path, flush_steps=1000)
+    rec(ev.Dropped(0.0, 0, 0, 1, 10.0, 2.0, np.array([5.0, 5.0, 0.0])))
+    for k in range(7):
+        rec(ev.Step(1.0 + k, 0, np.array([5.0 + k, 5.0, 0.0])))
+    rec.close()
+    rec.close()  # idempotent
+    got = rows(chunks_by_entity(path)[moving_path(0)], "Points3D:positions")
+    assert len(got) == 7
+    assert got[-1][0] == pytest.approx(7.0)
+
+
+def test_bad_use_is_refused():
+    scene, _ = hand_made_run()
+    with pytest.raises(ValueError, match="sink"):
+        Recorder(scene)
+    with pytest.raises(ValueError, match="flush_steps"):
+        Recorder(scene, rrd=Path("never.rrd"), flush_steps=0)
+
+
+def test_unknown_event_is_refused(tmp_path):
+    scene, _ = hand_made_run()
+    with Recorder(scene, rrd=tmp_path / "x.rrd") as rec:
+        with pytest.raises(TypeError, match="not an engine event"):
+            rec("dropped")

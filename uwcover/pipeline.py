@@ -1,0 +1,218 @@
+"""The one place that wires a run: scene -> engine -> verifier -> repair -> outputs.
+
+Read top to bottom: :func:`load` reads a scene file and checks its geometry; :func:`deploy`
+runs the engine, verifies what it made, sends robots to the holes the verifier found (the
+repair loop) and verifies again, streaming every event to a Rerun recording when asked;
+:func:`write_outputs` writes the deployment, the verdict and the figure. The command line
+(:mod:`uwcover.cli`) parses flags, calls these and prints; a notebook calls the same.
+
+The verifier is the independent package :mod:`verify`: the pipeline hands it the deployment
+record and the scene, as any other tool would, and takes back a verdict.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from uwcover import deployment as deployment_io
+from uwcover.deployment import Deployment
+from uwcover.files import write_text_atomic
+from uwcover.geometry.validate import check_scene
+from uwcover.geometry.world import World
+from uwcover.scene import Scene, load_scene
+from uwcover.sim.engine import Engine
+from uwcover.sim.sensors import Sensors
+
+Log = Callable[[str], None]
+#: Hole points the repair loop sends per hole, at most (see :func:`hole_points`).
+POINTS_PER_HOLE = 64
+
+
+def load(path: str | Path) -> Scene:
+    """Read the scene file at ``path`` and check what needs its geometry (mesh files, ships
+    inside obstacles). Raises :class:`~uwcover.errors.InputError`."""
+    scene = load_scene(path)
+    check_scene(scene)
+    return scene
+
+
+@dataclass
+class RepairRound:
+    """One verify-and-repair round: what was sent where."""
+
+    points: int               # hole points handed to the engine
+    line_of_sight: bool       # line-of-sight holes (else geometric holes)
+    robots_sent: int
+
+
+@dataclass
+class RunResult:
+    """What :func:`deploy` made: the deployment record, the verdict (``None`` unverified),
+    the repair rounds, and wall times [s] of the engine and the verifier."""
+
+    scene: Scene
+    deployment: Deployment
+    verdict: object | None = None
+    rounds: list[RepairRound] = field(default_factory=list)
+    engine_s: float = 0.0
+    verify_s: float = 0.0
+
+    @property
+    def passed(self) -> bool | None:
+        """The verdict, or ``None`` when the run was not verified."""
+        return None if self.verdict is None else bool(self.verdict.passed)
+
+    def __repr__(self) -> str:
+        dep = self.deployment
+        placed = sum(r.status == "placed" for r in dep.robots)
+        verdict = "not verified" if self.verdict is None else (
+            "PASS" if self.verdict.passed else f"FAIL ({', '.join(self.verdict.failed_checks)})")
+        return (f"RunResult(scene={self.scene.name!r}, seed={dep.seed}, status={dep.status!r}, "
+                f"placed={placed}, repair_rounds={len(self.rounds)}, verdict={verdict})")
+
+
+def deploy(scene: Scene, *, verify: bool = True, repair: bool = False, repair_rounds: int = 5,
+           resolution: float = 1.0, record: str | Path | object | None = None,
+           log: Log | None = None) -> RunResult:
+    """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
+    ``repair``, send robots to the reachable holes (geometric first, then line of sight)
+    and verify again, at most ``repair_rounds`` times.
+
+    ``record``: a ``.rrd`` path, or a :class:`~uwcover.sinks.recording.Recorder` (live
+    viewers), or ``None``. ``log(line)`` receives the run's progress as text lines.
+    """
+    say = log or (lambda line: None)
+    if repair and not verify:
+        raise ValueError("repair needs the verifier (verify=True)")
+    recorder = _recorder(scene, record)
+    try:
+        world = World(scene)
+        engine = Engine(scene, recorder, sensors=Sensors(world, scene.noise, np.random.default_rng(scene.seed)))
+        t0 = time.perf_counter()
+        dep = engine.run()
+        result = RunResult(scene, dep, engine_s=time.perf_counter() - t0)
+        say(summary(dep, result.engine_s))
+        if verify:
+            result.verdict = _verify(result, say, resolution)
+            while repair and not result.verdict.passed and len(result.rounds) < repair_rounds:
+                # Geometric holes first (Theorem 4); then the holes behind obstacles.
+                see = not result.verdict.holes.holes
+                points = hole_points(result.verdict, line_of_sight=see)
+                if len(points) == 0:
+                    break
+                dropped = _dropped(result.deployment)
+                t0 = time.perf_counter()
+                result.deployment = engine.repair(points, see=see)
+                result.engine_s += time.perf_counter() - t0
+                sent = _dropped(result.deployment) - dropped
+                result.rounds.append(RepairRound(len(points), see, sent))
+                kind = "line-of-sight holes" if see else "holes"
+                say(f"repair round {len(result.rounds)}: {len(points)} points in {kind}, {sent} robots sent")
+                if sent == 0:
+                    break
+                result.verdict = _verify(result, say, resolution)
+            if result.rounds:
+                n = len(result.rounds)
+                say(f"after {n} repair round{'s' if n > 1 else ''}:")
+                say(summary(result.deployment, result.engine_s))
+            if recorder is not None:
+                from verify.record import log_verdict
+
+                log_verdict(recorder.stream, result.verdict, prefix="world/verify")  # in the 3D view
+    finally:
+        if recorder is not None:
+            recorder.close()
+    return result
+
+
+def _recorder(scene: Scene, record):
+    if record is None:
+        return None
+    if isinstance(record, (str, Path)):
+        from uwcover.sinks.recording import Recorder
+
+        return Recorder(scene, rrd=Path(record))
+    return record
+
+
+def _dropped(dep: Deployment) -> int:
+    return sum(s.dropped for s in dep.ships)
+
+
+def _verify(result: RunResult, say: Log, resolution: float):
+    import verify
+
+    t0 = time.perf_counter()
+    verdict = verify.check(result.deployment, result.scene, resolution=resolution)
+    wall = time.perf_counter() - t0
+    result.verify_s += wall
+    say(f"verified in {wall:.2f} s: {'pass' if verdict.passed else 'FAIL'}"
+        + ("" if verdict.passed else f" ({', '.join(verdict.failed_checks)})"))
+    return verdict
+
+
+def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE) -> np.ndarray:
+    """Points for the repair loop: for each reachable hole (geometric, or line-of-sight
+    ones), largest first, up to ``per_hole`` of its voxel centres, the one nearest its
+    centroid first, then spread over the hole (farthest-point order, so a thin shadow sheet
+    gets points along its length). ``(k, 3) float`` [m]."""
+    hs = verdict.los_holes if line_of_sight else verdict.holes
+    if hs is None:
+        return np.zeros((0, 3))
+    centres = hs.centres
+    points = []
+    for k, hole in enumerate(hs.holes):
+        if not hole.reachable:
+            continue
+        mine = centres[hs.component == k]
+        picked = [int(np.argmin(np.linalg.norm(mine - np.array(hole.centroid), axis=1)))]
+        far = np.linalg.norm(mine - mine[picked[0]], axis=1)
+        while len(picked) < min(per_hole, len(mine)) and far.max() > 0:
+            picked.append(int(np.argmax(far)))
+            far = np.minimum(far, np.linalg.norm(mine - mine[picked[-1]], axis=1))
+        points.extend(mine[picked])
+    return np.array(points, dtype=float).reshape(-1, 3)
+
+
+def summary(dep: Deployment, wall_s: float) -> str:
+    """The short run summary ``uwcover run`` prints."""
+    dropped = _dropped(dep)
+    moved = sum(1 for r in dep.robots if r.status != "in_ship" and r.host is not None)
+    broken = sum(1 for r in dep.robots if r.status == "broken")
+    lines = [
+        f"status            {dep.status} ({dep.frontier_left} frontierPoints left)",
+        f"robots dropped    {dropped} of {sum(s.robots for s in dep.ships)}"
+        + "".join(f"  [{s.name}: {s.dropped}]" for s in dep.ships),
+        f"robots moved      {moved}" + (f"  ({broken} broken)" if broken else ""),
+        f"mission time      {dep.mission_time_s:.0f} s (simulated)",
+        f"pings             {dep.pings.get('total', 0)}  (neighbour {dep.pings.get('neighbor', 0)}, "
+        f"broadcast {dep.pings.get('broadcast', 0)}, report {dep.pings.get('report', 0)}, "
+        f"repair {dep.pings.get('repair', 0)}; reports with no route back: {dep.reports_lost})",
+        f"wall time         {wall_s:.2f} s",
+    ]
+    return "\n".join(lines)
+
+
+def write_outputs(result: RunResult, out: Path, *, plot: bool = True) -> list[Path]:
+    """Write ``out/deployment.json``, ``out/verdict.json`` (when verified) and
+    ``out/figure.png`` (with ``plot``); return the paths written, in that order."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    deployment_io.write(result.deployment, out / "deployment.json")
+    written.append(out / "deployment.json")
+    if result.verdict is not None:
+        write_text_atomic(out / "verdict.json",
+                          json.dumps(result.verdict.to_json(), indent=1, allow_nan=False) + "\n")
+        written.append(out / "verdict.json")
+    if plot:
+        from uwcover.sinks.figure import plot_deployment
+
+        plot_deployment(result.deployment, result.scene, out / "figure.png", verdict=result.verdict)
+        written.append(out / "figure.png")
+    return written

@@ -1,0 +1,73 @@
+"""Hole points handed to the engine after a run (the repair loop), and how to reach them.
+
+The targets themselves come from the kernels in :mod:`uwcover.algorithm.repair`; this queue
+keeps the points still to serve and answers, for one ship, where its next robot should go.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from uwcover.algorithm import repair
+from uwcover.algorithm.directions import fibonacci_directions
+
+REPAIR_DIRECTIONS = 4096  # about 3 degrees apart: the repair loop's search for a way through
+
+
+class RepairQueue:
+    """Pending hole points ``(3,)`` [m]; with ``see``, a robot must also see its point."""
+
+    def __init__(self) -> None:
+        self.points: list[np.ndarray] = []
+        self.see = False
+        self.rounds = 0
+        self.unserved = 0
+        self._fine: np.ndarray | None = None
+
+    def reset(self, points: np.ndarray, see: bool) -> None:
+        self.points = [np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3)]
+        self.see = see
+        self.rounds += 1
+
+    def __bool__(self) -> bool:
+        return bool(self.points)
+
+    def find(self, r_new: float, hosts: list, paths: list[list[int]], claims, dirs: np.ndarray,
+             clear, lo: np.ndarray, hi: np.ndarray, margin: float):
+        """The first pending point no moving robot will cover, and how to reach it: straight
+        toward it, else from around it, else a step closer (the point then stays pending).
+        Points no robot can approach are dropped. ``hosts``: robots the ship's search
+        reaches (with ``est``, ``pos``, ``r_dc``, ``id``), ``paths`` their search paths,
+        ``claims``: ``(target_est, r)`` of moving robots. Returns (host id, path, offset, the
+        point) or ``None``."""
+        if not self.points:
+            return None
+        if self._fine is None:
+            self._fine = fibonacci_directions(REPAIR_DIRECTIONS)
+        est = np.array([h.est for h in hosts])
+        pos = np.array([h.pos for h in hosts])
+        span = np.array([h.r_dc for h in hosts]) - margin
+        k = 0
+        while k < len(self.points):
+            p = self.points[k]
+            if any(np.linalg.norm(p - t) < r for t, r in claims):
+                k += 1  # a moving robot will cover it, or it stays pending for the next one
+                continue
+            found = (repair.toward(p, r_new, est, pos, span, clear, self.see)
+                     or repair.around(p, r_new, est, pos, span, dirs, clear, self.see, lo, hi))
+            if found is None:
+                found = repair.advance(p, est, pos, span, self._fine, clear, lo, hi, max(margin, 1.0))
+                if found is None:
+                    self.points.pop(k)
+                    self.unserved += 1
+                    continue
+            else:
+                self.points.pop(k)
+            best, offset = found
+            return hosts[best].id, paths[best], offset, p
+        return None
+
+    def served_by(self, est: np.ndarray, pos: np.ndarray, r_dc: float, clear) -> None:
+        """Drop the points a robot that just arrived covers (or sees)."""
+        if self.points:
+            self.points = [p for p in self.points
+                           if not repair.covers(p, est, pos, r_dc, clear, self.see)]
