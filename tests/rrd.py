@@ -50,6 +50,11 @@ def last_per_instant(chunks, component: str) -> dict[float, object]:
     return {t: v for t, v in rows(chunks, component)}
 
 
+def step_rows(chunks, component: str = "Points3D:positions") -> int:
+    """How many rows of ``chunks`` hold ``component`` (a Clear row holds none)."""
+    return sum(c.num_rows for c in chunks if component in c.to_record_batch().schema.names)
+
+
 def column(chunks, component: str) -> list:
     """Every element of every row of ``component`` in ``chunks``, flattened, in chunk order."""
     values = []

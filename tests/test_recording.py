@@ -12,7 +12,7 @@ import pytest
 import rerun as rr
 
 from tests.recording_cases import F32, change_times, check_batches, hand_made_run, record, state_at
-from tests.rrd import chunks_by_entity, rows, unpack
+from tests.rrd import chunks_by_entity, rows, step_rows, unpack
 from uwcover import events as ev
 from uwcover.geometry.shapes import combined_mesh
 from uwcover.scene import parse_scene
@@ -50,7 +50,10 @@ def test_step_rows_equal_step_events(run):
         chunks = ent[moving_path(robot)]
         got = rows(chunks, "Points3D:positions")
         assert len(got) == len(steps) > 3  # more than one flush of 3 steps
-        assert sum(c.num_rows for c in chunks) == len(steps)
+        assert step_rows(chunks) == len(steps)
+        # Cleared once it arrived: from then on world/robots shows it.
+        arrival = next(e.t for e in events if isinstance(e, ev.Arrived) and e.robot == robot)
+        assert [t for t, _ in rows(chunks, "Clear:is_recursive")] == [pytest.approx(arrival)]
         assert [t for t, _ in got] == pytest.approx([e.t for e in steps], abs=1e-9)
         np.testing.assert_allclose(np.array([v[0] for _, v in got]),
                                    np.array([e.position for e in steps]), atol=F32)
@@ -176,20 +179,39 @@ def test_static_geometry_is_the_scene(run):
     np.testing.assert_allclose(np.array(centers) + half, scene.workspace.max, atol=F32)
 
 
+def blueprint_rows(path) -> dict[str, dict[str, list]]:
+    """The blueprint store of the .rrd at ``path``: entity -> component -> values."""
+    reader = rr.chunk.RrdReader(path)
+    (bp,) = reader.blueprints()
+    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for chunk in reader.stream(store=bp):
+        b = chunk.to_record_batch()
+        for name in b.schema.names:
+            if ":" not in name:  # row ids and time columns
+                continue
+            out[chunk.entity_path][name] += b.column(name).to_pylist()
+    return out
+
+
 def test_blueprint_is_saved(run):
     scene, events, path, ent = run
     reader = rr.chunk.RrdReader(path)
     assert [r.recording_id for r in reader.recordings()] == ["test-run"]
-    (bp,) = reader.blueprints()
-    kinds, origins = [], []
-    for chunk in reader.stream(store=bp):
-        b = chunk.to_record_batch()
-        if "ViewBlueprint:class_identifier" in b.schema.names:
-            kinds += b.column("ViewBlueprint:class_identifier").to_pylist()
-            origins += b.column("ViewBlueprint:space_origin").to_pylist()
-    assert sorted(k[0] for k in kinds) == ["3D", "TextLog", "TimeSeries", "TimeSeries",
-                                           "TimeSeries", "TimeSeries"]
-    assert ["/world"] in origins and ["/log"] in origins and ["/metrics/pings"] in origins
+    bp = blueprint_rows(path)
+    views = {e: (c["ViewBlueprint:class_identifier"][0][0], c["ViewBlueprint:space_origin"][0][0])
+             for e, c in bp.items() if "ViewBlueprint:class_identifier" in c}
+    assert sorted(views.values()) == sorted([
+        ("3D", "/world"), ("TextLog", "/log"), ("TextLog", "/world/verify/summary"),
+        ("TimeSeries", "/metrics/coverage_estimate"), ("TimeSeries", "/metrics/localization_error"),
+        ("TimeSeries", "/metrics/robots_placed"), ("TimeSeries", "/metrics/pings")])
+    # In the 3D view, labels on the failing (one-way) links only, never on the graph's.
+    (view3d,) = [e for e, (k, _) in views.items() if k == "3D"]
+    shown = {}
+    for e, c in bp.items():
+        if e.startswith(f"{view3d}/ViewContents/overrides/") and "LineStrips3D:show_labels" in c:
+            entity = e[len(f"{view3d}/ViewContents/overrides"):].split("/visualizers")[0]
+            shown[entity] = c["LineStrips3D:show_labels"][0]
+    assert shown == {"/world/verify/links/one_way": [True], "/world/graph": [False]}
 
 
 # -- the static geometry's arrays ---------------------------------------------------------
@@ -252,7 +274,7 @@ def test_engine_run_round_trips(tmp_path):
             steps[e.robot] += 1
     assert len(steps) >= 3, "a run in which robots move"
     for robot, n in steps.items():
-        assert sum(c.num_rows for c in ent[moving_path(robot)]) == n
+        assert step_rows(ent[moving_path(robot)]) == n
     assert not any(moving_path(r.id) in ent for r in dep.robots if r.id not in steps)
     assert check_batches(ent, events) >= len([e for e in events if isinstance(e, ev.Arrived)])
     # The last rows are the deployment record.

@@ -83,9 +83,11 @@ def test_times_are_whole_nanoseconds(tmp_path):
         rec(ev.Step(t, 0, np.array([5.2, 5.0, 0.0])))
         rec(ev.Arrived(t, 0, np.array([5.2, 5.0, 0.0]), np.array([5.2, 5.0, 0.0]), 0, 0, 1, 0.1))
     for name in (moving_path(0), "world/robots", "metrics/pings"):
-        (chunk,) = chunks_by_entity(path)[name]
-        ns = chunk.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist()
-        assert ns == [800_000_000], name
+        chunks = chunks_by_entity(path)[name]
+        assert len(chunks) == (2 if name == moving_path(0) else 1), name  # the step, and its clear
+        for chunk in chunks:
+            ns = chunk.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist()
+            assert ns == [800_000_000], name
 
 
 def test_edges_follow_a_robot_that_settles_later(tmp_path):

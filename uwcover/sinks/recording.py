@@ -2,8 +2,9 @@
 
 The engine knows nothing of Rerun; :class:`Recorder` is an ``on_event`` callback. One
 ``rr.RecordingStream("uwcover")`` per run (never the global one), written to an ``.rrd`` file,
-a spawned viewer and/or a viewer at a gRPC address. A blueprint (3D view, time series, event
-log) travels in the recording.
+a spawned viewer and/or a viewer at a gRPC address, any combination at once (one stream with
+several sinks). A blueprint (3D view, time series, the verdict, event log) travels in the
+recording.
 
 Timelines
     ``sim_time``    simulated seconds (duration), on every time-varying row;
@@ -16,7 +17,9 @@ shows.
     ``world/workspace``                     Boxes3D, the known workspace box (static)
     ``world/obstacles``                     Mesh3D, every obstacle in one mesh (static, if any)
     ``world/ships``                         Points3D + labels, ship positions (static)
-    ``world/moving/<id>``                   Points3D, robot <id>, one row per Step event
+    ``world/moving/<id>``                   Points3D, robot <id>, one row per recorded Step
+                                            (see Decimation), cleared (``rr.Clear``) when it
+                                            arrives: from then on ``world/robots`` shows it
     ``world/robots``                        Points3D, every robot placed so far at its true
                                             position (label = id, colour = ship, grey once
                                             broken), and Ellipsoids3D, the Sphere^dc of every
@@ -31,6 +34,12 @@ shows.
                                             TargetChosen waypoints (eqs. 10-13 follow them in
                                             straight lines), one segment per leg; Points3D,
                                             the chosen targets
+    ``world/sonar``                         LineStrips3D, with ``sonar_rays=True`` only: the
+                                            newest placed robot's sonar rays that found free
+                                            space, from its position to each frontierPoint its
+                                            first FrontierChanged reported (the engine emits
+                                            no sonar event: rays ending on an obstacle, and
+                                            free ones already covered, are not known here)
     ``metrics/coverage_estimate``           Scalars, the lattice coverage estimate of the
                                             workspace box (from Arrived); the verified
                                             figure is the verdict's
@@ -42,8 +51,28 @@ shows.
     ``log``                                 TextLog, one line per event except steps, frontier
                                             changes and edges
 
+The verifier (``verify/record.py``) logs into the same stream under ``world/verify``; the
+blueprint shows its ``world/verify/summary`` in a "Verdict" view, and in the 3D view labels
+the failing (one-way) links ``world/verify/links/one_way`` always, and the graph's links never.
+
 Colours are by ship (:data:`SHIP_COLORS`: ship 0 yellow, ship 1 blue, as in the paper's
 figures).
+
+Decimation. A robot's move is recorded with at most ``max_steps`` (K) Step rows, always its
+first and its last step, the rest evenly spread: when a robot chooses a target, the recorder
+estimates the move's steps n from the route (sum over the legs of ceil(leg / (speed * dt)))
+and keeps step i (0-based in the move) when i % s == 0, s = ceil(n / (K - 1)), plus the
+last step; should the move run longer than estimated, no step is kept beyond the (K - 1)-th
+but the last. A move of at most K - 1 steps is recorded whole. ``max_steps=None`` keeps
+every step. Everything else is recorded whole.
+
+Live viewers. ``connect`` first checks that something accepts a TCP connection at the
+address's host and port within ``timeout`` seconds, and ``spawn`` that the viewer it started
+does; otherwise :class:`~uwcover.errors.InputError` (one line, exit status 2 from the CLI). A
+malformed address is refused the same way. ``spawn`` needs a display: on Linux without
+``DISPLAY`` or ``WAYLAND_DISPLAY`` it is refused at once; a viewer that starts and dies (no
+usable display) is refused after ``timeout``. Closing waits at most ``flush_timeout`` seconds
+for the viewer to take the data, then warns and carries on (the file, if any, is complete).
 
 Cost. The engine runs a paper-scene deployment in tens of milliseconds, and a Rerun call costs
 tens of microseconds, more with every entity the stream holds. So the recorder keeps few
@@ -56,15 +85,23 @@ viewer would show anyway.
 """
 from __future__ import annotations
 
+import logging
+import math
+import os
+import socket
+import sys
+import time
 from pathlib import Path
 from types import TracebackType
 from typing import Callable
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from uwcover import events as ev
+from uwcover.errors import InputError
 from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
 from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
@@ -82,6 +119,13 @@ ROUTE_RADIUS = 0.3
 ERROR_RADIUS = 0.2
 EDGE_RADIUS = 0.15
 SPHERE_LINE_RADIUS = 0.1
+SONAR_RADIUS = 0.1
+
+MAX_STEPS = 256          # Step rows per move, at most (see Decimation)
+CONNECT_TIMEOUT = 5.0    # [s] for a viewer to answer
+FLUSH_TIMEOUT = 10.0     # [s] for a viewer to take the data on close
+SPAWN_PORT = 9876
+URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 
 MOVING = "world/moving"
 ROBOTS = "world/robots"
@@ -89,7 +133,12 @@ ESTIMATES = "world/estimates"
 FRONTIER = "world/frontier"
 GRAPH = "world/graph"
 ROUTES = "world/routes"
+SONAR = "world/sonar"
 LOG = "log"
+VERDICT = "world/verify/summary"
+ONE_WAY = "world/verify/links/one_way"
+
+_log = logging.getLogger(__name__)
 
 
 def moving_path(robot: int) -> str:
@@ -98,16 +147,22 @@ def moving_path(robot: int) -> str:
 
 
 def blueprint() -> rrb.Blueprint:
-    """The layout saved in every recording: the 3D world left, time series and log right."""
+    """The layout saved in every recording: the 3D world left; right, the time series, the
+    verdict and the event log. In the 3D view only failing links carry labels: the
+    verifier's one-way links always show theirs, the graph's links never."""
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="Deployment"),
+            rrb.Spatial3DView(origin="/world", name="Deployment", overrides={
+                ONE_WAY: rr.LineStrips3D.from_fields(show_labels=True),
+                GRAPH: rr.LineStrips3D.from_fields(show_labels=False),
+            }),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/metrics/coverage_estimate", name="Coverage estimate (lattice)"),
-                rrb.TimeSeriesView(origin="/metrics/robots_placed", name="Robots placed"),
-                rrb.TimeSeriesView(origin="/metrics/pings", name="Pings"),
                 rrb.TimeSeriesView(origin="/metrics/localization_error",
                                    name="Localization error [m]"),
+                rrb.TimeSeriesView(origin="/metrics/robots_placed", name="Robots placed"),
+                rrb.TimeSeriesView(origin="/metrics/pings", name="Pings"),
+                rrb.TextLogView(origin="/" + VERDICT, name="Verdict"),
                 rrb.TextLogView(origin="/log", name="Events"),
             ),
             column_shares=[3, 2],
@@ -215,27 +270,116 @@ def _indexes(times, drops) -> list:
             rr.TimeColumn("deployment", sequence=np.asarray(drops, dtype=np.int64))]
 
 
+def grpc_address(addr: str, flag: str = "--connect") -> tuple[str, str, int]:
+    """``(url, host, port)`` of a viewer's gRPC address: ``rerun+http://HOST:PORT/proxy``
+    (also ``rerun://``, ``rerun+https://``), ``HOST:PORT`` or a bare port (on 127.0.0.1).
+    Anything else raises :class:`~uwcover.errors.InputError` naming ``flag``."""
+    text = str(addr).strip()
+    bad = InputError(flag, "", f"not a Rerun gRPC address: {addr!r} "
+                     "(expected rerun+http://HOST:PORT/proxy, HOST:PORT or PORT)")
+    if text.isdigit():
+        text = f"127.0.0.1:{text}"
+    if "://" not in text:
+        text = f"rerun+http://{text}/proxy"
+    try:
+        parts = urlsplit(text)
+        port = parts.port
+    except ValueError:
+        raise bad from None
+    if parts.scheme not in URL_SCHEMES or not parts.hostname or parts.path != "/proxy" \
+            or parts.query or parts.fragment:
+        raise bad
+    if port is None:
+        port = 443 if parts.scheme == "rerun+https" else SPAWN_PORT
+    if not 0 < port < 65536:
+        raise bad
+    host = parts.hostname
+    netloc = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+    return f"{parts.scheme}://{netloc}/proxy", host, port
+
+
+def answers(host: str, port: int, timeout: float) -> bool:
+    """Whether something accepts a TCP connection at ``host:port`` within ``timeout`` [s]
+    (retried until then: a viewer may still be starting)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with socket.create_connection((host, port), timeout=max(left, 0.05)):
+                return True
+        except OSError:
+            if left <= 0.1:
+                return False
+            time.sleep(0.1)
+
+
+def _rerun_executable() -> str | None:
+    # The `rerun` installed next to this Python (a venv's bin/ need not be on PATH).
+    here = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    return str(here) if here.exists() else None
+
+
+def _no_display() -> bool:
+    return sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                     or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _stride(waypoints: np.ndarray, start: np.ndarray | None, speed: float, dt: float,
+            max_steps: int | None) -> int:
+    """Keep every s-th step of a move along ``waypoints`` (see Decimation)."""
+    if max_steps is None or not speed > 0 or not dt > 0:
+        return 1
+    w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    if start is not None:
+        w = np.vstack([start, w])
+    legs = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    n = int(np.ceil(legs / (speed * dt)).sum())
+    return max(1, math.ceil(n / max(max_steps - 1, 1)))
+
+
 class Recorder:
     """An engine event sink that writes one Rerun recording.
 
-    ``rrd``: write the recording to this file; ``spawn``: start a viewer and stream to it;
-    ``connect``: stream to a viewer at this gRPC address (``rerun+http://HOST:PORT/proxy``).
-    Any combination; at least one. ``flush_steps``: send a moving robot's buffered steps after
-    this many (else at close, or on arrival when live). ``stream`` is the RecordingStream, for
-    others (the verifier) to log into the same recording at the run's current time. Use as a
-    context manager, or call :meth:`close`.
+    ``rrd``: write the recording to this file; ``spawn``: start a viewer (on ``spawn_port``)
+    and stream to it; ``connect``: stream to a viewer at this gRPC address
+    (``rerun+http://HOST:PORT/proxy``, see :func:`grpc_address`). Any combination; at least
+    one. A live viewer must answer within ``timeout`` [s] (else
+    :class:`~uwcover.errors.InputError`); :meth:`close` waits at most ``flush_timeout`` [s]
+    for it. ``flush_steps``: send a moving robot's buffered steps after this many (else at
+    close, or on arrival when live). ``max_steps``: Step rows per move, at most (module
+    docstring, Decimation; ``None``: all). ``sonar_rays``: record ``world/sonar``. ``stream``
+    is the RecordingStream, for others (the verifier) to log into the same recording at the
+    run's current time. Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, scene: Scene, *, rrd: Path | None = None, spawn: bool = False,
                  connect: str | None = None, recording_id: str | None = None,
-                 flush_steps: int = 256) -> None:
+                 flush_steps: int = 256, max_steps: int | None = MAX_STEPS,
+                 sonar_rays: bool = False, timeout: float = CONNECT_TIMEOUT,
+                 flush_timeout: float = FLUSH_TIMEOUT, spawn_port: int = SPAWN_PORT) -> None:
         if rrd is None and not spawn and connect is None:
             raise ValueError("Recorder needs a sink: rrd, spawn or connect")
         if flush_steps < 1:
             raise ValueError(f"flush_steps must be >= 1, got {flush_steps}")
+        if max_steps is not None and max_steps < 2:
+            raise ValueError(f"max_steps must be >= 2 (the first and the last step), got {max_steps}")
         self.scene = scene
         self.flush_steps = flush_steps
+        self.max_steps = max_steps
+        self.sonar_rays = sonar_rays
+        self.flush_timeout = flush_timeout
         self.live = spawn or connect is not None
+        # Check the live sinks before anything starts: a bad address or a silent viewer is
+        # the user's to fix, in one line.
+        target = None
+        if connect is not None:
+            target = grpc_address(connect)
+            if not answers(target[1], target[2], timeout):
+                raise InputError("--connect", "", f"nothing answers at {target[0]} within {timeout:g} s "
+                                 "(start a viewer there: rerun, or rerun --serve-grpc)")
+        if spawn and _no_display():
+            raise InputError("--spawn", "", "no display for a viewer (DISPLAY and WAYLAND_DISPLAY are "
+                             "unset); use --connect to a running viewer, or --rrd")
         # Writing a file, nothing needs sending before close(): without the batcher's periodic
         # tick, its thread stays out of the way of the engine's (Open3D uses every core).
         self.stream = rr.RecordingStream(
@@ -245,10 +389,15 @@ class Recorder:
         self.stream.set_log_time_enabled(False)
         sinks: list = []
         if spawn:
-            rr.spawn(connect=False, hide_welcome_screen=True)
-            sinks.append(rr.GrpcSink())
-        if connect is not None:
-            sinks.append(rr.GrpcSink(connect))
+            # On this stream, not the global one (which, unset, makes Rerun ignore the call).
+            rr.spawn(port=spawn_port, connect=False, hide_welcome_screen=True,
+                     executable_path=_rerun_executable(), recording=self.stream)
+            if not answers("127.0.0.1", spawn_port, timeout):
+                raise InputError("--spawn", "", f"the spawned viewer does not answer at 127.0.0.1:"
+                                 f"{spawn_port} within {timeout:g} s (no usable display?)")
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{spawn_port}/proxy"))
+        if target is not None:
+            sinks.append(rr.GrpcSink(target[0]))
         if rrd is not None:
             Path(rrd).parent.mkdir(parents=True, exist_ok=True)
             sinks.append(rr.FileSink(str(rrd)))
@@ -271,6 +420,13 @@ class Recorder:
         self._dirty: set[str] = set()                    # batch entities that changed
         self._rows: dict[str, _Rows] = {}
         self._max_error = 0.0
+        self._speed: dict[int, float] = {}
+        self._move_steps: dict[int, int] = {}            # steps of the current move so far
+        self._kept: dict[int, int] = {}                  # ... of which recorded
+        self._every: dict[int, int] = {}                 # the move's stride s
+        self._skipped: dict[int, tuple] = {}             # the newest step not recorded
+        self._newest: int | None = None                  # the newest robot placed
+        self._rays: tuple[np.ndarray, np.ndarray] | None = None  # its origin and ray ends
         self._closed = False
         self._handlers: dict[type, Callable] = {
             ev.Dropped: self._dropped, ev.TargetChosen: self._target, ev.Arrived: self._arrived,
@@ -286,10 +442,20 @@ class Recorder:
         kind = type(event)
         if kind is ev.Step:
             # The hot path: one list append per dt step, no Rerun call.
-            buf = self._steps.setdefault(event.robot, [])
-            buf.append((event.t, self._drops, np.array(event.position, dtype=float)))
+            robot = event.robot
+            i = self._move_steps.get(robot, 0)
+            self._move_steps[robot] = i + 1
+            row = (event.t, self._drops, np.array(event.position, dtype=float))
+            kept = self._kept.get(robot, 0)
+            if i % self._every.get(robot, 1) or (self.max_steps is not None and kept >= self.max_steps - 1):
+                self._skipped[robot] = row   # recorded only if it turns out the last
+                return
+            self._skipped.pop(robot, None)
+            self._kept[robot] = kept + 1
+            buf = self._steps.setdefault(robot, [])
+            buf.append(row)
             if len(buf) >= self.flush_steps:
-                self._flush_steps(event.robot)
+                self._flush_steps(robot)
             return
         # Frontier changes and edges come in bursts around an arrival: one row after the burst.
         if kind is ev.EdgeAdded or kind is ev.FrontierChanged:
@@ -300,6 +466,9 @@ class Recorder:
             else:
                 self._frontier[event.robot] = _f32(event.points)
                 self._dirty.add(FRONTIER)
+                if self.sonar_rays and event.robot == self._newest and self._rays is None:
+                    self._rays = (self._placed[event.robot], self._frontier[event.robot])
+                    self._dirty.add(SONAR)
             return
         handler = self._handlers.get(kind)
         if handler is None:
@@ -324,12 +493,18 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
+        for robot in list(self._skipped):
+            self._keep_last(robot)
         for robot in list(self._steps):
             self._flush_steps(robot)
         self._snapshot()
         self._send_rows()
-        self.stream.flush()
-        self.stream.disconnect()
+        try:
+            self.stream.flush(timeout_sec=self.flush_timeout)
+        except Exception as err:  # a viewer gone away: the run and its file are still good
+            _log.warning("Rerun viewer did not take the recording within %g s: %s", self.flush_timeout, err)
+        finally:
+            self.stream.disconnect()
 
     def __enter__(self) -> "Recorder":
         return self
@@ -382,6 +557,9 @@ class Recorder:
                 _cat([self._estimate[r] for r in ids], (3,)),
                 np.array([[self._placed[r], self._estimate[r]] for r in ids],
                          dtype=np.float32).reshape(-1, 2, 3)))
+        if SONAR in self._dirty:
+            origin, ends = self._rays if self._rays is not None else (np.zeros(3), np.zeros((0, 3)))
+            self._put(SONAR, np.stack([np.broadcast_to(origin, ends.shape), ends], axis=1).astype(np.float32))
         if ROUTES in self._dirty:
             ids = sorted(self._routes)
             legs = [np.stack([w[:-1], w[1:]], axis=1) for w, _ in (self._routes[r] for r in ids)]
@@ -407,6 +585,12 @@ class Recorder:
             return rr.TextLog.columns(text=[x[0] for x in p], level=[x[1] for x in p])
         if entity.startswith("metrics/"):
             return rr.Scalars.columns(scalars=np.array(p, dtype=float))
+        if entity.startswith(MOVING + "/"):  # the arrival clears the moving point
+            return rr.Clear.columns(is_recursive=np.zeros(n, dtype=bool))
+        if entity == SONAR:
+            return [*rr.LineStrips3D.columns(strips=_cat(p, (2, 3))).partition([len(x) for x in p]),
+                    *rr.LineStrips3D.columns(colors=_u32([_rgba(FRONTIER_COLOR)] * n),
+                                             radii=_per_row(SONAR_RADIUS, n))]
         if entity == FRONTIER:
             return [*rr.Points3D.columns(positions=_cat(p, (3,))).partition([len(x) for x in p]),
                     *rr.Points3D.columns(colors=_u32([_rgba(FRONTIER_COLOR)] * n),
@@ -452,10 +636,25 @@ class Recorder:
         where it was dropped (or last sent)."""
         if robot in self._placed:
             return self._placed[robot]
+        skipped = self._skipped.get(robot)
+        if skipped is not None and skipped[0] <= self._t:
+            return skipped[2]
         for t, _, position in reversed(self._steps.get(robot, ())):
             if t <= self._t:  # steps buffered past a pending row's instant do not count
                 return position
         return self._where.get(robot)
+
+    def _keep_last(self, robot: int) -> None:
+        """The newest step of ``robot``'s move, if not recorded yet, is its last: record it."""
+        row = self._skipped.pop(robot, None)
+        if row is not None:
+            self._steps.setdefault(robot, []).append(row)
+            self._kept[robot] = self._kept.get(robot, 0) + 1
+
+    def _new_move(self, robot: int, stride: int = 1) -> None:
+        self._keep_last(robot)
+        self._move_steps[robot] = self._kept[robot] = 0
+        self._every[robot] = stride
 
     def _flush_steps(self, robot: int) -> None:
         buf = self._steps.pop(robot, None)
@@ -507,19 +706,27 @@ class Recorder:
         self._stream_drops = self._drops
         self._ship[e.robot] = e.ship
         self._r_dc[e.robot] = float(e.r_dc)
+        self._speed[e.robot] = float(e.speed)
         self._where[e.robot] = np.array(e.position, dtype=float)
+        self._new_move(e.robot)
         self._text(f"dropped {self._name(e.robot)}: #{e.index} of its ship, r_dc {e.r_dc:g} m, "
                    f"speed {e.speed:g} m/s, at {_xyz(e.position)}")
 
     def _target(self, e: ev.TargetChosen) -> None:
         self._routes[e.robot] = (_f32(e.waypoints), _f32(e.target))
         self._dirty.add(ROUTES)
+        self._new_move(e.robot, _stride(e.waypoints, self._position(e.robot), self._speed.get(e.robot, 0.0),
+                                        float(self.scene.dt), self.max_steps))
         self._text(f"target chosen: {self._name(e.robot)} takes a frontierPoint of robot {e.host} "
                    f"at {_xyz(e.target)}, {len(e.waypoints)} waypoints")
 
     def _arrived(self, e: ev.Arrived) -> None:
+        self._keep_last(e.robot)
+        moved = self._kept.get(e.robot, 0) > 0
         if self.live:
             self._flush_steps(e.robot)
+        if moved:
+            self._put(moving_path(e.robot), None, state=True)  # its point, cleared
         pos = np.array(e.position, dtype=float)
         est = np.array(e.estimate, dtype=float)
         self._where[e.robot] = self._placed[e.robot] = pos
@@ -527,6 +734,9 @@ class Recorder:
         self._dirty |= {ROBOTS, ESTIMATES}
         if any(e.robot in pair for pair in self._edges):
             self._dirty.add(GRAPH)  # drawn from where it was before it settled
+        if self.sonar_rays:
+            self._newest, self._rays = e.robot, None
+            self._dirty.add(SONAR)
         error = float(np.linalg.norm(est - pos))
         self._max_error = max(self._max_error, error)
         self._scalar("coverage_estimate", e.coverage_estimate)
@@ -560,6 +770,8 @@ class Recorder:
 
     def _finished(self, e: ev.Finished) -> None:
         if self.live:
+            for robot in list(self._skipped):
+                self._keep_last(robot)
             for robot in list(self._steps):
                 self._flush_steps(robot)
         extra = "".join(f", {k} {v}" for k, v in sorted(e.extra.items()))
