@@ -1,7 +1,9 @@
 """Section 4.1: estimate how many robots a workspace needs when its obstacles are unknown.
 
-Run Algorithm 1 on the scene with every obstacle removed and a supply no ship can exhaust,
-over several seeds; the count is the robots dropped until no frontierPoint is left.
+Run Algorithm 1 on the scene with every obstacle removed and a supply no ship can exhaust
+(:func:`open_scene`), over several seeds; the count is the robots dropped until no
+frontierPoint is left. The runs are a sweep (:func:`uwcover.sweep.studies.estimate`); this
+module turns their rows into the figures.
 """
 from __future__ import annotations
 
@@ -10,9 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uwcover.analysis.progress import Progress
 from uwcover.scene import RobotSpec, Scene
-from uwcover.sim.engine import run
 
 SUPPLY_PER_SHIP = 400  # far above any count seen on the paper's workspace (27 to 40)
 
@@ -56,22 +56,13 @@ def open_scene(scene: Scene, supply: int = SUPPLY_PER_SHIP) -> Scene:
         scene.faults, break_count=0, break_ids=()))
 
 
-def estimate(scene: Scene, seeds: int = 20, policy: str | None = None,
-             supply: int = SUPPLY_PER_SHIP, progress: Progress | None = None) -> Estimate:
-    """Robot count over ``seeds`` runs (seeds scene.seed, scene.seed + 1, ...)."""
-    base = open_scene(scene, supply)
-    if policy is not None:
-        base = dataclasses.replace(base, policy=dataclasses.replace(base.policy, frontier=policy))
-    used, counts, times, exhausted = [], [], [], 0
-    for k in range(seeds):
-        dep = run(dataclasses.replace(base, seed=scene.seed + k))
-        used.append(scene.seed + k)
-        counts.append(sum(s.dropped for s in dep.ships))
-        times.append(float(dep.mission_time_s or 0.0))
-        exhausted += dep.status == "out_of_robots"
-        if progress:
-            progress(k + 1, seeds)
-    return Estimate(base.policy.frontier, tuple(used), tuple(counts), tuple(times), exhausted)
+def estimate_from_rows(rows: list[dict], policy: str) -> Estimate:
+    """The estimate from sweep rows (:mod:`uwcover.sweep`) of one policy, in seed order:
+    ``robots_dropped``, ``mission_time_s`` and ``exhausted`` of each."""
+    rows = sorted(rows, key=lambda r: r["seed"])
+    return Estimate(policy, tuple(r["seed"] for r in rows), tuple(r["robots_dropped"] for r in rows),
+                    tuple(float(r["mission_time_s"] or 0.0) for r in rows),
+                    sum(bool(r["exhausted"]) for r in rows))
 
 
 HEADER = f"{'policy':<15} {'seeds':>5} {'median':>7} {'min':>4} {'max':>4} {'mission_s':>10}"

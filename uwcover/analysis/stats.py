@@ -1,15 +1,11 @@
 """Section 4's figures for a scene as it is (obstacles and supply kept), over several seeds:
-robots that moved and mission time, with how each run ended."""
+robots that moved and mission time, with how each run ended. The runs are a sweep
+(:func:`uwcover.sweep.studies.seed_stats`); this module turns their rows into the figures."""
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-
-from uwcover.analysis.progress import Progress
-from uwcover.scene import Scene
-from uwcover.sim.engine import run
 
 
 @dataclass(frozen=True)
@@ -37,20 +33,10 @@ STATS_HEADER = (f"{'policy':<15} {'seeds':>5} {'moved: median':>14} {'min':>6} {
                 f"{'mission_s: median':>17} {'min':>6} {'max':>6}   runs ended")
 
 
-def seed_stats(scene: Scene, seeds: int = 20, policy: str | None = None,
-               progress: Progress | None = None) -> SeedStats:
-    """Run ``scene`` as it is (obstacles and supply kept) over ``seeds`` seeds."""
-    if policy is not None:
-        scene = dataclasses.replace(scene, policy=dataclasses.replace(scene.policy, frontier=policy))
-    used, dropped, moved, times, statuses = [], [], [], [], []
-    for k in range(seeds):
-        dep = run(dataclasses.replace(scene, seed=scene.seed + k))
-        used.append(scene.seed + k)
-        dropped.append(sum(s.dropped for s in dep.ships))
-        moved.append(sum(1 for r in dep.robots if r.host is not None))
-        times.append(float(dep.mission_time_s or 0.0))
-        statuses.append(dep.status)
-        if progress:
-            progress(k + 1, seeds)
-    return SeedStats(scene.policy.frontier, tuple(used), tuple(dropped), tuple(moved), tuple(times),
-                     tuple(statuses))
+def stats_from_rows(rows: list[dict], policy: str) -> SeedStats:
+    """The figures from sweep rows (:mod:`uwcover.sweep`) of one policy, in seed order."""
+    rows = sorted(rows, key=lambda r: r["seed"])
+    return SeedStats(policy, tuple(r["seed"] for r in rows), tuple(r["robots_dropped"] for r in rows),
+                     tuple(r["robots_moved"] for r in rows),
+                     tuple(float(r["mission_time_s"] or 0.0) for r in rows),
+                     tuple(r["status"] for r in rows))

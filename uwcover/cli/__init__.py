@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    from uwcover.cli import analysis, plot, run
+    from uwcover.cli import analysis, plot, run, sweep
 
     p = argparse.ArgumentParser(prog="uwcover", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"uwcover {__version__}")
@@ -45,4 +45,5 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("verify", help="check a deployment (see: uwcover verify --help)")
     analysis.add_parsers(sub)
     plot.add_parser(sub)
+    sweep.add_parser(sub)
     return p

@@ -1,10 +1,14 @@
-"""``uwcover estimate`` (Section 4.1) and ``uwcover stats`` (Section 4): figures over seeds."""
+"""``uwcover estimate`` (Section 4.1) and ``uwcover stats`` (Section 4): figures over seeds,
+run as small sweeps (in this process, or on a cluster); ``uwcover report``: tables and
+figures from a sweep's Parquet file."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+from uwcover.cli.sweep import add_cluster_flags, guarded, refuse_overwriting_inputs, where
 from uwcover.errors import InputError
 from uwcover.scene import POLICIES
 
@@ -13,18 +17,31 @@ def add_parsers(sub) -> None:
     est = sub.add_parser("estimate", help="estimate the robots a workspace needs (Section 4.1)",
                          description="Robots dropped until no frontierPoint is left, with every "
                          "obstacle removed and an unlimited supply, over several seeds (Section 4.1).")
-    est.add_argument("scene", type=Path)
-    est.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
-    est.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
-    est.set_defaults(func=_estimate)
+    _study_flags(est)
+    est.set_defaults(func=guarded(_estimate))
 
     stats = sub.add_parser("stats", help="robots moved and mission time over seeds (Section 4)",
                            description="The scene as it is over several seeds: robots that moved "
                            "and mission time, as Section 4 reports them.")
-    stats.add_argument("scene", type=Path)
-    stats.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
-    stats.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
-    stats.set_defaults(func=_stats)
+    _study_flags(stats)
+    stats.set_defaults(func=guarded(_stats))
+
+    rep = sub.add_parser("report", help="markdown tables and PNG figures from sweep results",
+                         description="Markdown tables and PNG figures from a sweep's Parquet file "
+                         "alone: robots against policy, holes against noise, verified share "
+                         "against failures, localization error against hops.")
+    rep.add_argument("results", type=Path, help="results file (Parquet) of uwcover sweep")
+    rep.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    rep.set_defaults(func=guarded(_report))
+
+
+def _study_flags(p) -> None:
+    p.add_argument("scene", type=Path)
+    p.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
+    p.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
+    p.add_argument("--json", metavar="FILE", help="the figures and per-seed values as JSON ('-': stdout)")
+    p.add_argument("--out", type=Path, metavar="FILE.parquet", help="every run's row (Parquet)")
+    add_cluster_flags(p, default="this process")
 
 
 def _policies(args: argparse.Namespace, scene) -> tuple[str, ...]:
@@ -33,41 +50,85 @@ def _policies(args: argparse.Namespace, scene) -> tuple[str, ...]:
     return POLICIES if args.policy == "all" else (args.policy or scene.policy.frontier,)
 
 
-def _estimate(args: argparse.Namespace) -> int:
-    from uwcover.analysis.estimate import HEADER, estimate
+def _run_study(args: argparse.Namespace, mode: str, label: str):
     from uwcover.pipeline import load
+    from uwcover.sweep.execute import Progress
+    from uwcover.sweep.studies import study
 
     scene = load(args.scene)
     policies = _policies(args, scene)
-    print(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
-          f"(Section 4.1)")
-    print(HEADER)
-    for policy in policies:
-        result = estimate(scene, args.seeds, policy, progress=progress(policy))
-        print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
+    store = None
+    if args.out is not None:
+        from uwcover.sweep.store import ResultStore
+
+        refuse_overwriting_inputs(args.out, args.scene)
+        store = ResultStore(args.out)
+    executor = where(args, default_local=False)
+    try:
+        rows = study(scene, args.seeds, policies, mode=mode, where=executor,
+                     on_rows=store.write if store else None,
+                     progress=Progress(args.seeds * len(policies), label))
+    finally:
+        executor.close()
+    if store is not None:
+        store.finish()
+    return scene, rows
+
+
+def _emit_json(args, doc: dict) -> None:
+    text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        from uwcover.files import write_text_atomic
+
+        write_text_atomic(Path(args.json), text)
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    from uwcover.analysis.estimate import HEADER, estimate_from_rows
+
+    scene, rows = _run_study(args, "estimate", "estimate")
+    results = [estimate_from_rows(r, policy) for policy, r in rows.items()]
+    if args.json != "-":  # stdout is the JSON's alone
+        print(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
+              f"(Section 4.1)")
+        print(HEADER)
+        for result in results:
+            print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
+    if args.json:
+        _emit_json(args, {"schema": "uwcover.estimate/1", "scene": scene.name, "scene_sha256": scene.sha256,
+                          "policies": [{"policy": e.policy, "seeds": list(e.seeds),
+                                        "robots_dropped": list(e.counts), "median": e.median,
+                                        "min": min(e.counts), "max": max(e.counts),
+                                        "mission_time_s": list(e.mission_times),
+                                        "exhausted": e.exhausted} for e in results]})
     return 0
 
 
 def _stats(args: argparse.Namespace) -> int:
-    from uwcover.analysis.stats import STATS_HEADER, seed_stats
-    from uwcover.pipeline import load
+    from uwcover.analysis.stats import STATS_HEADER, stats_from_rows
 
-    scene = load(args.scene)
-    policies = _policies(args, scene)
-    print(f"{scene.name}: robots that moved and mission time (simulated) per run")
-    print(STATS_HEADER)
-    for policy in policies:
-        print(seed_stats(scene, args.seeds, policy, progress=progress(policy)).row())
+    scene, rows = _run_study(args, "deploy", "stats")
+    results = [stats_from_rows(r, policy) for policy, r in rows.items()]
+    if args.json != "-":
+        print(f"{scene.name}: robots that moved and mission time (simulated) per run")
+        print(STATS_HEADER)
+        for result in results:
+            print(result.row())
+    if args.json:
+        _emit_json(args, {"schema": "uwcover.stats/1", "scene": scene.name, "scene_sha256": scene.sha256,
+                          "policies": [{"policy": s.policy, "seeds": list(s.seeds),
+                                        "robots_dropped": list(s.dropped), "robots_moved": list(s.moved),
+                                        "mission_time_s": list(s.mission_times),
+                                        "statuses": list(s.statuses)} for s in results]})
     return 0
 
 
-def progress(label: str):
-    """Runs done, on one stderr line that rewrites itself; nothing when stderr is no terminal."""
-    if not sys.stderr.isatty():
-        return None
+def _report(args: argparse.Namespace) -> int:
+    from uwcover.analysis.report import write_report
 
-    def show(done: int, total: int) -> None:
-        end = "\r" if done < total else "\r" + " " * 40 + "\r"
-        print(f"{label}: run {done}/{total}", end=end, file=sys.stderr, flush=True)
-
-    return show
+    refuse_overwriting_inputs(args.out, args.results)
+    for path in write_report(args.results, args.out):
+        print(f"wrote {path}")
+    return 0

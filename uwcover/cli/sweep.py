@@ -1,0 +1,110 @@
+"""``uwcover sweep``: every combination of a sweep file's axes, one task each, on a Dask
+cluster (a local one by default), rows streamed to Parquet; ``--resume`` continues it.
+
+Also the guard the study commands share: exit 130 on Ctrl-C (no traceback), 3 on an
+internal error (a short message; the traceback saved to a file).
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import tempfile
+import traceback
+from pathlib import Path
+
+from uwcover.errors import InputError
+
+EXIT_INTERRUPTED, EXIT_INTERNAL = 130, 3
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("sweep", help="run every combination of a sweep file's axes, results to Parquet",
+                       description="Run every combination of a sweep file's axes (one task each) "
+                       "on a Dask cluster and stream one row per task to a Parquet file.")
+    p.add_argument("sweep", type=Path, help="sweep TOML file")
+    p.add_argument("--out", type=Path, required=True, help="results file (Parquet)")
+    add_cluster_flags(p, default="a local cluster of one worker per core")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep: skip the tasks whose rows --out already has")
+    p.set_defaults(func=guarded(_sweep))
+
+
+def add_cluster_flags(p, default: str) -> None:
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help=f"worker processes of a local cluster, 0 for this process (default: {default})")
+    where.add_argument("--scheduler", metavar="ADDR", help="a running Dask scheduler, tcp://HOST:PORT")
+
+
+def where(args: argparse.Namespace, *, default_local: bool):
+    from uwcover.sweep.execute import executor
+
+    if args.workers is not None and args.workers < 0:
+        raise InputError("--workers", "", f"must be >= 0, got {args.workers}")
+    return executor(args.workers, args.scheduler, default_local=default_local)
+
+
+def guarded(command):
+    """``command(args)`` with Ctrl-C as exit 130 and an unexpected error as exit 3."""
+
+    @functools.wraps(command)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return command(args)
+        except KeyboardInterrupt:
+            print("\nuwcover: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except (InputError, BrokenPipeError):
+            raise
+        except Exception as err:  # noqa: BLE001 - the one place that turns a bug into exit 3
+            with tempfile.NamedTemporaryFile("w", prefix="uwcover-traceback-", suffix=".txt",
+                                             delete=False) as fh:
+                traceback.print_exc(file=fh)
+            print(f"uwcover: internal error: {type(err).__name__}: {err} (traceback in {fh.name})",
+                  file=sys.stderr)
+            return EXIT_INTERNAL
+
+    return run
+
+
+def refuse_overwriting_inputs(out: Path, *inputs: Path) -> None:
+    for p in inputs:
+        if Path(out).resolve() == Path(p).resolve():
+            raise InputError(out, "", "is an input of this command; choose another --out")
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from uwcover.sweep.execute import Progress, run_tasks
+    from uwcover.sweep.spec import load_sweep
+    from uwcover.sweep.store import ResultStore
+
+    sweep = load_sweep(args.sweep)
+    refuse_overwriting_inputs(args.out, args.sweep, *sweep.scenes)
+    store = ResultStore(args.out, resume=args.resume)
+    done = store.done_keys() if args.resume else set()
+    todo = [t for t in sweep.tasks if t["key"] not in done]
+    skipped = len(sweep.tasks) - len(todo)
+    executor = None
+    failed = 0
+    try:
+        if todo:
+            executor = where(args, default_local=True)
+        print(f"sweep {sweep.name}: {len(sweep.tasks)} tasks"
+              + (f", {skipped} done already, {len(todo)} to run" if args.resume else ""), file=sys.stderr)
+        if todo:
+            progress = Progress(len(todo))
+
+            def on_rows(rows: list[dict]) -> None:
+                nonlocal failed
+                store.write(rows)
+                failed += sum(r.get("error") is not None for r in rows)
+
+            run_tasks(todo, executor, on_rows=on_rows, progress=progress, collect=False)
+    finally:
+        if executor is not None:
+            executor.close()
+    rows = store.finish()
+    print(f"wrote {args.out}: {rows} rows" + (f" ({failed} failed this time: see the error column)"
+                                              if failed else ""))
+    return 0

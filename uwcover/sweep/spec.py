@@ -1,0 +1,164 @@
+"""The sweep file (TOML): base scenes and the axes to vary; every combination is one task.
+
+::
+
+    scenes = ["paper-open.toml", "paper.toml"]     # relative to this file
+    [axes]
+    seed = {count = 100}                            # or {start = 0, count = 100}, or a list
+    policy = ["first", "random", "nearest_ship", "max_new_volume"]
+    resolution = 2.0                                # a single value fixes a setting
+
+Axes are :data:`uwcover.sweep.task.SETTINGS`. Every value is checked against every base
+scene the way the scene file's own key is (:meth:`~uwcover.scene.Scene.with_`), so a bad
+value fails before any task runs, with one line naming the sweep file, the key and the
+problem (:class:`~uwcover.errors.InputError`).
+"""
+from __future__ import annotations
+
+import itertools
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from uwcover.errors import InputError
+from uwcover.sweep.task import MODES, SCENE_KEYS, SETTINGS, normalise, task_key
+
+TOP_KEYS = {"name", "scenes", "axes"}
+#: ``seeds`` is accepted for ``seed`` (a range of seeds reads better in the plural).
+ALIASES = {"seeds": "seed"}
+MAX_TASKS = 10_000_000
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed sweep file: its tasks in a fixed order (scene, then the axes as written)."""
+
+    name: str
+    path: Path
+    scenes: tuple[Path, ...]
+    axes: dict
+    tasks: tuple[dict, ...]
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check the sweep file at ``path``; raises :class:`InputError`."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+    except OSError as err:
+        raise InputError(path, "", f"cannot read sweep file: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise InputError(path, "", "not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(path, "", f"TOML syntax error: {err}") from None
+    return parse_sweep(data, path)
+
+
+def parse_sweep(data: dict, path: Path) -> Sweep:
+    from uwcover.pipeline import load
+
+    for key in data:
+        if key not in TOP_KEYS:
+            raise InputError(path, key, f"unknown key (allowed: {', '.join(sorted(TOP_KEYS))})")
+    name = data.get("name", path.name.split(".")[0])
+    if not isinstance(name, str) or not name:
+        raise InputError(path, "name", "must be a non-empty string")
+    files = data.get("scenes")
+    if files is None:
+        raise InputError(path, "scenes", "missing (required): a list of scene files")
+    if isinstance(files, str):
+        files = [files]
+    if not isinstance(files, list) or not files or not all(isinstance(f, str) and f for f in files):
+        raise InputError(path, "scenes", "must be a non-empty list of scene file paths")
+    scenes = []
+    for k, f in enumerate(files):
+        file = (path.parent / f)
+        if not file.is_file():
+            raise InputError(path, f"scenes[{k}]", f"no such scene file: {f}")
+        try:
+            scenes.append((f, file.resolve(), load(file)))
+        except InputError as err:
+            raise InputError(path, f"scenes[{k}]", f"{f}: {err.key + ': ' if err.key else ''}"
+                             f"{err.problem}") from None
+    axes_d = data.get("axes", {})
+    if not isinstance(axes_d, dict):
+        raise InputError(path, "axes", "must be a table of axis = value or [values]")
+    axes = {}
+    for key, raw in axes_d.items():
+        name_ = ALIASES.get(key, key)
+        if name_ not in SETTINGS:
+            raise InputError(path, f"axes.{key}", f"unknown axis (allowed: "
+                             f"{', '.join(sorted([*SETTINGS, *ALIASES]))})")
+        if name_ in axes:
+            raise InputError(path, f"axes.{key}", f"given twice (as {name_!r} too)")
+        axes[name_] = _values(path, f"axes.{key}", name_, raw)
+        for value_k, value in enumerate(axes[name_]):
+            _check(path, f"axes.{key}" + (f"[{value_k}]" if isinstance(raw, list) else ""),
+                   name_, value, [s for _, _, s in scenes])
+    if True in axes.get("repair", []) and False in axes.get("verify", []):
+        raise InputError(path, "axes.repair", "repair needs the verifier: drop verify = false")
+    count = len(scenes)
+    for values in axes.values():
+        count *= len(values)
+    if count > MAX_TASKS:
+        raise InputError(path, "axes", f"{count:,} tasks: more than {MAX_TASKS:,}")
+    tasks = []
+    for label, file, scene in scenes:
+        for combo in itertools.product(*axes.values()):
+            task = {"label": label, "scene_file": str(file), "scene_sha256": scene.sha256,
+                    **dict(zip(axes, combo))}
+            if isinstance(task.get("seed"), dict):  # seed = {count = N}: the scene's seed + k
+                task["seed"] = scene.seed + task["seed"]["offset"]
+            task["key"] = task_key(task)
+            tasks.append(task)
+    return Sweep(name, path, tuple(f for _, f, _ in scenes), axes, tuple(tasks))
+
+
+def _values(path: Path, key: str, name: str, raw) -> list:
+    if name == "seed" and isinstance(raw, dict):
+        unknown = set(raw) - {"start", "count"}
+        if unknown:
+            raise InputError(path, f"{key}.{sorted(unknown)[0]}", "unknown key (allowed: start, count)")
+        count = raw.get("count")
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise InputError(path, f"{key}.count", f"must be an integer >= 1, got {count!r}")
+        start = raw.get("start")
+        if start is None:
+            return [{"offset": k} for k in range(count)]  # scene.seed + k, as `uwcover stats`
+        if isinstance(start, bool) or not isinstance(start, int) or start < 0:
+            raise InputError(path, f"{key}.start", f"must be an integer >= 0, got {start!r}")
+        return list(range(start, start + count))
+    values = raw if isinstance(raw, list) else [raw]
+    if not values:
+        raise InputError(path, key, "empty axis: give at least one value")
+    out = []
+    for k, v in enumerate(values):
+        try:
+            out.append(normalise(name, v))
+        except ValueError as err:
+            raise InputError(path, f"{key}[{k}]" if isinstance(raw, list) else key, str(err)) from None
+    if len(set(map(repr, out))) != len(out):
+        raise InputError(path, key, "a value is given twice")
+    return out
+
+
+def _check(path: Path, key: str, name: str, value, scenes) -> None:
+    """``value`` is fine for setting ``name`` on every base scene, or InputError."""
+    if isinstance(value, dict):  # seed offset
+        return
+    if name == "mode" and value not in MODES:
+        raise InputError(path, key, f"must be one of {', '.join(MODES)}, got {value!r}")
+    if name == "resolution" and not value > 0:
+        raise InputError(path, key, f"must be > 0 [m], got {value!r}")
+    if name == "robots_per_ship" and value < 1:
+        raise InputError(path, key, f"must be >= 1, got {value!r}")
+    for scene in scenes:
+        try:
+            if name in SCENE_KEYS:
+                scene.with_(**{SCENE_KEYS[name]: value})
+            elif name == "robots_per_ship":
+                from uwcover.sweep.task import with_robots_per_ship
+
+                with_robots_per_ship(scene, value)
+        except InputError as err:
+            raise InputError(path, key, f"{err.problem} (scene {scene.name}, key {err.key})") from None
