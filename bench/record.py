@@ -5,20 +5,30 @@ runs without and with the recorder, and prints medians, the overhead ratio and t
 The recorder's own share is split into setup (stream, blueprint, static scene), the events
 during the run and close (flushing and finishing the file).
 
+``--robots N`` instead drives the Recorder with a hand-made run of N robots (two ships filling
+a lattice in a big open box, one at a time: drop, route, a step per dt, arrival, frontier,
+two edges) and prints record time, file size and rows per entity kind, with the default
+step decimation and without it (``max_steps=None``).
+
     python bench/record.py [SCENE.toml] [--runs N]
+    python bench/record.py --robots 2000
 """
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from uwcover import events as ev
+from uwcover.scene import load_scene, parse_scene
 from uwcover.sim import engine
-from uwcover.sinks.recording import Recorder
-from uwcover.scene import load_scene
+from uwcover.sinks.recording import MAX_STEPS, Recorder
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -35,11 +45,101 @@ class _Timed:
         self.seconds += time.perf_counter() - t0
 
 
+SPACING = 20.0   # [m] lattice of the synthetic run
+SPEED = 1.0      # [m/s]
+
+
+def synthetic_run(n: int):
+    """A scene and the events of an ``n``-robot run, in time order."""
+    side = math.ceil(n ** (1 / 3))
+    size = side * SPACING
+    scene = parse_scene({
+        "name": f"synthetic-{n}", "seed": 0, "dt": 1.0,
+        "workspace": {"min": [0, 0, 0], "max": [size, size, size]},
+        "ships": [{"name": "p1", "position": [0, 0, 0], "manifest": [{"r_dc": SPACING, "speed": SPEED}],
+                   "robots": (n + 1) // 2},
+                  {"name": "p2", "position": [size, size, 0], "manifest": [{"r_dc": SPACING, "speed": SPEED}],
+                   "robots": n // 2}],
+    })
+    ships = [np.array(s.position, dtype=float) for s in scene.ships]
+    g = (np.arange(side) + 0.5) * SPACING
+    lattice = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    rng = np.random.default_rng(0)
+    events: list = []
+    t, pings = 0.0, 0
+    for r in range(n):
+        ship = r % 2
+        start, target = ships[ship], lattice[r]
+        events.append(ev.Dropped(t, r, ship, r // 2 + 1, SPACING, SPEED, start.copy()))
+        mid = np.array([target[0], target[1], start[2]])
+        waypoints = np.array([start, mid, target])
+        events.append(ev.TargetChosen(t, r, max(r - 2, 0), target.copy(), waypoints))
+        pos = start.copy()
+        for w in waypoints[1:]:
+            while np.linalg.norm(w - pos) > SPEED:
+                pos = pos + SPEED * (w - pos) / np.linalg.norm(w - pos)
+                t += 1.0
+                events.append(ev.Step(t, r, pos.copy()))
+            pos = w.copy()
+        t += 1.0
+        events.append(ev.Step(t, r, pos.copy()))
+        placed = pos + rng.normal(0, 0.5, 3)
+        pings += 12
+        events.append(ev.Arrived(t, r, placed, placed + rng.normal(0, 0.3, 3), 1, pings, r + 1, (r + 1) / n))
+        if r:
+            host = max(r - 2, 0)
+            events += [ev.EdgeAdded(t, host, r, SPACING), ev.EdgeAdded(t, r, host, SPACING)]
+            events.append(ev.FrontierChanged(t, host, np.zeros((0, 3))))
+        events.append(ev.FrontierChanged(t, r, placed + SPACING * np.eye(3)))
+    events.append(ev.Finished(t, "complete", 0))
+    return scene, events
+
+
+def synthetic(n: int) -> int:
+    t0 = time.perf_counter()
+    scene, events = synthetic_run(n)
+    steps = sum(isinstance(e, ev.Step) for e in events)
+    print(f"synthetic run          {n} robots, {len(events)} events, {steps} steps "
+          f"(made in {time.perf_counter() - t0:.1f} s)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, kw in ((f"max_steps={MAX_STEPS}", {}), ("max_steps=None", {"max_steps": None})):
+            out = Path(tmp) / "big.rrd"
+            t0 = time.perf_counter()
+            with Recorder(scene, rrd=out, recording_id="bench-big", **kw) as rec:
+                for e in events:
+                    rec(e)
+                t1 = time.perf_counter()
+            t2 = time.perf_counter()
+            print(f"{label:22s} record {t1 - t0:6.2f} s + close {t2 - t1:6.2f} s, "
+                  f"rrd {out.stat().st_size / 1e6:8.1f} MB")
+            _sizes(out)
+    return 0
+
+
+def _sizes(path: Path) -> None:
+    """Rows and bytes (uncompressed Arrow) per entity kind."""
+    import rerun as rr
+
+    kinds: dict[str, list[int]] = {}
+    for chunk in rr.chunk.RrdReader(path).stream():
+        name = chunk.entity_path.lstrip("/")
+        kind = "world/moving/*" if name.startswith("world/moving/") else name
+        k = kinds.setdefault(kind, [0, 0, 0])
+        k[0] += 1
+        k[1] += chunk.num_rows
+        k[2] += chunk.to_record_batch().nbytes
+    for kind, (chunks, nrows, nbytes) in sorted(kinds.items(), key=lambda kv: -kv[1][2])[:8]:
+        print(f"    {kind:34s} {chunks:6d} chunks {nrows:8d} rows {nbytes / 1e6:8.1f} MB")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene", nargs="?", default=str(ROOT / "scenes" / "paper.toml"))
     ap.add_argument("--runs", type=int, default=7)
+    ap.add_argument("--robots", type=int, help="a synthetic run of this many robots instead")
     args = ap.parse_args(argv)
+    if args.robots:
+        return synthetic(args.robots)
     scene = load_scene(args.scene)
     engine.run(scene)  # warm-up: imports, Open3D, caches
 

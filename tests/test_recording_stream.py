@@ -149,3 +149,101 @@ def test_unknown_event_is_refused(tmp_path):
     with Recorder(scene, rrd=tmp_path / "x.rrd") as rec:
         with pytest.raises(TypeError, match="not an engine event"):
             rec("dropped")
+
+
+# -- decimation and sonar rays -------------------------------------------------------------
+
+def long_move(tmp_path, n_steps: int, route_steps: int, **kw):
+    """One robot walking ``n_steps`` steps of 0.1 m (dt 1 s) along +x, its route planned for
+    ``route_steps``: the recorded (t, position) rows and the steps."""
+    scene, _ = hand_made_run()
+    p0 = np.array([5.0, 5.0, 5.0])
+    steps = [ev.Step(1.0 + k, 0, p0 + [0.1 * (k + 1), 0, 0]) for k in range(n_steps)]
+    path = tmp_path / f"long{n_steps}-{route_steps}.rrd"
+    with Recorder(scene, rrd=path, **kw) as rec:
+        rec(ev.Dropped(0.0, 0, 0, 1, 10.0, 0.1, p0))
+        rec(ev.TargetChosen(0.0, 0, 0, p0 + [0.1 * route_steps, 0, 0],
+                            np.array([p0, p0 + [0.1 * route_steps, 0, 0]])))
+        for s in steps:
+            rec(s)
+        rec(ev.Arrived(steps[-1].t, 0, steps[-1].position, steps[-1].position, 0, 0, 1, 0.1))
+    chunks = chunks_by_entity(path)[moving_path(0)]
+    return [(t, v[0]) for t, v in rows(chunks, "Points3D:positions")], steps, chunks
+
+
+def test_long_moves_keep_at_most_k_evenly_spread_steps_with_the_first_and_last(tmp_path):
+    got, steps, chunks = long_move(tmp_path, 300, 300, max_steps=20, flush_steps=7)
+    times = [t for t, _ in got]
+    assert len(got) == 20
+    assert times[0] == pytest.approx(steps[0].t) and times[-1] == pytest.approx(steps[-1].t)
+    # s = ceil(300 / 19) = 16: steps 0, 16, ..., 288, then the last (299).
+    assert times == pytest.approx([steps[i].t for i in range(0, 300, 16)] + [steps[-1].t])
+    by_t = {e.t: e.position for e in steps}
+    np.testing.assert_allclose([v for _, v in got], [by_t[t] for t in times], atol=F32)
+    # The arrival clears the point, after the last step.
+    assert [t for t, _ in rows(chunks, "Clear:is_recursive")] == [pytest.approx(steps[-1].t)]
+
+
+def test_short_moves_and_max_steps_none_keep_every_step(tmp_path):
+    got, steps, _ = long_move(tmp_path, 19, 19, max_steps=20)
+    assert [t for t, _ in got] == pytest.approx([e.t for e in steps])
+    got, steps, _ = long_move(tmp_path, 300, 300, max_steps=None, flush_steps=50)
+    assert [t for t, _ in got] == pytest.approx([e.t for e in steps])
+
+
+def test_a_move_longer_than_planned_still_keeps_at_most_k(tmp_path):
+    """Planned for 30 steps, walked 300: steps 0..18 (s = 2: 0, 2, ..., 36 would be 19) ... and
+    then nothing but the last."""
+    got, steps, _ = long_move(tmp_path, 300, 30, max_steps=20)
+    times = [t for t, _ in got]
+    assert len(got) == 20
+    assert times[:-1] == pytest.approx([steps[i].t for i in range(0, 38, 2)])
+    assert times[-1] == pytest.approx(steps[-1].t)
+
+
+def test_sonar_rays_of_the_newest_robot(tmp_path):
+    scene, events = hand_made_run()
+    ent = chunks_by_entity(record(tmp_path, events, scene, sonar_rays=True))
+    rays = {t: np.array(v, dtype=float).reshape(-1, 2, 3) for t, v in rows(ent["world/sonar"], "LineStrips3D:strips")}
+    arrivals = [e for e in events if isinstance(e, ev.Arrived)]
+    assert sorted(rays) == sorted({a.t for a in arrivals})
+    for a in arrivals:
+        first = next((e for e in events if isinstance(e, ev.FrontierChanged) and e.robot == a.robot and e.t == a.t), None)
+        newest = [x for x in arrivals if x.t == a.t][-1]
+        if a is not newest:
+            continue
+        want = np.zeros((0, 2, 3)) if first is None else np.array(
+            [[a.position, p] for p in np.asarray(first.points).reshape(-1, 3)])
+        np.testing.assert_allclose(rays[a.t], want.reshape(-1, 2, 3), atol=F32)
+    # Robot 1 arrives and reports one frontierPoint 10 m along +x: one ray.
+    a1 = next(a for a in arrivals if a.robot == 1)
+    np.testing.assert_allclose(rays[a1.t], [[a1.position, np.array(a1.position) + [10, 0, 0]]], atol=F32)
+    # Off by default.
+    assert "world/sonar" not in chunks_by_entity(record(tmp_path, events, scene))
+
+
+def test_state_rows_thin_out_in_big_networks(tmp_path):
+    """40 robots placed one per second, state_rows=10: a world/robots row for each of the first
+    10 arrivals, then only where the count p is a multiple of ceil(p / 10), and the last; every
+    row still equals the state at its instant."""
+    scene, _ = hand_made_run()
+    events = []
+    for r in range(40):
+        p = np.array([1.0 + r % 7 * 5, 1.0 + r // 7 * 5, 2.0])
+        events += [ev.Dropped(float(r), r, 0, r + 1, 10.0, 2.0, p),
+                   ev.Arrived(float(r), r, p, p + 0.1, 0, r, r + 1, (r + 1) / 40),
+                   ev.FrontierChanged(float(r), r, p + np.eye(3))]
+        if r:
+            events += [ev.EdgeAdded(float(r), r - 1, r, 5.0)]
+    events.append(ev.Finished(40.0, "complete", 0))
+    path = tmp_path / "thin.rrd"
+    with Recorder(scene, rrd=path, state_rows=10) as rec:
+        for e in events:
+            rec(e)
+    ent = chunks_by_entity(path)
+    counts = [len(v) for _, v in rows(ent["world/robots"], "Points3D:positions")]
+    assert counts == [p for p in range(1, 41) if p <= 10 or p % -(-p // 10) == 0]
+    assert counts[-1] == 40 and len(counts) < 30
+    assert check_batches(ent, events) >= 4 * len(counts) - 1
+    # Scalars are not thinned.
+    assert len(rows(ent["metrics/robots_placed"], "Scalars:scalars")) == 40

@@ -64,7 +64,12 @@ estimates the move's steps n from the route (sum over the legs of ceil(leg / (sp
 and keeps step i (0-based in the move) when i % s == 0, s = ceil(n / (K - 1)), plus the
 last step; should the move run longer than estimated, no step is kept beyond the (K - 1)-th
 but the last. A move of at most K - 1 steps is recorded whole. ``max_steps=None`` keeps
-every step. Everything else is recorded whole.
+every step. A row of a batch entity (robots, estimates, frontier, graph, routes, sonar)
+holds every robot, so one per change would grow the file with the square of the robots:
+while at most B = ``state_rows`` robots are placed, every change gets its row; beyond, a
+row comes only while the number placed p is a multiple of ceil(p / B) (about B rows per
+doubling of the network, so the file grows linearly), and the last state always at close.
+``state_rows=None`` keeps a row per change. Scalars, the log and the verdict are whole.
 
 Live viewers. ``connect`` first checks that something accepts a TCP connection at the
 address's host and port within ``timeout`` seconds, and ``spawn`` that the viewer it started
@@ -122,9 +127,11 @@ SPHERE_LINE_RADIUS = 0.1
 SONAR_RADIUS = 0.1
 
 MAX_STEPS = 256          # Step rows per move, at most (see Decimation)
+STATE_ROWS = 200         # batch rows at every change up to this many placed robots
 CONNECT_TIMEOUT = 5.0    # [s] for a viewer to answer
 FLUSH_TIMEOUT = 10.0     # [s] for a viewer to take the data on close
 SPAWN_PORT = 9876
+SPAWN_SETTLE = 1.5       # [s] a spawned viewer must still answer after this
 URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 
 MOVING = "world/moving"
@@ -333,7 +340,7 @@ def _stride(waypoints: np.ndarray, start: np.ndarray | None, speed: float, dt: f
     if start is not None:
         w = np.vstack([start, w])
     legs = np.linalg.norm(np.diff(w, axis=0), axis=1)
-    n = int(np.ceil(legs / (speed * dt)).sum())
+    n = int(np.ceil(legs / (speed * dt) - 1e-9).sum())  # a leg of exactly k steps is k
     return max(1, math.ceil(n / max(max_steps - 1, 1)))
 
 
@@ -346,7 +353,8 @@ class Recorder:
     one. A live viewer must answer within ``timeout`` [s] (else
     :class:`~uwcover.errors.InputError`); :meth:`close` waits at most ``flush_timeout`` [s]
     for it. ``flush_steps``: send a moving robot's buffered steps after this many (else at
-    close, or on arrival when live). ``max_steps``: Step rows per move, at most (module
+    close, or on arrival when live). ``max_steps``: Step rows per move, at most;
+    ``state_rows``: placed robots up to which every state change gets its row (module
     docstring, Decimation; ``None``: all). ``sonar_rays``: record ``world/sonar``. ``stream``
     is the RecordingStream, for others (the verifier) to log into the same recording at the
     run's current time. Use as a context manager, or call :meth:`close`.
@@ -356,7 +364,8 @@ class Recorder:
                  connect: str | None = None, recording_id: str | None = None,
                  flush_steps: int = 256, max_steps: int | None = MAX_STEPS,
                  sonar_rays: bool = False, timeout: float = CONNECT_TIMEOUT,
-                 flush_timeout: float = FLUSH_TIMEOUT, spawn_port: int = SPAWN_PORT) -> None:
+                 flush_timeout: float = FLUSH_TIMEOUT, spawn_port: int = SPAWN_PORT,
+                 state_rows: int | None = STATE_ROWS) -> None:
         if rrd is None and not spawn and connect is None:
             raise ValueError("Recorder needs a sink: rrd, spawn or connect")
         if flush_steps < 1:
@@ -366,6 +375,7 @@ class Recorder:
         self.scene = scene
         self.flush_steps = flush_steps
         self.max_steps = max_steps
+        self.state_rows = state_rows
         self.sonar_rays = sonar_rays
         self.flush_timeout = flush_timeout
         self.live = spawn or connect is not None
@@ -392,7 +402,9 @@ class Recorder:
             # On this stream, not the global one (which, unset, makes Rerun ignore the call).
             rr.spawn(port=spawn_port, connect=False, hide_welcome_screen=True,
                      executable_path=_rerun_executable(), recording=self.stream)
-            if not answers("127.0.0.1", spawn_port, timeout):
+            # A viewer with no usable display binds its port and dies a moment later: ask twice.
+            if not answers("127.0.0.1", spawn_port, timeout) or not (
+                    time.sleep(SPAWN_SETTLE) or answers("127.0.0.1", spawn_port, 0.5)):
                 raise InputError("--spawn", "", f"the spawned viewer does not answer at 127.0.0.1:"
                                  f"{spawn_port} within {timeout:g} s (no usable display?)")
             sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{spawn_port}/proxy"))
@@ -416,7 +428,7 @@ class Recorder:
         self._broken: set[int] = set()
         self._frontier: dict[int, np.ndarray] = {}       # robot -> (k, 3) open points [m]
         self._edges: dict[tuple[int, int], float] = {}   # (src, dst) -> weight [m]
-        self._routes: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # robot -> waypoints, target
+        self._routes: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # robot -> legs, target
         self._dirty: set[str] = set()                    # batch entities that changed
         self._rows: dict[str, _Rows] = {}
         self._max_error = 0.0
@@ -497,7 +509,7 @@ class Recorder:
             self._keep_last(robot)
         for robot in list(self._steps):
             self._flush_steps(robot)
-        self._snapshot()
+        self._snapshot(force=True)
         self._send_rows()
         try:
             self.stream.flush(timeout_sec=self.flush_timeout)
@@ -527,10 +539,15 @@ class Recorder:
     def _scalar(self, name: str, value: float) -> None:
         self._put(f"metrics/{name}", float(value), state=False)
 
-    def _snapshot(self) -> None:
-        """One row for each batch entity that changed since the last snapshot."""
+    def _snapshot(self, force: bool = False) -> None:
+        """One row for each batch entity that changed since the last snapshot (thinned in big
+        networks: see Decimation)."""
         if not self._dirty:
             return
+        placed = len(self._placed)
+        if not force and self.state_rows is not None and placed > self.state_rows \
+                and placed % math.ceil(placed / self.state_rows):
+            return  # the changes wait for a later row
         if GRAPH in self._dirty:
             where = {r: self._position(r) for pair in self._edges for r in pair}
             pairs = [p for p in sorted(self._edges) if where[p[0]] is not None and where[p[1]] is not None]
@@ -562,7 +579,7 @@ class Recorder:
             self._put(SONAR, np.stack([np.broadcast_to(origin, ends.shape), ends], axis=1).astype(np.float32))
         if ROUTES in self._dirty:
             ids = sorted(self._routes)
-            legs = [np.stack([w[:-1], w[1:]], axis=1) for w, _ in (self._routes[r] for r in ids)]
+            legs = [self._routes[r][0] for r in ids]
             colors = [_rgba(ship_color(self._ship.get(r))) for r in ids]
             self._put(ROUTES, (
                 _cat(legs, (2, 3)),
@@ -713,7 +730,8 @@ class Recorder:
                    f"speed {e.speed:g} m/s, at {_xyz(e.position)}")
 
     def _target(self, e: ev.TargetChosen) -> None:
-        self._routes[e.robot] = (_f32(e.waypoints), _f32(e.target))
+        w = _f32(e.waypoints)
+        self._routes[e.robot] = (np.stack([w[:-1], w[1:]], axis=1), _f32(e.target))  # legs, target
         self._dirty.add(ROUTES)
         self._new_move(e.robot, _stride(e.waypoints, self._position(e.robot), self._speed.get(e.robot, 0.0),
                                         float(self.scene.dt), self.max_steps))
