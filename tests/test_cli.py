@@ -97,12 +97,25 @@ def test_estimate_prints_the_robot_count_table(capsys):
 def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recording(tmp_path):
     from tests.rrd import chunks_by_entity
 
-    status = main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "2"])
+    # --literal: the paper's Algorithm 1 alone leaves line-of-sight holes for the recording.
+    status = main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "2", "--literal"])
     verdict = json.loads((tmp_path / "verdict.json").read_text())
-    assert status == (0 if verdict["passed"] else 1)
+    assert status == 1 and not verdict["passed"]
     png = (tmp_path / "figure.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     entities = chunks_by_entity(tmp_path / "recording.rrd")
     assert "world/verify/summary" in entities  # the verifier writes into the same recording
     holes = verdict["checks"]["los_coverage"]["where"]
     assert holes and any(e.startswith("world/verify/los_holes/") for e in entities)
+
+
+def test_run_by_default_repairs_until_verified(tmp_path, capsys):
+    """The bundled paper scene passes with default flags; --literal reports what Algorithm 1
+    alone leaves, and says so."""
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "a"), "--resolution", "2",
+                 "--no-record", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    assert "run               deploy, verify and repair" in out and out.count("verify: PASS") == 1
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "b"), "--resolution", "2", "--literal",
+                 "--no-record", "--no-plot"]) == 1
+    assert "run               literal Algorithm 1: stopped because not repaired" in capsys.readouterr().out

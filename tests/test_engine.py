@@ -43,11 +43,15 @@ def test_paper_scene_completes_without_holes_bar_finite_q(paper_run, paper_scene
     assert _holes_fraction(dep, paper_scene) < 1e-4
 
 
+DROPPED_SEED_1, MISSION_SEED_1 = 29, 1005.0
+
+
 def test_paper_scene_figures_are_stable(paper_run):
     dep, _ = paper_run
     # Regression figures for seed 1 (README table): a change here must be explained.
-    assert sum(s.dropped for s in dep.ships) == 26
-    assert dep.mission_time_s == 876.0
+    # 0.2: wall probes, links by range and clear line, arrival correction (26 robots, 876 s in 0.1).
+    assert sum(s.dropped for s in dep.ships) == DROPPED_SEED_1
+    assert dep.mission_time_s == MISSION_SEED_1
 
 
 def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path, paper_scene):
@@ -100,16 +104,18 @@ def test_paths_follow_graph_edges_from_the_first_robot(paper_run):
 
 
 def test_margin_keeps_every_host_edge_and_margin_zero_breaks_them(paper_scene):
-    def broken_host_edges(margin, seed):
-        sc = dataclasses.replace(paper_scene, seed=seed,
-                                 policy=dataclasses.replace(paper_scene.policy, margin=margin))
+    def broken_host_edges(margin, seed, correct=False):
+        sc = paper_scene.with_(seed=seed, margin=margin, **{"policy.correct_arrival": correct})
         dep = run(sc)
         edges = {(int(s), int(d)) for s, d, _ in dep.edges}
         return sum(1 for r in dep.placed() if r.host is not None and (r.host, r.id) not in edges)
 
     assert all(broken_host_edges(3.0, s) == 0 for s in range(4))
+    # With margin 0 the arrival correction (default) keeps the host edges; without it
+    # (the paper's literal rule) they break.
     # The paper's literal rule: targets on the boundary, sigma = 1 m noise breaks about half.
     assert sum(broken_host_edges(0.0, s) for s in range(4)) >= 10
+    assert sum(broken_host_edges(0.0, s, correct=True) for s in range(4)) == 0
 
 
 def test_localization_is_exact_without_usbl_noise():
@@ -143,9 +149,13 @@ def test_steps_obey_eq11_and_count_matches_record(paper_run):
         np.testing.assert_array_equal(arrived[r.id].position, r.position)
 
 
-def test_neighbour_pings_equal_a_brute_force_recount(paper_run):
-    """5 |N(n)| per new robot (Section 2.4), N(n) = earlier robots within r_n + r_m."""
+def test_neighbour_pings_equal_a_brute_force_recount(paper_run, paper_scene):
+    """5 |N(n)| per new robot (Section 2.4), N(n) = earlier robots linked to it either way:
+    within r_n or r_m and on a clear segment (assumption A1)."""
+    from uwcover.geometry.world import World
+
     dep, events = paper_run
+    world = World(paper_scene)
     order = [e.robot for e in events if isinstance(e, Arrived)]
     by_id = {r.id: r for r in dep.robots}
     total = 0
@@ -153,7 +163,9 @@ def test_neighbour_pings_equal_a_brute_force_recount(paper_run):
         n = by_id[rid]
         for other in order[:k]:
             m = by_id[other]
-            total += 5 * (np.linalg.norm(np.subtract(n.position, m.position)) < n.r_dc + m.r_dc)
+            d = np.linalg.norm(np.subtract(n.position, m.position))
+            clear = world.segments_clear(np.array([n.position]), np.array([m.position]))[0]
+            total += 5 * bool(clear and d <= max(n.r_dc, m.r_dc))
     assert dep.pings["neighbor"] == total
 
 
@@ -281,3 +293,19 @@ def test_one_moving_robot_per_ship_with_three_ships():
             assert all(b0 >= a1 for (_, a1), (b0, _) in zip(legs, legs[1:]))
         targets = [tuple(r.target) for r in dep.robots if r.host is not None]
         assert len(set(targets)) == len(targets)
+
+
+@pytest.mark.parametrize("breaks", [1, 3, 5])
+def test_relinking_restores_downlink_after_failures(paper_scene, breaks):
+    """paper --break K, seeds 0-3: every placed robot is reached from a first robot again
+    (Theorem 3); without re-linking some robots are cut off (their in-links came from broken
+    robots)."""
+    import verify
+
+    def downlink(seed, relink):
+        sc = paper_scene.with_(seed=seed, breaks=breaks, **{"faults.relink": relink})
+        return verify.check(run(sc), sc, resolution=4.0, los=False).checks["downlink"].status
+
+    assert [downlink(s, True) for s in range(4)] == ["pass"] * 4
+    if breaks > 1:
+        assert "fail" in [downlink(s, False) for s in range(4)]

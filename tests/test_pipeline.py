@@ -15,20 +15,29 @@ from uwcover.sim.sensors import Sensors
 OPEN = ROOT / "scenes" / "paper-open.toml"
 
 
-def test_repair_through_the_library_closes_the_hole_the_plain_run_leaves():
-    scene = pipeline.load(OPEN).with_(seed=1)
-    plain = pipeline.deploy(scene, resolution=2.0)
+def test_repair_through_the_library_closes_the_hole_the_literal_run_leaves():
+    scene = pipeline.load(OPEN).with_(seed=1, **{"sensing.wall_probes": False})
+    plain = pipeline.deploy(scene, resolution=2.0, repair=False)
     assert plain.passed is False and plain.verdict.failed_checks == ["coverage", "los_coverage"]
-    fixed = pipeline.deploy(scene, repair=True, resolution=2.0)
-    assert fixed.passed is True
+    assert plain.stopped == "not repaired"
+    fixed = pipeline.deploy(scene, resolution=2.0)
+    assert fixed.passed is True and fixed.stopped == "verified"
     assert [(r.line_of_sight, r.robots_sent) for r in fixed.rounds] == [(False, 1)]
     placed = lambda res: sum(r.status == "placed" for r in res.deployment.robots)  # noqa: E731
     assert placed(fixed) == placed(plain) + 1
 
 
+def test_literal_turns_every_departure_off():
+    scene = pipeline.load(OPEN).with_(seed=1)
+    literal = pipeline.deploy(scene, resolution=2.0, literal=True)
+    assert literal.literal and not literal.scene.sensing.wall_probes
+    assert not literal.scene.policy.correct_arrival and not literal.scene.faults.relink
+    assert literal.rounds == [] and literal.stopped in ("verified", "not repaired")
+
+
 def test_repair_needs_the_verifier():
     with pytest.raises(ValueError, match="verify=True"):
-        pipeline.deploy(small_scene(), verify=False, repair=True)
+        pipeline.deploy(small_scene(), verify=False)
 
 
 def test_hole_points_nearest_centroid_first_then_farthest():
@@ -80,3 +89,14 @@ def test_write_outputs_writes_what_it_says(tmp_path):
     written = pipeline.write_outputs(result, tmp_path / "out", plot=False)
     assert written == [tmp_path / "out" / "deployment.json", tmp_path / "out" / "verdict.json"]
     assert json.loads(written[1].read_text())["passed"] == result.passed
+
+
+def test_wall_probes_close_the_wall_holes_of_the_open_scene():
+    """paper-open at 1 m, seeds 0-4: Algorithm 1 with the paper's Q leaves a hole at a wall in
+    3 of them; with the wall probes (the default) none is left, repair off in both."""
+    base = pipeline.load(OPEN)
+    def passed(seed, probes):
+        scene = base.with_(seed=seed, **{"sensing.wall_probes": probes})
+        return pipeline.deploy(scene, repair=False).verdict.checks["coverage"].status == "pass"
+    assert [passed(s, True) for s in range(5)] == [True] * 5
+    assert sum(passed(s, False) for s in range(5)) <= 3

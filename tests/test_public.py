@@ -69,7 +69,7 @@ def test_with_validates_like_the_file():
 def test_reprs_are_short(paper_run, paper_scene):
     dep, _ = paper_run
     assert len(repr(paper_scene)) < 200 and paper_scene.name in repr(paper_scene)
-    assert len(repr(dep)) < 200 and "placed=26" in repr(dep)
+    assert len(repr(dep)) < 200 and f"placed={len(dep.placed())}," in repr(dep)
 
 
 def test_table_has_a_row_per_robot(paper_run):

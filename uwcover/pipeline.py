@@ -31,6 +31,12 @@ from uwcover.sim.sensors import Sensors
 Log = Callable[[str], None]
 #: Hole points the repair loop sends per hole, at most (see :func:`hole_points`).
 POINTS_PER_HOLE = 64
+#: Verify-and-repair rounds of a default run, at most; a run stops earlier when it is
+#: verified, when the fleet is spent or when no robot can be sent.
+DEFAULT_REPAIR_ROUNDS = 10
+#: What ``literal`` turns off: every departure from the paper's Algorithm 1 that the engine
+#: makes by default (the verifier-driven repair is turned off too).
+LITERAL = {"sensing.wall_probes": False, "policy.correct_arrival": False, "faults.relink": False}
 
 
 def load(path: str | Path) -> Scene:
@@ -61,6 +67,8 @@ class RunResult:
     rounds: list[RepairRound] = field(default_factory=list)
     engine_s: float = 0.0
     verify_s: float = 0.0
+    literal: bool = False
+    stopped: str = ""         # why the run ended, in words (see :func:`deploy`)
 
     @property
     def passed(self) -> bool | None:
@@ -76,34 +84,49 @@ class RunResult:
                 f"placed={placed}, repair_rounds={len(self.rounds)}, verdict={verdict})")
 
 
-def deploy(scene: Scene, *, verify: bool = True, repair: bool = False, repair_rounds: int = 5,
-           resolution: float = 1.0, record: str | Path | object | None = None,
+def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
+           repair_rounds: int = DEFAULT_REPAIR_ROUNDS, resolution: float = 1.0,
+           record: str | Path | object | None = None, literal: bool = False,
            log: Log | None = None) -> RunResult:
     """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
-    ``repair``, send robots to the reachable holes (geometric first, then line of sight)
-    and verify again, at most ``repair_rounds`` times.
+    ``repair`` (the default), send robots to the reachable holes (geometric first, then line
+    of sight) and verify again, until the verdict passes, the fleet is spent, no robot can be
+    sent, or ``repair_rounds`` rounds are done. ``literal``: the paper's Algorithm 1 alone
+    (:data:`LITERAL` off, no repair), to show what it leaves. ``result.stopped`` says why the
+    run ended.
 
     ``record``: a ``.rrd`` path, or a :class:`~uwcover.sinks.recording.Recorder` (live
     viewers), or ``None``. ``log(line)`` receives the run's progress as text lines.
     """
     say = log or (lambda line: None)
+    if literal:
+        scene, repair = scene.with_(**LITERAL) if scene.source is not None else scene, False
     if repair and not verify:
-        raise ValueError("repair needs the verifier (verify=True)")
+        raise ValueError("repair needs the verifier (verify=True); pass repair=False")
     recorder = _recorder(scene, record)
     try:
         world = World(scene)
         engine = Engine(scene, recorder, sensors=Sensors(world, scene.noise, np.random.default_rng(scene.seed)))
         t0 = time.perf_counter()
         dep = engine.run()
-        result = RunResult(scene, dep, engine_s=time.perf_counter() - t0)
+        result = RunResult(scene, dep, engine_s=time.perf_counter() - t0, literal=literal)
         say(summary(dep, result.engine_s))
+        result.stopped = "not verified"
         if verify:
             result.verdict = _verify(result, say, resolution)
-            while repair and not result.verdict.passed and len(result.rounds) < repair_rounds:
+            result.stopped = "verified" if result.verdict.passed else "not repaired"
+            while repair and not result.verdict.passed:
+                if len(result.rounds) >= repair_rounds:
+                    result.stopped = f"{repair_rounds} repair rounds done"
+                    break
+                if all(s.dropped >= s.robots for s in result.deployment.ships):
+                    result.stopped = "the fleet is spent"
+                    break
                 # Geometric holes first (Theorem 4); then the holes behind obstacles.
-                see = not result.verdict.holes.holes
+                see = not any(h.reachable for h in result.verdict.holes.holes)
                 points = hole_points(result.verdict, line_of_sight=see)
                 if len(points) == 0:
+                    result.stopped = "no reachable hole to send a robot to"
                     break
                 dropped = _dropped(result.deployment)
                 t0 = time.perf_counter()
@@ -114,8 +137,10 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = False, repair_ro
                 kind = "line-of-sight holes" if see else "holes"
                 say(f"repair round {len(result.rounds)}: {len(points)} points in {kind}, {sent} robots sent")
                 if sent == 0:
+                    result.stopped = "no robot can reach the holes left"
                     break
                 result.verdict = _verify(result, say, resolution)
+                result.stopped = "verified" if result.verdict.passed else result.stopped
             if result.rounds:
                 n = len(result.rounds)
                 say(f"after {n} repair round{'s' if n > 1 else ''}:")
@@ -124,6 +149,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = False, repair_ro
                 from verify.record import log_verdict
 
                 log_verdict(recorder.stream, result.verdict, prefix="world/verify")  # in the 3D view
+        say(outcome(result))
     finally:
         if recorder is not None:
             recorder.close()
@@ -177,6 +203,15 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
             far = np.minimum(far, np.linalg.norm(mine - mine[picked[-1]], axis=1))
         points.extend(mine[picked])
     return np.array(points, dtype=float).reshape(-1, 3)
+
+
+def outcome(result: RunResult) -> str:
+    """One line: which run it was and why it stopped."""
+    kind = "literal Algorithm 1" if result.literal else "deploy, verify and repair"
+    n = len(result.rounds)
+    rounds = f", {n} repair round{'s' if n != 1 else ''}" if n else ""
+    return f"run               {kind}{rounds}: stopped because {result.stopped}" if result.stopped != "verified" \
+        else f"run               {kind}{rounds}: verified"
 
 
 def summary(dep: Deployment, wall_s: float) -> str:

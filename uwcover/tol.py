@@ -11,6 +11,10 @@ class Tolerance:
     boundary: float = 1e-9
     #: [m] where placement noise would push a robot into an obstacle, it stops this far short.
     clearance: float = 0.05
+    #: [m] a robot correcting its position after arrival ends this far (beyond three sigma of
+    #: its range noise) inside its host's range, so a noise-free run does not land on the
+    #: boundary, where rounding decides the edge.
+    link: float = 1e-6
     #: [m] a waypoint closer than this is reached (floating-point slack for eqs. 12-13).
     arrive: float = 1e-9
     #: unit vectors equal to this many decimals are one direction (eqs. 2-4 repeat some

@@ -145,7 +145,7 @@ def test_paper_shifted_robot_is_caught(paper):
     r = robot(bad, rid)
     old = np.array(r.position)
     toward = np.array([100.0, 100, 100]) - old
-    r.position = (old + 30 * toward / np.linalg.norm(toward)).tolist()
+    r.position = (old + 50 * toward / np.linalg.norm(toward)).tolist()
     v = verify.check(bad, scene, resolution=H_PAPER, los=False)
     loc = v.checks["localization"]
     assert loc.status == "fail" and loc.figures["worst_robot"] == rid

@@ -47,3 +47,55 @@ def directions(sensing: Sensing) -> np.ndarray:
     if sensing.scheme == "rotation":
         return rotation_directions(sensing.steps)
     return fibonacci_directions(sensing.q)
+
+
+def wall_directions(center: np.ndarray, radius: float, lo: np.ndarray, hi: np.ndarray,
+                    spacing: float) -> np.ndarray:
+    """Extra sonar directions toward where a robot's Boundary^dc meets the workspace walls.
+
+    With finite Q, the boundary points nearest a wall can all fall outside the box, and the
+    sliver between the sphere, its neighbours and the wall is then probed by no frontierPoint
+    (the wall holes the verifier finds). These directions point at the circles where the
+    sphere of ``radius`` [m] around ``center: (3,)`` [m] cuts each face of the box [lo, hi]
+    (points about ``spacing`` [m] apart along each circle, kept where they lie on the face)
+    and at the points where it cuts the box's edges. -> ``(k, 3) float`` unit vectors.
+    """
+    center = np.asarray(center, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    points = []
+    slack = TOL.boundary * max(1.0, radius)
+    for axis in range(3):
+        u, v = [k for k in range(3) if k != axis]
+        for wall in (lo[axis], hi[axis]):
+            d = wall - center[axis]
+            if abs(d) >= radius:
+                continue
+            rho = np.sqrt(radius * radius - d * d)
+            n = max(8, int(np.ceil(2 * np.pi * rho / spacing)))
+            phi = 2 * np.pi * np.arange(n) / n
+            p = np.empty((n, 3))
+            p[:, axis] = wall
+            p[:, u] = center[u] + rho * np.cos(phi)
+            p[:, v] = center[v] + rho * np.sin(phi)
+            on_face = np.all((p[:, [u, v]] >= lo[[u, v]] - slack) & (p[:, [u, v]] <= hi[[u, v]] + slack), axis=1)
+            points.append(p[on_face])
+            # Where the circle meets the face's edges: the corner slivers.
+            for side in (u, v):
+                other = v if side == u else u
+                for edge in (lo[side], hi[side]):
+                    e = edge - center[side]
+                    h2 = rho * rho - e * e
+                    if h2 < 0:
+                        continue
+                    for sign in (-1.0, 1.0):
+                        q = np.empty(3)
+                        q[axis], q[side] = wall, edge
+                        q[other] = center[other] + sign * np.sqrt(h2)
+                        if lo[other] - slack <= q[other] <= hi[other] + slack:
+                            points.append(q[None])
+    if not points:
+        return np.zeros((0, 3))
+    p = np.concatenate(points)
+    dirs = (p - center) / radius
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    return unique_directions(dirs)

@@ -28,10 +28,14 @@ def add_parser(sub) -> None:
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
     run.add_argument("--resolution", type=float, default=1.0, help="verifier voxel size [m] (default 1)")
-    run.add_argument("--repair", action="store_true",
-                     help="send robots to the holes the verifier finds, then verify again")
-    run.add_argument("--repair-rounds", type=int, default=5, metavar="N",
-                     help="at most N verify-and-repair rounds (default 5)")
+    run.add_argument("--literal", action="store_true",
+                     help="the paper's Algorithm 1 alone: no wall probes, no arrival correction, "
+                     "no re-linking after failures, no repair; reports its holes")
+    run.add_argument("--no-repair", action="store_true",
+                     help="verify but do not send robots to the holes the verifier finds")
+    run.add_argument("--repair", action="store_true", help=argparse.SUPPRESS)  # the default since 0.2
+    run.add_argument("--repair-rounds", type=int, default=None, metavar="N",
+                     help="at most N verify-and-repair rounds (default 10)")
     run.set_defaults(func=_run)
 
 
@@ -62,9 +66,9 @@ def _run(args: argparse.Namespace) -> int:
     scene = apply_overrides(pipeline.load(args.scene), args)
     if not args.resolution > 0:
         raise InputError("--resolution", "", f"must be > 0, got {args.resolution}")
-    if args.repair and args.no_verify:
-        raise InputError("--repair", "", "needs the verifier; drop --no-verify")
-    if args.repair_rounds < 1:
+    if args.repair and (args.no_verify or args.no_repair or args.literal):
+        raise InputError("--repair", "", "cannot go with --no-verify, --no-repair or --literal")
+    if args.repair_rounds is not None and args.repair_rounds < 1:
         raise InputError("--repair-rounds", "", f"must be >= 1, got {args.repair_rounds}")
     out = args.out or Path("runs") / scene.name
     out.mkdir(parents=True, exist_ok=True)
@@ -74,9 +78,10 @@ def _run(args: argparse.Namespace) -> int:
 
         rrd = None if (args.spawn or args.connect) else (args.rrd or out / "recording.rrd")
         recorder = Recorder(scene, rrd=rrd, spawn=args.spawn, connect=args.connect)
-    result = pipeline.deploy(scene, verify=not args.no_verify, repair=args.repair,
-                             repair_rounds=args.repair_rounds, resolution=args.resolution,
-                             record=recorder, log=print)
+    result = pipeline.deploy(scene, verify=not args.no_verify,
+                             repair=not (args.no_verify or args.no_repair), literal=args.literal,
+                             repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
+                             resolution=args.resolution, record=recorder, log=print)
     written = pipeline.write_outputs(result, out, plot=not args.no_plot)
     if result.verdict is not None:
         print(result.verdict.summary())

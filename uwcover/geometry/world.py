@@ -18,6 +18,7 @@ import numpy as np
 from uwcover.geometry._open3d import o3d
 from uwcover.geometry.shapes import combined_mesh, obstacle_meshes
 from uwcover.scene import Scene
+from uwcover.tol import TOL
 
 OCCUPANCY_RAYS = 3  # odd: a majority vote of ray-parity tests
 
@@ -98,13 +99,16 @@ class World:
 
     def clip_into_workspace(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The point of segment a -> b farthest along it that is still in the workspace box,
-        for ``a`` inside. ``a, b: (3,)`` [m] -> ``(3,)``."""
+        for ``a`` inside. ``a, b: (3,)`` [m] -> ``(3,)``. A ``b`` outside by rounding only
+        (``TOL.boundary`` of the box's size: a target on a wall) is clipped onto the wall
+        rather than cutting the segment short."""
         d = b - a
         t = 1.0
+        slack = TOL.boundary * float(np.max(self.hi - self.lo))
         for k in range(3):
-            if d[k] > 0 and b[k] > self.hi[k]:
+            if d[k] > 0 and b[k] > self.hi[k] + slack:
                 t = min(t, (self.hi[k] - a[k]) / d[k])
-            elif d[k] < 0 and b[k] < self.lo[k]:
+            elif d[k] < 0 and b[k] < self.lo[k] - slack:
                 t = min(t, (self.lo[k] - a[k]) / d[k])
         return np.clip(a + max(t, 0.0) * d, self.lo, self.hi)
 

@@ -48,11 +48,11 @@ TABLE_KEYS = {
     "workspace": {"min", "max"},
     "ships": {"name", "position", "robots", "manifest"},
     "manifest": {"r_dc", "r_d", "r_c", "speed"},
-    "sensing": {"scheme", "steps", "q"},
+    "sensing": {"scheme", "steps", "q", "wall_probes"},
     "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"},
-    "policy": {"frontier", "margin"},
+    "policy": {"frontier", "margin", "correct_arrival"},
     "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
-    "faults": {"break", "ids", "replace"},
+    "faults": {"break", "ids", "replace", "relink"},
 }
 OBSTACLE_KEYS = {
     "sphere": {"type", "center", "radius"},
@@ -385,7 +385,8 @@ def _sensing(r: _Reader, data: dict) -> Sensing:
     return Sensing(scheme=scheme,
                    steps=r.integer(d, "steps", "sensing", default=36, minimum=2,
                                    maximum=MAX_ROTATION_STEPS),
-                   q=r.integer(d, "q", "sensing", default=1296, minimum=4, maximum=MAX_FIBONACCI_Q))
+                   q=r.integer(d, "q", "sensing", default=1296, minimum=4, maximum=MAX_FIBONACCI_Q),
+                   wall_probes=r.boolean(d, "wall_probes", "sensing", default=True))
 
 
 def _noise(r: _Reader, data: dict) -> Noise:
@@ -401,7 +402,8 @@ def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
     d = r.check_keys(data.get("policy", {}), "policy", TABLE_KEYS["policy"])
     return Policy(frontier=r.string(d, "frontier", "policy", default="first", choices=POLICIES),
                   margin=r.number(d, "margin", "policy", default=3.0 * noise.placement_sigma,
-                                  nonnegative=True))
+                                  nonnegative=True),
+                  correct_arrival=r.boolean(d, "correct_arrival", "policy", default=True))
 
 
 def _delays(r: _Reader, data: dict) -> Delays:
@@ -425,7 +427,8 @@ def _faults(r: _Reader, data: dict) -> Faults:
         raise r.fail("faults.ids", "give either break (a count drawn by the run's generator) "
                      "or ids, not both")
     return Faults(break_count=r.integer(d, "break", "faults", default=0, minimum=0),
-                  break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True))
+                  break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True),
+                  relink=r.boolean(d, "relink", "faults", default=True))
 
 
 def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:

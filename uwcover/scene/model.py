@@ -103,11 +103,14 @@ Obstacle = Union[Sphere, Box, Cylinder, MeshFile, Heightfield]
 @dataclass(frozen=True)
 class Sensing:
     """Q directions on Boundary^dc. ``rotation``: the paper's eqs. 2-4 with ``steps`` angles
-    each (Q = steps^2 before duplicates are removed); ``fibonacci``: ``q`` points."""
+    each (Q = steps^2 before duplicates are removed); ``fibonacci``: ``q`` points.
+    ``wall_probes``: also probe where Boundary^dc meets the workspace walls (not in the paper;
+    it closes the slivers at walls and corners that finite Q leaves)."""
 
     scheme: str = "rotation"
     steps: int = 36
     q: int = 1296
+    wall_probes: bool = True
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,9 @@ class Policy:
 
     frontier: str = "first"
     margin: float = 3.0
+    #: A robot that measures itself beyond its host's range after arrival moves back in
+    #: before it settles (not in the paper; without it the host's edge can fail).
+    correct_arrival: bool = True
 
 
 @dataclass(frozen=True)
@@ -154,6 +160,9 @@ class Faults:
     break_count: int = 0
     break_ids: tuple[int, ...] = ()
     replace: bool = True
+    #: After the replacements, robots no first robot reaches (their in-links came from broken
+    #: robots) are re-linked by new robots (Theorem 3 needs it; the paper does not say how).
+    relink: bool = True
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from uwcover.algorithm.coverage import LatticeCoverage
-from uwcover.algorithm.directions import directions
+from uwcover.algorithm.directions import directions, wall_directions
 from uwcover.algorithm.faults import choose_broken
 from uwcover.algorithm.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
 from uwcover.algorithm.graph import TraversableGraph
@@ -44,6 +44,9 @@ from uwcover.sim.schedule import ARRIVE, BREAK, READY, STEP, Schedule
 from uwcover.sim.sensors import Sensors
 from uwcover.sim.state import Robot, Ship, deployment_of
 from uwcover.tol import TOL
+
+
+RELINK_ROUNDS = 3  # re-link attempts after failures; each one that adds no link ends the tries
 
 
 class Engine:
@@ -89,6 +92,7 @@ class Engine:
         self.t_last_arrival = 0.0
         self.hit_time_limit = False
         self.faults_due = bool(scene.faults.break_count or scene.faults.break_ids)
+        self.relinks_left = 0  # re-link rounds still allowed after failures
         self.schedule = Schedule()
         for ship in self.ships:
             self.schedule.push(0.0, READY, ship.idx)
@@ -140,7 +144,25 @@ class Engine:
             self.faults_due = False
             self.schedule.push(self.t, BREAK, 0)
             return True
+        if self.relinks_left and not self.hit_time_limit:
+            orphans = self._orphans()
+            if orphans:
+                # Theorem 3 needs every robot reachable from a first robot; a robot whose only
+                # in-links came from broken ones is cut off. A new robot sent to cover it
+                # stops within its range and links to it (the repair targets' rule).
+                self.relinks_left -= 1
+                self.repairs.extend(np.array([self.robots[i].est for i in orphans]))
+                self._wake_all()
+                return True
         return False
+
+    def _orphans(self) -> list[int]:
+        """Placed robots no first robot reaches by directed edges."""
+        reached = set()
+        for ship in self.ships:
+            if ship.root is not None and self.robots[ship.root].status == "placed":
+                reached.update(node for node, _, _ in self.graph.search(ship.root))
+        return [r.id for r in self._placed() if r.id not in reached]
 
     def _inject_faults(self) -> None:
         faults = self.scene.faults
@@ -148,6 +170,8 @@ class Engine:
                                   self.rng, self.scene.path or "<scene>"))
         if faults.replace:
             self._wake_all()
+            if faults.relink:
+                self.relinks_left = RELINK_ROUNDS
 
     def _wake_all(self) -> None:
         for ship in self.ships:
@@ -226,13 +250,13 @@ class Engine:
             ks = np.flatnonzero(m.frontier)
             if len(ks) == 0:
                 continue
-            fp_est = m.est + m.r_dc * self.dirs[ks]
+            fp_est = m.est + m.r_dc * m.dirs[ks]
             for target_est, r in self.claims.values():
                 keep = np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
                 ks, fp_est = ks[keep], fp_est[keep]
             if len(ks) == 0:
                 continue
-            targets = m.est + (m.r_dc - self.margin) * self.dirs[ks]
+            targets = m.est + (m.r_dc - self.margin) * m.dirs[ks]
             scores = None
             if self.policy == "max_new_volume":
                 near = [r for r in self._placed() if
@@ -240,7 +264,7 @@ class Engine:
                 scores = new_volume_score(targets, r_new, np.array([r.est for r in near]).reshape(-1, 3),
                                           np.array([r.r_dc for r in near]), self.lo, self.hi, self._samples)
             k = int(ks[choose(self.policy, targets, rng=self.rng, ship=ship.position, scores=scores)])
-            return node, path, (m.r_dc - self.margin) * self.dirs[k], m.pos + m.r_dc * self.dirs[k]
+            return node, path, (m.r_dc - self.margin) * m.dirs[k], m.pos + m.r_dc * m.dirs[k]
         return None
 
     def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
@@ -287,6 +311,8 @@ class Engine:
     def _arrive(self, robot: Robot) -> None:
         host = self.robots[robot.host]
         robot.pos = self.sensors.settle(robot.target, TOL.clearance)
+        if self.scene.policy.correct_arrival:
+            self._correct(robot, host)
         rel, _ = self.sensors.usbl(robot.pos, host.pos)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
@@ -299,35 +325,48 @@ class Engine:
             if other.waiting:
                 self.schedule.push(self.t, READY, other.idx)
 
+    def _correct(self, robot: Robot, host: Robot) -> None:
+        """Placement noise may leave the robot beyond its host's range, or behind an obstacle
+        from it, so the host's edge to it fails. The robot measures its range to the host
+        (USBL) and hears whether the host's ping came through: out of range, it moves back
+        toward the host until it measures a range ``guard`` inside; out of sight, it returns
+        to the target it aimed at (on the host's clear sonar ray)."""
+        measured = self.sensors.usbl(robot.pos, host.pos)[1]
+        guard = 3.0 * self.scene.noise.range_sigma + TOL.link
+        if not self.sensors.line_of_sight(host.pos[None], robot.pos[None])[0]:
+            robot.pos = robot.target.copy()
+        elif measured > host.r_dc - guard:
+            back = host.pos - robot.pos
+            robot.pos = robot.pos + back * min(1.0, (measured - (host.r_dc - guard)) / np.linalg.norm(back))
+
     def _settle(self, robot: Robot) -> float:
-        """Sense, update frontiers and edges, count pings; return the report delay [s]."""
+        """Sense, link, update frontiers, count pings; return the report delay [s]."""
         robot.status = "placed"
         robot.t_arrive = self.t
         self.t_last_arrival = max(self.t_last_arrival, self.t)
-        robot.free = self.sensors.sonar(robot.pos, self.dirs, robot.r_dc)
-        # Who hears whom is physics (true positions); what they learn is measured (USBL).
-        neighbors = [r for r in self._placed() if r.id != robot.id and
-                     np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
-        rel = np.zeros((len(neighbors), 3))
-        ranges = np.zeros(len(neighbors))
-        for j, nb in enumerate(neighbors):  # A1, A2: 5 pings per neighbour (Section 2.4)
-            rel[j], ranges[j] = self.sensors.usbl(nb.pos, robot.pos)
-        self.pings["neighbor"] += 5 * len(neighbors)
-        radii = np.array([nb.r_dc for nb in neighbors])
-        boundary = robot.r_dc * self.dirs
+        robot.dirs = self._probe_directions(robot)
+        robot.free = self.sensors.sonar(robot.pos, robot.dirs, robot.r_dc)
+        near, out_ok, in_ok = self._links(robot)
+        linked = out_ok | in_ok
+        ranges = np.zeros(len(near))
+        for j in np.flatnonzero(linked):  # A1, A2: 5 pings per linked neighbour (Section 2.4)
+            ranges[j] = self.sensors.usbl(near[j].pos, robot.pos)[1]
+        self.pings["neighbor"] += 5 * int(linked.sum())
+        self._add_edges(robot, near, out_ok, in_ok, ranges)
+        nbs, rel = self._known_neighbours(robot, near, linked)
+        boundary = robot.r_dc * robot.dirs
         robot.frontier = frontier_mask(robot.free, boundary, self._in_box(robot.est + boundary),
-                                       rel, radii)
+                                       rel, np.array([nb.r_dc for nb in nbs]))
         self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
-        for nb, rel_nb in zip(neighbors, rel):  # deletion, in robot's frame
+        for nb, rel_nb in zip(nbs, rel):  # deletion, in robot's frame
             ks = np.flatnonzero(nb.frontier)
             if len(ks) == 0:
                 continue
-            inside = ~outside_spheres(rel_nb + nb.r_dc * self.dirs[ks], np.zeros((1, 3)),
+            inside = ~outside_spheres(rel_nb + nb.r_dc * nb.dirs[ks], np.zeros((1, 3)),
                                       np.array([robot.r_dc]))
             if inside.any():
                 nb.frontier[ks[inside]] = False
-                self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_dc * self.dirs[nb.frontier]))
-        self._add_edges(robot, neighbors, ranges)
+                self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_dc * nb.dirs[nb.frontier]))
         ship = self.ships[robot.ship]
         self.pings["broadcast"] += len(self.graph.component(robot.id))
         hops = self.graph.hops(robot.id, ship.root) if robot.id != ship.root else 0
@@ -343,20 +382,43 @@ class Engine:
         self.pings["report"] += hops
         return hops * self.scene.delays.per_hop_s
 
-    def _add_edges(self, robot: Robot, neighbors: list[Robot], ranges: np.ndarray) -> None:
+    def _links(self, robot: Robot) -> tuple[list[Robot], np.ndarray, np.ndarray]:
+        """Placed robots whose Sphere^dc overlaps ``robot``'s, and whether each link exists:
+        ``out_ok[j]`` robot -> near[j], ``in_ok[j]`` near[j] -> robot. A link i -> j needs
+        ||n_i - n_j|| <= r_i and a clear segment (assumption A1; the verifier's rule too).
+        Who hears whom is physics, so true positions decide."""
+        near = [r for r in self._placed() if r.id != robot.id and
+                np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
+        if not near:
+            return near, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
+        pos = np.array([nb.pos for nb in near])
+        dist = np.linalg.norm(pos - robot.pos, axis=1)
+        clear = self.sensors.line_of_sight(np.broadcast_to(robot.pos, pos.shape), pos)
+        radii = np.array([nb.r_dc for nb in near])
+        return near, clear & (dist <= robot.r_dc), clear & (dist <= radii)
+
+    def _known_neighbours(self, robot: Robot, near: list[Robot], linked: np.ndarray
+                          ) -> tuple[list[Robot], np.ndarray]:
+        """Where ``robot`` knows the overlapping robots to be, in its own frame: linked ones
+        from its USBL fix (drawn here; assumption A1 needs a link), the others from their
+        localized positions, which every robot's arrival broadcast and the ships relay (the
+        ships talk over radio at the surface). -> (robots, ``(k, 3)`` relative positions [m])."""
+        rel = [self.sensors.usbl(nb.pos, robot.pos)[0] if link else nb.est - robot.est
+               for nb, link in zip(near, linked)]
+        return list(near), np.array(rel, dtype=float).reshape(-1, 3)
+
+    def _add_edges(self, robot: Robot, near: list[Robot], out_ok: np.ndarray, in_ok: np.ndarray,
+                   ranges: np.ndarray) -> None:
+        """Directed edges of I, weighted by the measured range [m]."""
         self.graph.add_node(robot.id)
-        if not neighbors:
+        if not (out_ok.any() or in_ok.any()):
             return
-        clear = self.sensors.line_of_sight(np.broadcast_to(robot.pos, (len(neighbors), 3)),
-                                           np.array([nb.pos for nb in neighbors]))
         before = self._ship_groups()
-        for nb, rng, ok in zip(neighbors, ranges, clear):
-            if not ok:
-                continue
-            if rng <= robot.r_dc:
+        for nb, rng, out, inc in zip(near, ranges, out_ok, in_ok):
+            if out:
                 self.graph.add_edge(robot.id, nb.id, float(rng))
                 self.emit(EdgeAdded(self.t, robot.id, nb.id, float(rng)))
-            if rng <= nb.r_dc:
+            if inc:
                 self.graph.add_edge(nb.id, robot.id, float(rng))
                 self.emit(EdgeAdded(self.t, nb.id, robot.id, float(rng)))
         group = frozenset(s.idx for s in self.ships
@@ -388,11 +450,10 @@ class Engine:
         for robot in self._placed():
             if not any(np.linalg.norm(robot.pos - b.pos) < robot.r_dc + b.r_dc for b in broken):
                 continue
-            neighbors = [r for r in self._placed() if r.id != robot.id and
-                         np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
-            rel = np.array([self.sensors.usbl(nb.pos, robot.pos)[0] for nb in neighbors]).reshape(-1, 3)
-            self.pings["repair"] += 5 * len(neighbors)
-            boundary = robot.r_dc * self.dirs
+            near, out_ok, in_ok = self._links(robot)
+            self.pings["repair"] += 5 * int((out_ok | in_ok).sum())
+            neighbors, rel = self._known_neighbours(robot, near, out_ok | in_ok)
+            boundary = robot.r_dc * robot.dirs
             robot.frontier = frontier_mask(robot.free, boundary,
                                            self._in_box(robot.est + boundary), rel,
                                            np.array([nb.r_dc for nb in neighbors]))
@@ -410,8 +471,20 @@ class Engine:
     # ---- bookkeeping -----------------------------------------------------------------------
 
     def _in_box(self, points: np.ndarray) -> np.ndarray:
-        """Whether points lie in the known workspace box (the robots know it; not obstacles)."""
-        return np.all((points >= self.lo) & (points <= self.hi), axis=-1)
+        """Whether points lie in the known workspace box (the robots know it; not obstacles),
+        walls included up to rounding (the wall probes lie exactly on them)."""
+        slack = TOL.boundary * float(np.max(self.hi - self.lo))
+        return np.all((points >= self.lo - slack) & (points <= self.hi + slack), axis=-1)
+
+    def _probe_directions(self, robot: Robot) -> np.ndarray:
+        """The scene's Q directions, plus those toward where the robot's Boundary^dc meets the
+        walls it knows (:func:`~uwcover.algorithm.directions.wall_directions`), about as far
+        apart as the Q boundary points."""
+        if not self.scene.sensing.wall_probes:
+            return self.dirs
+        spacing = robot.r_dc * float(np.sqrt(4 * np.pi / len(self.dirs)))
+        extra = wall_directions(robot.est, robot.r_dc, self.lo, self.hi, spacing)
+        return np.vstack([self.dirs, extra]) if len(extra) else self.dirs
 
     def _placed(self) -> list[Robot]:
         return [r for r in self.robots if r.status == "placed"]

@@ -28,6 +28,10 @@ class RepairQueue:
         self.see = see
         self.rounds += 1
 
+    def extend(self, points: np.ndarray) -> None:
+        """Add points to serve with the current ``see`` (the engine's own re-linking)."""
+        self.points.extend(np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3))
+
     def __bool__(self) -> bool:
         return bool(self.points)
 

@@ -33,6 +33,7 @@ class Robot:
     host: int | None = None
     hops: int | None = None
     replaces: int | None = None
+    dirs: np.ndarray | None = None      # (q, 3) its sonar directions
     free: np.ndarray | None = None      # (q,) freePoints
     frontier: np.ndarray | None = None  # (q,) open frontierPoints
 
