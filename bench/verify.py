@@ -84,7 +84,7 @@ def floor_rays(grid, free, centers, radii, count, rng):
         pick = idx[rng.integers(len(idx), size=min(4 * (count - filled), 4_000_000))]
         p = grid.centres(pick)
         p = p[np.sum((p - centers[k]) ** 2, axis=1) <= radii[k] ** 2][: count - filled]
-        rays[filled:filled + len(p), :3] = centers[k]
+        rays[filled:filled + len(p), :3] = centers[k] - grid.lo  # the verifier's local frame
         rays[filled:filled + len(p), 3:] = p - centers[k]
         filled += len(p)
     return rays

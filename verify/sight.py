@@ -70,7 +70,7 @@ def seen_mask(grid: Grid, free: np.ndarray, covered: np.ndarray, centers: np.nda
                 continue
             # Rays straight from boolean masks over broadcast axes: no index arrays.
             rays = np.empty((n, 6), dtype=np.float32)
-            rays[:, :3] = centers[i]
+            rays[:, :3] = obstacles.local(centers[i])
             for a in range(3):
                 rel = (grid.axis(a)[sub[a]] - centers[i][a]).astype(np.float32)
                 view = [None, None, None]
