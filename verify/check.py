@@ -39,15 +39,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from verify.cover import covered_mask
+from verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
 from verify.geometry import Obstacles
 from verify.grid import make_grid
-from verify.holes import find_holes
 from verify.links import find_links, hops_from
 from verify.localization import error_figures
 from verify.paths import path_failures
-from verify.reach import reachable_space, seed_cells
-from verify.sight import seen_mask
 from verify.verdict import MAX_WHERE, CheckResult, Verdict
 
 Progress = Callable[[str, float], None]
@@ -56,7 +53,8 @@ Progress = Callable[[str, float], None]
 def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
           certify_eps: float | None = None, hole_tolerance: float = 0.0,
           max_loc_error: float = 10.0, progress: Progress | None = None,
-          require_uplink: bool = False) -> Verdict:
+          require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
+          cull: bool = True) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -64,12 +62,18 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     ``los``: run the line-of-sight check. ``certify_eps`` [m]: also run the certified octree
     check with that finest cell edge. ``hole_tolerance`` [m^3], ``max_loc_error`` [m]: see the
     module docstring. ``progress(stage, fraction)`` is called during long work.
+    ``block_voxels``: the voxel checks run in slabs of at most this many voxels (whole x
+    layers, at least one), which bounds memory; the verdict is the same for any value
+    (:mod:`verify.blocks`). ``cull``: cast only the line-of-sight rays that could be blocked;
+    the verdict is the same either way (:mod:`verify.sight`).
     Raises ``ValueError`` on a bad parameter.
     """
     if not hole_tolerance >= 0:
         raise ValueError(f"hole_tolerance must be >= 0 m^3, got {hole_tolerance!r}")
     if not max_loc_error >= 0:
         raise ValueError(f"max_loc_error must be >= 0 m, got {max_loc_error!r}")
+    if not (isinstance(block_voxels, (int, np.integer)) and block_voxels >= 1):
+        raise ValueError(f"block_voxels must be a whole number >= 1, got {block_voxels!r}")
     say = progress or (lambda stage, fraction: None)
     timings: dict[str, float] = {}
     clock = [time.perf_counter()]
@@ -86,44 +90,31 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     positions = np.array([r.position for r in placed], dtype=float).reshape(-1, 3)
     radii = np.array([r.r_dc for r in placed], dtype=float)
 
-    say("obstacles", 0.0)
     obstacles = Obstacles.from_scene(scene)
-    free = ~obstacles.solid_grid(grid)
-    lap("free_space_s")
-    say("coverage", 0.0)
-    covered = covered_mask(grid, positions, radii)
-    lap("coverage_s")
-    say("reachability", 0.0)
     ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
-    ship_seeds = seed_cells(grid, free, ships)
-    reach = reachable_space(grid, free, ship_seeds)
-    lap("reachability_s")
+    found = scan(grid, obstacles, positions, radii, ships, los=los, block_voxels=block_voxels,
+                 cull=cull, progress=say)
+    timings.update(found.timings)
+    clock[0] = time.perf_counter()
 
     checks: dict[str, CheckResult] = {}
     vv = grid.voxel_volume
-    holes = find_holes(grid, free & ~covered, reach)
+    holes = found.holes
     checks["coverage"] = _hole_check("coverage", "geometric coverage (Theorem 4)", holes,
-                                     int(free.sum()), vv, hole_tolerance)
-    lap("holes_s")
-
-    los_holes = None
+                                     found.free_voxels, vv, hole_tolerance)
+    los_holes = found.los_holes
     if los:
-        seen, stats = seen_mask(grid, free, covered, positions, radii, obstacles,
-                                progress=lambda f: say("line of sight", f))
-        lap("line_of_sight_s")
-        los_holes = find_holes(grid, free & ~seen, reach)
         result = _hole_check("los_coverage", "line-of-sight coverage", los_holes,
-                             int(free.sum()), vv, hole_tolerance)
-        result.figures["rays_cast"] = stats.rays
-        result.figures["robots_without_rays"] = stats.robots_without_rays
-        result.figures["los_only_hole_volume_m3"] = float(np.count_nonzero(covered & free & ~seen) * vv)
+                             found.free_voxels, vv, hole_tolerance)
+        result.figures["rays_cast"] = found.sight.rays
+        result.figures["robots_without_rays"] = found.sight.robots_without_rays
+        result.figures["los_only_hole_volume_m3"] = float(found.los_only_voxels * vv)
         checks["los_coverage"] = result
-        lap("los_holes_s")
     else:
         checks["los_coverage"] = CheckResult("los_coverage", "not_applicable",
                                              note="not run (los=False)")
 
-    checks["reachability"] = _reach_check(grid, free, reach, ship_seeds, scene, ids, positions, vv)
+    checks["reachability"] = _reach_check(found, scene, ids, positions, vv)
 
     say("connectivity", 0.0)
     links = find_links(positions, radii, obstacles)
@@ -174,7 +165,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
               "certify_eps_m": None if certify_eps is None else float(certify_eps)}
     return Verdict(checks=checks, inputs=inputs, grid=grid, holes=holes, los_holes=los_holes,
                    links=links, robot_ids=ids, positions=positions, path_failures=failures[1],
-                   timings=timings)
+                   timings=timings, blocks=len(found.slabs))
 
 
 def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: float) -> CheckResult:
@@ -199,22 +190,19 @@ def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: flo
     return CheckResult(name, "fail" if failing else "pass", figures, where, note=note)
 
 
-def _reach_check(grid, free, reach, ship_seeds, scene, ids, positions, vv) -> CheckResult:
-    from verify.holes import label
-
+def _reach_check(found: Scan, scene, ids, positions, vv) -> CheckResult:
     where = []
     for k, s in enumerate(scene.ships):
-        if ship_seeds[k][0] < 0:
+        if found.ship_cells[k][0] < 0:
             where.append({"ship": s.name, "position": list(s.position),
                           "problem": "drop point has no free voxel near it"})
-    cells = seed_cells(grid, free, positions)
-    for k, c in enumerate(cells):
-        if c[0] >= 0 and not reach[tuple(c)]:
+    for k, c in enumerate(found.robot_cells):
+        if c[0] >= 0 and not found.robot_reachable[k]:
             where.append({"robot": int(ids[k]), "position": [float(v) for v in positions[k]],
                           "problem": "placed in free water no ship can reach"})
-    _, pockets_total = label(free & ~reach)
-    free_v = float(free.sum()) * vv
-    reach_v = float(reach.sum()) * vv
+    pockets_total = found.pockets
+    free_v = float(found.free_voxels) * vv
+    reach_v = float(found.reachable_voxels) * vv
     figures = {"free_volume_m3": free_v, "reachable_volume_m3": reach_v,
                "unreachable_volume_m3": free_v - reach_v, "unreachable_pockets": pockets_total,
                "ships_without_free_drop_point": sum(1 for w in where if "ship" in w),

@@ -18,6 +18,10 @@ from uwcover.errors import InputError
 from uwcover.scene import load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+# --max-memory: the slab's working arrays take about this many bytes a voxel (verify.blocks),
+# and the process itself (Python, numpy, Open3D, the scene) about MIN_MEMORY before any.
+BYTES_PER_BLOCK_VOXEL = 24
+MIN_MEMORY = 512 * 2 ** 20
 
 
 def _positive(text: str) -> float:
@@ -32,6 +36,29 @@ def _nonnegative(text: str) -> float:
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
     return value
+
+
+def _block_voxels(text: str) -> int:
+    try:
+        value = int(text.replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+def _max_memory(text: str) -> int:
+    """``2G``, ``512M``, ``1.5G`` or plain bytes -> bytes."""
+    t = text.strip().upper().removesuffix("B")
+    scale = {"K": 2 ** 10, "M": 2 ** 20, "G": 2 ** 30}.get(t[-1:], 1)
+    try:
+        value = float(t[:-1] if scale > 1 else t) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a size: {text!r} (say 2G or 512M)") from None
+    if not (math.isfinite(value) and value >= MIN_MEMORY):
+        raise argparse.ArgumentTypeError(f"must be at least {MIN_MEMORY // 2 ** 20} MB, got {text}")
+    return int(value)
 
 
 def _number(text: str) -> float:
@@ -60,6 +87,13 @@ def parser() -> argparse.ArgumentParser:
                    help="reachable holes up to this volume [m^3] pass (default 0)")
     p.add_argument("--max-loc-error", type=_nonnegative, default=10.0, metavar="M",
                    help="largest allowed |estimate - position| [m] (default 10)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--block-voxels", type=_block_voxels, default=None, metavar="N",
+                      help="voxel checks in slabs of at most N voxels (whole x layers): bounds "
+                      "memory, same verdict (default 16,777,216)")
+    size.add_argument("--max-memory", type=_max_memory, default=None, metavar="SIZE",
+                      help="choose the slab size so the run stays under about SIZE (say 4G); "
+                      "same verdict")
     p.add_argument("--require-uplink", action="store_true",
                    help="fail when a robot has no directed route back to a first robot")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
@@ -105,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"verify: warning: {args.deployment}: scene_sha256 does not match the scene file; "
               "verifying anyway (--force)", file=sys.stderr)
 
+    from verify.blocks import DEFAULT_BLOCK_VOXELS
     from verify.check import check
     from verify.grid import make_grid
 
@@ -113,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"verify: --resolution: {err}", file=sys.stderr)
         return EXIT_INPUT
+    block_voxels = args.block_voxels or DEFAULT_BLOCK_VOXELS
+    if args.max_memory is not None:
+        block_voxels = max(1, (args.max_memory - MIN_MEMORY) // BYTES_PER_BLOCK_VOXEL)
     show = not args.quiet and sys.stderr.isatty()
     last: list = [None]
 
@@ -127,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
                         hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
-                        progress=progress if show else None, require_uplink=args.require_uplink)
+                        progress=progress if show else None, require_uplink=args.require_uplink,
+                        block_voxels=block_voxels)
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise
@@ -138,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     data["inputs"]["deployment"] = str(args.deployment)
     data["inputs"]["forced_scene_mismatch"] = bool(mismatch)
     print(verdict.summary())
-    print(f"verified in {elapsed:.2f} s")
+    print(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""))
     try:
         if args.json is not None:
             from uwcover.files import write_text_atomic

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.grid import Grid
+from verify.grid import Grid, Window
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class Columns:
         return (k >= klo) & (k <= khi)
 
 
-def sphere_columns(grid: Grid, center, radius: float) -> Columns | None:
+def sphere_columns(grid: Grid | Window, center, radius: float) -> Columns | None:
     """The cells of ``grid`` whose centres lie in the ball ``center (3,)``, ``radius`` [m];
     ``None`` when it holds none."""
     cx, cy, cz = (float(v) for v in center)
@@ -93,10 +93,11 @@ def sphere_columns(grid: Grid, center, radius: float) -> Columns | None:
     return None if cols.empty() else cols
 
 
-def covered_mask(grid: Grid, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """Voxels whose centres lie in at least one sphere: ``grid.shape`` bool.
 
-    ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m].
+    ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m]. On a :class:`Window` the
+    answer is the whole grid's, cut to the window (each column is decided on its own).
     """
     nx, ny, nz = grid.shape
     marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
@@ -112,9 +113,20 @@ def covered_mask(grid: Grid, centers: np.ndarray, radii: np.ndarray) -> np.ndarr
         base = ((cols.i0 + ii) * ny + (cols.j0 + jj)) * (nz + 1)
         starts.append(base + cols.klo[keep])
         ends.append(base + cols.khi[keep] + 1)
-    if starts:
-        np.add.at(flat, np.concatenate(starts), 1)
-        np.add.at(flat, np.concatenate(ends), -1)
+    add_marks(flat, starts, ends)
     np.cumsum(marks, axis=2, out=marks)
     return marks[:, :, :nz] > 0
 
+
+
+def add_marks(flat: np.ndarray, starts: list[np.ndarray], ends: list[np.ndarray]) -> None:
+    """``flat[s] += 1`` for every start and ``flat[e] -= 1`` for every end (repeats add up).
+
+    ``flat: int32``. The values go in as an int32 array: ``np.add.at`` with a Python scalar
+    takes a slow path, about ten times slower."""
+    if not starts:
+        return
+    s = np.concatenate(starts)
+    e = np.concatenate(ends)
+    np.add.at(flat, s, np.ones(len(s), dtype=flat.dtype))
+    np.add.at(flat, e, np.full(len(e), -1, dtype=flat.dtype))

@@ -31,14 +31,19 @@ OCCUPANCY_RAYS = 3
 COLUMN_CELLS = 4_000_000
 # Float32 geometry: distances closer than this to the bound are not trusted [m, relative].
 DISTANCE_SLACK = 1e-5
-# Culling balls (see :meth:`Obstacles.cull_balls`) grow by this much [m] plus CULL_SLACK_REL
-# times the largest local coordinate: Open3D's float32 rays and vertices are off by a few
-# float32 steps (6e-8 relative each), so a ray the float64 test keeps this far from a ball
-# cannot touch a triangle inside it in float32 either.
+# Line-of-sight culling (see :meth:`Obstacles.cull_shapes`) keeps this much [m] plus
+# CULL_SLACK_REL times the largest local coordinate away from every triangle: Open3D's
+# float32 rays and vertices are off by a few float32 steps (6e-8 relative each), so a ray the
+# float64 test keeps this far from a triangle cannot touch it in float32 either.
 CULL_SLACK_ABS = 1e-3
 CULL_SLACK_REL = 1e-4
-# A triangle cluster is split in two while both halves' balls are this much smaller: spheres
-# stay whole (a half sphere's ball is no smaller), a seabed breaks into tiles.
+# Triangles with an edge longer than this fraction of their obstacle's ball (a box's faces,
+# a seabed's walls and floor) are culled one by one, at most CULL_MAX_TRIANGLES of them per
+# obstacle; the rest go into balls.
+CULL_BIG_TRIANGLE = 0.25
+CULL_MAX_TRIANGLES = 64
+# A cluster of small triangles is split in two while both halves' balls are this much
+# smaller: spheres stay whole (a half sphere's ball is no smaller), a seabed breaks into tiles.
 CLUSTER_GAIN = 0.85
 CLUSTER_MIN_TRIANGLES = 16
 CLUSTER_MAX_DEPTH = 8
@@ -76,7 +81,7 @@ class Obstacles:
         if self.vertices:
             offsets = np.cumsum([0] + [len(v) for v in self.vertices[:-1]])
             self._all = _scene(np.vstack(local), np.vstack([f + o for f, o in zip(self.faces, offsets)]))
-        self._balls = None
+        self._cull: dict = {}
         # The largest local coordinate Open3D sees from the obstacles [m]: scales float32 slack.
         self.local_extent = float(np.abs(self.boxes - self.origin).max()) if len(self.boxes) else 0.0
 
@@ -239,26 +244,50 @@ class Obstacles:
         nearest = np.clip(c, self.boxes[:, 0], self.boxes[:, 1])
         return np.einsum("ij,ij->i", nearest - c, nearest - c) <= radius * radius
 
-    def cull_balls(self) -> tuple[np.ndarray, np.ndarray]:
-        """Balls that together hold every obstacle triangle: ``(centres (m, 3) [m], radii (m,)
-        [m])``, grown by the float32 slack (:data:`CULL_SLACK_ABS`, :data:`CULL_SLACK_REL`).
+    @property
+    def cull_slack(self) -> float:
+        """Distance [m] culling keeps from every triangle (float32's reach, see the constants)."""
+        return CULL_SLACK_ABS + CULL_SLACK_REL * self.local_extent
 
-        Each obstacle's triangles are split in two along the longest axis of their centroids
-        (at the median) while both halves' balls are at least :data:`CLUSTER_GAIN` smaller,
-        down to :data:`CLUSTER_MIN_TRIANGLES` triangles; a sphere stays one ball, a seabed
+    def cull_shapes(self, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Shapes that together hold every obstacle triangle a segment inside the box
+        ``lo (3,)`` .. ``hi (3,)`` [m] can meet, for line-of-sight culling: ``(ball centres
+        (m, 3) [m], ball radii (m,) [m], triangles (t, 3, 3) [m])``.
+
+        Triangles whose bounding box misses the box (grown by :attr:`cull_slack`) are left
+        out: a segment with both ends in the box stays in it (a seabed's walls and floor
+        outside the workspace go). Big triangles (an edge over :data:`CULL_BIG_TRIANGLE` of the obstacle's ball: box
+        faces, a seabed's walls and floor) are kept as they are. The small ones are grouped:
+        split in two along the longest axis of their centroids (at the median) while both
+        halves' balls are at least :data:`CLUSTER_GAIN` smaller, down to
+        :data:`CLUSTER_MIN_TRIANGLES` triangles; a sphere stays one ball, a seabed's surface
         becomes tiles. Each ball is centred on its triangles' bounding box and reaches the
-        farthest vertex: a triangle lies in the hull of its vertices, so in the ball. A segment
-        that misses every ball crosses no obstacle surface (the line-of-sight culling).
+        farthest vertex, then grows by :attr:`cull_slack`: a triangle lies in the hull of
+        its vertices, so in the ball. A segment that misses every ball and every big triangle
+        (by :attr:`cull_slack`) crosses no obstacle surface.
         """
-        if self._balls is None:
-            slack = CULL_SLACK_ABS + CULL_SLACK_REL * self.local_extent
-            centres, radii = [], []
+        key = (tuple(float(x) for x in lo), tuple(float(x) for x in hi))
+        if key not in self._cull:
+            slack = self.cull_slack
+            blo, bhi = np.asarray(lo, dtype=float) - slack, np.asarray(hi, dtype=float) + slack
+            centres, radii, tris = [], [], []
             for v, f in zip(self.vertices, self.faces):
-                for c, r in _clusters(v, f):
+                t = v[f]
+                inside = np.all((t.max(axis=1) >= blo) & (t.min(axis=1) <= bhi), axis=1)
+                f, t = f[inside], t[inside]
+                if not len(f):
+                    continue
+                edge = np.max(np.linalg.norm(t - np.roll(t, 1, axis=1), axis=2), axis=1)
+                big = edge > CULL_BIG_TRIANGLE * _ball(v, f)[1]
+                if big.sum() > CULL_MAX_TRIANGLES:
+                    big[:] = False
+                tris.append(t[big])
+                for c, r in _clusters(v, f[~big]):
                     centres.append(c)
                     radii.append(r + slack)
-            self._balls = (np.array(centres, dtype=float).reshape(-1, 3), np.array(radii, dtype=float))
-        return self._balls
+            self._cull[key] = (np.array(centres, dtype=float).reshape(-1, 3), np.array(radii, dtype=float),
+                               np.concatenate(tris).reshape(-1, 3, 3) if tris else np.zeros((0, 3, 3)))
+        return self._cull[key]
 
     # -- certified mode --------------------------------------------------------------------
     def classify(self, cell_lo: np.ndarray, cell_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -310,7 +339,7 @@ def _ball(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _clusters(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """Balls over clusters of one mesh's triangles (see :meth:`Obstacles.cull_balls`)."""
+    """Balls over clusters of one mesh's triangles (see :meth:`Obstacles.cull_shapes`)."""
     if len(faces) == 0:
         return []
     out = []

@@ -4,6 +4,11 @@ Each axis of the workspace ``[lo, hi]`` is cut into ``n = ceil((hi - lo) / h)`` 
 cells tile the box exactly and the spacing on that axis is ``(hi - lo) / n <= h``. A voxel
 stands for its centre: a voxel is free, covered or seen when its centre is. Arrays over the
 grid have shape ``(nx, ny, nz)`` in C order (x slowest).
+
+A :class:`Window` is a box of whole z columns of a grid (the blocked verifier's slab). It
+answers the kernels' questions (``shape``, ``axis``, ``index_range``, ``spacing``) with the
+parent's own numbers, sliced: a centre has the same float64 coordinates in every window that
+holds it, so every per-voxel answer is the same as on the whole grid.
 """
 from __future__ import annotations
 
@@ -12,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Beyond this the label arrays alone need several GB: refuse rather than swap.
-MAX_VOXELS = 200_000_000
+# The verifier works in blocks (verify.blocks), so memory does not grow with the grid; past
+# this many voxels the run would take hours: refuse instead. Indices stay far inside int64.
+MAX_VOXELS = 4_000_000_000
 
 
 @dataclass(frozen=True)
@@ -68,6 +74,70 @@ class Grid:
         first = max(0, int(math.floor((lo - self.lo[a]) / s - 0.5)) - 1)
         last = min(self.shape[a] - 1, int(math.ceil((hi - self.lo[a]) / s - 0.5)) + 1)
         return first, last
+
+    def window(self, x0: int, x1: int, y0: int = 0, y1: int | None = None) -> "Window":
+        """The cells ``[x0, x1) x [y0, y1) x all z`` as a :class:`Window`."""
+        return Window(self, x0, x1, y0, self.shape[1] if y1 is None else y1)
+
+
+@dataclass(frozen=True)
+class Window:
+    """Cells ``[x0, x1) x [y0, y1) x [0, nz)`` of ``parent``, indexed from 0 on each axis."""
+
+    parent: Grid
+    x0: int
+    x1: int
+    y0: int
+    y1: int
+
+    def __post_init__(self):
+        nx, ny, _ = self.parent.shape
+        if not (0 <= self.x0 < self.x1 <= nx and 0 <= self.y0 < self.y1 <= ny):
+            raise ValueError(f"window [{self.x0}, {self.x1}) x [{self.y0}, {self.y1}) is not inside "
+                             f"a grid of {nx} x {ny} columns")
+
+    @property
+    def offset(self) -> np.ndarray:
+        """Index of this window's cell 0 in the parent, ``(3,) int64``."""
+        return np.array([self.x0, self.y0, 0], dtype=np.int64)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.x1 - self.x0, self.y1 - self.y0, self.parent.shape[2])
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    @property
+    def spacing(self) -> np.ndarray:
+        return self.parent.spacing
+
+    @property
+    def voxel_volume(self) -> float:
+        return self.parent.voxel_volume
+
+    @property
+    def lo(self) -> tuple[float, float, float]:
+        """Lower corner of cell 0 [m]; z is the parent's own (whole columns)."""
+        s = self.parent.spacing
+        return (self.parent.lo[0] + self.x0 * s[0], self.parent.lo[1] + self.y0 * s[1], self.parent.lo[2])
+
+    def axis(self, a: int) -> np.ndarray:
+        """The parent's centres along axis ``a``, sliced to this window [m]."""
+        first = (self.x0, self.y0, 0)[a]
+        return self.parent.axis(a)[first:first + self.shape[a]]
+
+    def centres(self, idx: np.ndarray) -> np.ndarray:
+        """Centres of the window cells ``idx: (m, 3) int`` -> ``(m, 3) float64`` [m]."""
+        return self.parent.centres(np.asarray(idx).reshape(-1, 3) + self.offset)
+
+    def index_range(self, a: int, lo: float, hi: float) -> tuple[int, int]:
+        """:meth:`Grid.index_range` of the parent, clipped to the window and shifted to its
+        indices (so it is as wide as the parent's, never narrower)."""
+        first, last = self.parent.index_range(a, lo, hi)
+        start = (self.x0, self.y0, 0)[a]
+        return max(first - start, 0), min(last - start, self.shape[a] - 1)
 
 
 def make_grid(lo, hi, resolution: float) -> Grid:

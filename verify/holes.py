@@ -20,7 +20,14 @@ STRUCTURE = np.ones((3, 3, 3), dtype=bool)
 
 
 def label(mask: np.ndarray) -> tuple[np.ndarray, int]:
-    """26-connected components of ``mask``: ``(labels int32, same shape; 0 = background, n)``."""
+    """26-connected components of ``mask``: ``(labels int32, same shape; 0 = background, n)``.
+
+    An empty or a full mask skips scipy (open water is one component; most blocks hold no
+    hole), with the labels scipy would give."""
+    if not mask.any():
+        return np.zeros(mask.shape, dtype=np.int32), 0
+    if mask.all():
+        return np.ones(mask.shape, dtype=np.int32), 1
     labels, n = ndimage.label(mask, structure=STRUCTURE, output=np.int32)
     return labels, int(n)
 
@@ -71,29 +78,28 @@ class HoleSet:
 
 def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None = None) -> HoleSet:
     """Components of the boolean ``hole`` mask (``grid.shape``), sorted by volume, largest
-    first (ties by position).
+    first (ties by centroid, then by the first voxel in C order).
 
     ``reachable_space``: ``grid.shape`` bool, free voxels joined to a drop point; a hole is
     reachable when its voxels are (a hole lies within one free component, so any voxel
-    decides). ``None``: every hole reachable.
+    decides). ``None``: every hole reachable. The whole grid at once; :mod:`verify.blocks`
+    gives the same holes slab by slab.
     """
     labels, n = label(hole)
     if n == 0:
-        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int32), np.zeros(0, dtype=np.int64))
+        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int32), np.zeros(0, dtype=np.int32))
     flat = np.flatnonzero(labels)  # C order: voxels of one component keep a stable order
     lab = labels.reshape(-1)[flat].astype(np.int64) - 1
     cells = np.empty((len(flat), 3), dtype=np.int32)
     for a, col in enumerate(np.unravel_index(flat, grid.shape)):
         cells[:, a] = col
     counts = np.bincount(lab, minlength=n)
-    mean_idx = np.stack([np.bincount(lab, weights=cells[:, a], minlength=n) for a in range(3)], axis=1)
-    centroid = np.asarray(grid.lo) + (mean_idx / counts[:, None] + 0.5) * grid.spacing
+    sums = np.stack([np.bincount(lab, weights=cells[:, a], minlength=n) for a in range(3)], axis=1)
     boxes = ndimage.find_objects(labels)
     lo_idx = np.array([[sl.start for sl in b] for b in boxes])
     hi_idx = np.array([[sl.stop for sl in b] for b in boxes])
-    spacing, lo = grid.spacing, np.asarray(grid.lo)
-    bmin = lo + lo_idx * spacing
-    bmax = lo + hi_idx * spacing
+    _, first_at = np.unique(lab, return_index=True)
+    first = flat[first_at]
     if reachable_space is None:
         reach = np.ones(n, dtype=bool)
     else:
@@ -101,12 +107,33 @@ def find_holes(grid: Grid, hole: np.ndarray, reachable_space: np.ndarray | None 
         reach = np.zeros(n + 1, dtype=bool)
         reach[labels[np.asarray(reachable_space, dtype=bool) & (labels > 0)]] = True
         reach = reach[1:]
+    holes, rank = make_holes(grid, counts, sums, lo_idx, hi_idx, first, reach)
+    return HoleSet(grid, holes, cells, rank[lab].astype(np.int32))
+
+
+def make_holes(grid: Grid, counts: np.ndarray, sums: np.ndarray, lo_idx: np.ndarray,
+               hi_idx: np.ndarray, first: np.ndarray, reach: np.ndarray) -> tuple[list[Hole], np.ndarray]:
+    """The :class:`Hole` list of ``n`` components, largest first, and each component's rank
+    in it (``(n,) int64``).
+
+    Per component: ``counts (n,)`` voxels, ``sums (n, 3)`` of their cell indices (exact
+    integers, float64), cell-index bounding box ``lo_idx`` (inclusive) .. ``hi_idx``
+    (exclusive) ``(n, 3)``, ``first (n,)`` the C-order index of its first voxel (the last tie
+    break), ``reach (n,) bool``. One arithmetic for the whole-grid and the blocked verifier,
+    so their figures agree to the last bit.
+    """
+    n = len(counts)
+    counts = np.asarray(counts, dtype=np.int64)
+    centroid = np.asarray(grid.lo) + (np.asarray(sums, dtype=np.float64) / counts[:, None] + 0.5) * grid.spacing
+    spacing, lo = grid.spacing, np.asarray(grid.lo)
+    bmin = lo + np.asarray(lo_idx) * spacing
+    bmax = lo + np.asarray(hi_idx) * spacing
     vol = counts * grid.voxel_volume
-    order = sorted(range(n), key=lambda k: (-counts[k], tuple(centroid[k])))
+    order = sorted(range(n), key=lambda k: (-counts[k], tuple(centroid[k]), int(first[k])))
     rank = np.empty(n, dtype=np.int64)
     rank[order] = np.arange(n)
     holes = [Hole(voxels=int(counts[k]), volume_m3=float(vol[k]),
                   centroid=tuple(float(v) for v in centroid[k]),
                   bbox_min=tuple(float(v) for v in bmin[k]), bbox_max=tuple(float(v) for v in bmax[k]),
                   reachable=bool(reach[k])) for k in order]
-    return HoleSet(grid, holes, cells, rank[lab].astype(np.int32))
+    return holes, rank

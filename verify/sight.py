@@ -2,85 +2,352 @@
 
 A robot at ``c`` with range ``r`` sees the voxel centre ``p`` when ``p`` is in its Sphere^dc
 (the rule of :mod:`verify.cover`) and the segment ``c -> p`` crosses no obstacle surface
-(one Open3D occlusion ray, ``tnear = 0``, ``tfar`` just short of 1: see
-:data:`SIGHT_TFAR`). The union over robots does not
-depend on their order, so the order is chosen to cast few rays: robots whose sphere reaches
-no obstacle's bounding box go first (they see their whole sphere without a ray), then the
-largest spheres. A voxel already seen is never cast again; rays go in bounded chunks.
+(one Open3D occlusion ray, ``tnear = 0``, ``tfar`` just short of 1: see :data:`SIGHT_TFAR`).
+The union over robots does not depend on their order, so the order is chosen to cast few
+rays: robots whose sphere reaches no obstacle's bounding box go first (they see their whole
+sphere without a ray), then the largest spheres. A voxel already seen is never cast again.
+
+Culling: only rays that could hit something are cast. Every obstacle triangle lies in one
+of a few balls or is one of a few big triangles (:meth:`verify.geometry.Obstacles.cull_shapes`;
+a sphere obstacle is one ball, a box is its twelve triangles); let ``s`` be the float32 slack
+(:attr:`~verify.geometry.Obstacles.cull_slack`). For robot ``c`` and each shape the
+verifier finds a region that holds the far end ``p`` of every segment ``c -> p`` that comes
+within ``s`` of the shape (``w = p - c``, ``|w| <= r``):
+
+- a ball ``(o, rho)`` (already grown by ``s``), ``d = |o - c| > rho``: the cone
+  ``w . u >= |w| cos(a)`` (axis ``u = (o - c) / d``, ``sin(a) = rho / d``) cut by the plane
+  ``w . u >= d - rho`` (every point of the ball is beyond it, and moving on along the
+  segment only increases ``w . u``);
+- a triangle ``T`` at distance at least ``delta + s`` from ``c`` (its plane's distance ``h``
+  or its bounding box's, whichever is larger): beyond its plane grown by ``s``
+  (``m . w >= h - s``), and on the inner side of the three planes through ``c`` and its
+  edges, each moved out by ``s r / delta`` (a point within ``s`` of ``T`` is at most ``s``
+  outside such a plane, and the segment's far end is at most ``r / delta`` times farther).
+
+Each region is convex, so it meets each vertical column of cells in one interval of z,
+found per column from one quadratic or four linear bounds (no work per voxel); the interval
+is widened by a cell on each side for rounding, and a robot within ``s`` of a shape counts
+its whole sphere. A cell outside every interval of robot ``c`` has a segment that stays
+farther than ``s`` from every triangle, so even Open3D's float32 ray misses them all: the
+ray would come back clear, and the cell is marked seen without casting it. Culling
+therefore never skips a ray that could be blocked, and the result is exactly the unculled
+one (``cull=False``; the tests check both on the paper scene, the mesh and seabed scenes and
+random scenes). Cells inside an interval are cast as before, after every robot's clear cells
+are marked, so a shadow some other robot sees costs no ray.
 """
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from verify.cover import sphere_columns
+from verify.cover import add_marks, sphere_columns
 from verify.geometry import Obstacles
-from verify.grid import Grid
+from verify.grid import Grid, Window
 
 # Rays stop this fraction short of the voxel centre: a centre lying exactly on an obstacle's
 # surface (on a mesh vertex, say) is free and must not block its own ray. At most 2 mm at 200 m.
 SIGHT_TFAR = 1.0 - 1e-5
-# Cells handled at once per robot: bounds the masks and the ray array (24 B a ray).
+# Cells handled at once: bounds the index arrays and the rays (24 B a ray).
 CELLS_PER_SLAB = 4_000_000
+# Column intervals buffered before they are written into the marks (16 B each).
+MARKS_PER_FLUSH = 4_000_000
+# Below this |uz^2 - cos^2(a)| the quadratic is nearly linear: take the whole column instead.
+FLAT_CONE = 1e-6
+# A bound a * t >= rhs with |a| below this is taken as 0 >= rhs, failed only when rhs is
+# clearly positive (then t would have to lie kilometres away): rounding cannot drop a cell.
+FLAT_BOUND = 1e-9
+FLAT_RHS = 1e-6
 
 
 @dataclass
 class SightStats:
     rays: int = 0             # occlusion rays cast
     robots_without_rays: int = 0  # robots whose sphere reaches no obstacle box
+    # Indices of those robots (into the arrays given): the blocked verifier counts each once.
+    quiet: set = field(default_factory=set)
 
 
-def seen_mask(grid: Grid, free: np.ndarray, covered: np.ndarray, centers: np.ndarray,
+def robots_touching(obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Whether each robot's sphere reaches some obstacle's bounding box: ``(n,) bool``."""
+    if not len(obstacles):
+        return np.zeros(len(radii), dtype=bool)
+    return np.array([bool(obstacles.sphere_touches(c, r).any()) for c, r in zip(centers, radii)], dtype=bool)
+
+
+def seen_mask(grid: Grid | Window, free: np.ndarray, covered: np.ndarray, centers: np.ndarray,
               radii: np.ndarray, obstacles: Obstacles,
-              progress: Callable[[float], None] | None = None) -> tuple[np.ndarray, SightStats]:
+              progress: Callable[[float], None] | None = None, *, cull: bool = True,
+              robots: np.ndarray | None = None,
+              touches: np.ndarray | None = None) -> tuple[np.ndarray, SightStats]:
     """Free voxels some robot sees: ``grid.shape`` bool, and the work done.
 
     ``free``, ``covered``: ``grid.shape`` bool (free space; geometrically covered, which
-    every seen voxel must be). ``centers: (n, 3)`` [m], ``radii: (n,)`` [m].
+    every seen voxel must be). ``centers: (n, 3)`` [m], ``radii: (n,)`` [m]. ``cull``: cast
+    only rays that could be blocked (same answer, see the module docstring). ``robots``:
+    indices of the robots to use (default all); ``touches``: :func:`robots_touching`, when
+    already known. On a :class:`Window` the answer is the whole grid's, cut to the window.
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    need = free & covered  # still waiting for a robot that sees it
+    idx = np.arange(len(radii)) if robots is None else np.asarray(robots, dtype=np.int64)
+    if touches is None:
+        touches = np.zeros(len(radii), dtype=bool)
+        touches[idx] = robots_touching(obstacles, centers[idx], radii[idx])
     stats = SightStats()
-    touches = [bool(obstacles.sphere_touches(c, r).any()) if len(obstacles) else False
-               for c, r in zip(centers, radii)]
-    order = sorted(range(len(radii)), key=lambda i: (touches[i], -radii[i], i))
-    for step, i in enumerate(order):
-        if progress is not None:
-            progress(step / max(1, len(order)))
+    order = sorted(idx.tolist(), key=lambda i: (bool(touches[i]), -radii[i], i))
+    shapes = None
+    if cull and len(obstacles):
+        # Every segment runs from a robot to a cell centre of the whole grid: the box around
+        # them all (the whole grid's, so every slab culls with the same shapes).
+        whole = getattr(grid, "parent", grid)
+        ends = np.array([[whole.axis(a)[0] for a in range(3)], [whole.axis(a)[-1] for a in range(3)]])
+        pts = np.vstack([ends, centers])
+        shapes = obstacles.cull_shapes(pts.min(axis=0), pts.max(axis=0))
+    nx, ny, nz = grid.shape
+    # Cells a robot sees without a ray, as +1/-1 marks along z (as in verify.cover).
+    marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
+    flat_marks = marks.reshape(-1)
+    starts: list[np.ndarray] = []
+    ends: list[np.ndarray] = []
+    pending = 0
+    jobs = []
+    for i in order:
         cols = sphere_columns(grid, centers[i], radii[i])
         if cols is None:
             continue
-        box = cols.box()
-        inside = cols.mask()
+        ii, jj = np.nonzero(cols.klo <= cols.khi)
+        klo, khi = cols.klo[ii, jj], cols.khi[ii, jj]
+        col = (cols.i0 + ii) * ny + (cols.j0 + jj)
         if not touches[i]:
-            need[box] &= ~inside
-            stats.robots_without_rays += 1
+            stats.quiet.add(int(i))
+            clear = (col, klo, khi)
+        elif shapes is None:
+            jobs.append((i, col, klo, khi))
             continue
-        # Slabs along x bound the temporaries (masks, rays) to about CELLS_PER_SLAB cells.
-        rows = max(1, CELLS_PER_SLAB // max(1, inside.shape[1] * inside.shape[2]))
-        for r0 in range(0, inside.shape[0], rows):
-            sub = (slice(box[0].start + r0, min(box[0].stop, box[0].start + r0 + rows)), box[1], box[2])
-            need_sub = need[sub]  # a view: clearing it clears ``need``
-            cand = need_sub & inside[r0:r0 + rows]
-            n = int(np.count_nonzero(cand))
-            if n == 0:
-                continue
-            # Rays straight from boolean masks over broadcast axes: no index arrays.
-            rays = np.empty((n, 6), dtype=np.float32)
-            rays[:, :3] = obstacles.local(centers[i])
-            for a in range(3):
-                rel = (grid.axis(a)[sub[a]] - centers[i][a]).astype(np.float32)
-                view = [None, None, None]
-                view[a] = slice(None)
-                rays[:, 3 + a] = np.broadcast_to(rel[tuple(view)], cand.shape)[cand]
-            visible = ~obstacles.occluded(rays, tfar=SIGHT_TFAR)
-            stats.rays += n
-            seen_sub = np.zeros(cand.shape, dtype=bool)
-            seen_sub[cand] = visible
-            need_sub &= ~seen_sub
+        else:
+            args = (grid, centers[i], radii[i], cols.i0 + ii, cols.j0 + jj, klo, khi)
+            lo_b, hi_b = _ball_intervals(*args, shapes[0], shapes[1])
+            lo_t, hi_t = _triangle_intervals(*args, shapes[2], obstacles.cull_slack)
+            pieces, clear = _split(col, klo, khi, np.concatenate([lo_b, lo_t], axis=1),
+                                   np.concatenate([hi_b, hi_t], axis=1))
+            if len(pieces[0]):
+                jobs.append((i, *pieces))
+        c, a, b = clear
+        starts.append(c * (nz + 1) + a)
+        ends.append(c * (nz + 1) + b + 1)
+        pending += len(c)
+        if pending >= MARKS_PER_FLUSH:
+            add_marks(flat_marks, starts, ends)
+            starts, ends, pending = [], [], 0
+    add_marks(flat_marks, starts, ends)
+    np.cumsum(marks, axis=2, out=marks)
+    need = free & covered & (marks[:, :, :nz] <= 0)  # still waiting for a robot that sees it
+    del marks, flat_marks
+    stats.robots_without_rays = len(stats.quiet)
+    flat_need = need.reshape(-1)
+    axes = [grid.axis(a) for a in range(3)]
+    for step, (i, col, k0, k1) in enumerate(jobs):
+        if progress is not None:
+            progress(step / max(1, len(jobs)))
+        stats.rays += _cast(flat_need, axes, ny, nz, centers[i], col, k0, k1, obstacles)
     if progress is not None:
         progress(1.0)
     return free & covered & ~need, stats
+
+
+def _cast(flat_need: np.ndarray, axes, ny: int, nz: int, c: np.ndarray, col: np.ndarray,
+          k0: np.ndarray, k1: np.ndarray, obstacles: Obstacles) -> int:
+    """Cast robot ``c``'s rays to the cells still needed in the column intervals
+    ``col (m,)`` (flat column index), ``k0..k1`` inclusive; clear the cells it sees in
+    ``flat_need`` (``(nx*ny*nz,)`` bool, a view). Returns the rays cast."""
+    rel = [(axes[a] - c[a]).astype(np.float32) for a in range(3)]  # as the unculled kernel did
+    origin = obstacles.local(c)
+    lengths = k1 - k0 + 1
+    ends = np.cumsum(lengths)
+    cast = 0
+    s = 0
+    while s < len(col):
+        # Whole intervals per batch, about CELLS_PER_SLAB cells.
+        e = int(np.searchsorted(ends, (ends[s - 1] if s else 0) + CELLS_PER_SLAB, side="right"))
+        e = max(e, s + 1)
+        ln = lengths[s:e]
+        first = col[s:e] * nz + k0[s:e]
+        offs = np.cumsum(ln) - ln
+        vox = np.repeat(first - offs, ln) + np.arange(int(ln.sum()))
+        vox = vox[flat_need[vox]]
+        s = e
+        if len(vox) == 0:
+            continue
+        cc, k = np.divmod(vox, nz)
+        i, j = np.divmod(cc, ny)
+        rays = np.empty((len(vox), 6), dtype=np.float32)
+        rays[:, :3] = origin
+        rays[:, 3], rays[:, 4], rays[:, 5] = rel[0][i], rel[1][j], rel[2][k]
+        visible = ~obstacles.occluded(rays, tfar=SIGHT_TFAR)
+        flat_need[vox[visible]] = False
+        cast += len(vox)
+    return cast
+
+
+def _ball_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.ndarray,
+                    klo: np.ndarray, khi: np.ndarray, ball_c: np.ndarray,
+                    ball_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of robot ``c``'s sphere (cells ``gi, gj``, z cells ``klo..khi``, all
+    ``(m,)``), per ball that the sphere can reach, the z-cell interval that holds every cell
+    whose segment from ``c`` may meet the ball (the cone and plane of the module docstring).
+    Returns ``(lo, hi)``, ``(m, K) int64``, clipped to ``klo..khi``; empty where ``lo > hi``.
+    """
+    d_vec = ball_c - c
+    dist = np.sqrt(np.einsum("ij,ij->i", d_vec, d_vec))
+    near = np.flatnonzero(dist < r + ball_r)
+    m = len(gi)
+    lo = np.empty((m, len(near)), dtype=np.int64)
+    hi = np.empty((m, len(near)), dtype=np.int64)
+    if not len(near):
+        return lo, hi
+    wx = grid.axis(0)[gi] - c[0]
+    wy = grid.axis(1)[gj] - c[1]
+    h2 = wx * wx + wy * wy
+    z0, hz = grid.lo[2], float(grid.spacing[2])
+    big = r + 2 * hz  # every t of the sphere lies in [-big, big]
+    for col, b in enumerate(near):
+        d, rho = float(dist[b]), float(ball_r[b])
+        if d <= rho:  # the robot is in the ball: anything may be hidden
+            lo[:, col], hi[:, col] = klo, khi
+            continue
+        ux, uy, uz = d_vec[b] / d
+        cos2 = 1.0 - (rho / d) ** 2
+        plane = d - rho
+        g = wx * ux + wy * uy               # w . u = g + uz * t, with t = z - c_z
+        # The plane w . u >= d - rho.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tl, th = np.full(m, -big), np.full(m, big)
+            _bound(tl, th, uz, plane - g)
+            # The cone: (g + uz t)^2 >= cos2 (h2 + t^2), i.e. A t^2 + 2 B t + C >= 0.
+            a_ = uz * uz - cos2
+            if abs(a_) >= FLAT_CONE:
+                b_ = g * uz
+                c_ = g * g - cos2 * h2
+                disc = b_ * b_ - a_ * c_
+                sq = np.sqrt(np.maximum(disc, 0.0))
+                q = -(b_ + np.copysign(sq, b_))      # the stable pair of roots q / A, C / q
+                r1 = q / a_
+                r2 = np.where(q != 0, c_ / np.where(q != 0, q, 1.0), r1)
+                t1, t2 = np.minimum(r1, r2), np.maximum(r1, r2)
+                real = disc >= 0
+                if a_ < 0:      # the cone holds a bounded piece of the column: [t1, t2]
+                    tl = np.where(real, np.maximum(tl, t1), big)
+                    th = np.where(real, np.minimum(th, t2), -big)
+                elif uz > 0:    # the column's upper end lies in the cone: [t2, oo)
+                    tl = np.where(real, np.maximum(tl, t2), tl)
+                else:           # its lower end does: (-oo, t1]
+                    th = np.where(real, np.minimum(th, t1), th)
+        lo[:, col], hi[:, col] = _cells(tl, th, c[2], z0, hz, big, klo, khi)
+    return lo, hi
+
+
+def _triangle_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.ndarray,
+                        klo: np.ndarray, khi: np.ndarray, tris: np.ndarray,
+                        slack: float) -> tuple[np.ndarray, np.ndarray]:
+    """As :func:`_ball_intervals`, for big triangles ``tris (t, 3, 3)`` [m]: per column,
+    the z-cell interval holding every cell whose segment from ``c`` may come within
+    ``slack`` of the triangle (the four planes of the module docstring)."""
+    m = len(gi)
+    if not len(tris):
+        return np.empty((m, 0), dtype=np.int64), np.empty((m, 0), dtype=np.int64)
+    nearest = np.clip(c, tris.min(axis=1), tris.max(axis=1))
+    dbox = np.linalg.norm(nearest - c, axis=1)
+    near = np.flatnonzero(dbox <= r + slack)
+    lo = np.empty((m, len(near)), dtype=np.int64)
+    hi = np.empty((m, len(near)), dtype=np.int64)
+    if not len(near):
+        return lo, hi
+    wx = grid.axis(0)[gi] - c[0]
+    wy = grid.axis(1)[gj] - c[1]
+    z0, hz = grid.lo[2], float(grid.spacing[2])
+    big = r + 2 * hz
+    for col, t in enumerate(near):
+        a, b, e = tris[t] - c
+        normal = np.cross(b - a, e - a)
+        length = float(np.linalg.norm(normal))
+        h = float(normal @ a) / length if length > 0 else 0.0
+        reach = max(abs(h), float(dbox[t])) - slack   # |q - c| >= reach for q near T
+        if length == 0 or abs(h) <= slack or reach <= 0:
+            lo[:, col], hi[:, col] = klo, khi           # degenerate or too close: no culling
+            continue
+        normal = normal / length * np.sign(h)
+        bounds = [(normal, abs(h) - slack)]
+        for p, q, other in ((a, b, e), (b, e, a), (e, a, b)):
+            n = np.cross(p, q)
+            ln = float(np.linalg.norm(n))
+            if ln <= 1e-12 * float(np.linalg.norm(p) * np.linalg.norm(q)):
+                continue  # c on the edge's line: no plane, no bound (looser, still safe)
+            n = n / ln
+            if n @ other < 0:
+                n = -n
+            bounds.append((n, -slack * r / reach))
+        tl, th = np.full(m, -big), np.full(m, big)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for n, beta in bounds:
+                _bound(tl, th, n[2], beta - n[0] * wx - n[1] * wy)
+        lo[:, col], hi[:, col] = _cells(tl, th, c[2], z0, hz, big, klo, khi)
+    return lo, hi
+
+
+def _bound(tl: np.ndarray, th: np.ndarray, a: float, rhs: np.ndarray) -> None:
+    """Narrow the intervals ``tl..th`` (in place) to the t with ``a * t >= rhs``."""
+    if a > FLAT_BOUND:
+        np.maximum(tl, rhs / a, out=tl)
+    elif a < -FLAT_BOUND:
+        np.minimum(th, rhs / a, out=th)
+    else:
+        dead = rhs > FLAT_RHS
+        tl[dead] = np.inf
+        th[dead] = -np.inf
+
+
+def _cells(tl: np.ndarray, th: np.ndarray, cz: float, z0: float, hz: float, big: float,
+           klo: np.ndarray, khi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The z cells (clipped to ``klo..khi``) whose centres ``z = cz + t`` have t in
+    ``tl..th``, one cell wider each side so rounding never drops one; ``lo > hi`` when none."""
+    empty = tl > th
+    tl = np.clip(tl, -big, big)
+    th = np.clip(th, -big, big)
+    kl = np.ceil((cz + tl - z0) / hz - 0.5).astype(np.int64) - 1
+    kh = np.floor((cz + th - z0) / hz - 0.5).astype(np.int64) + 1
+    return np.where(empty, khi + 1, np.maximum(kl, klo)), np.where(empty, klo - 1, np.minimum(kh, khi))
+
+
+def _split(col: np.ndarray, klo: np.ndarray, khi: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Cut each column's sphere interval ``klo..khi`` into the union of the intervals
+    ``lo..hi`` (``(m, K)``, possibly empty or overlapping) and the rest.
+
+    Returns ``(pieces, gaps)``, each ``(col, k0, k1)`` flat arrays of disjoint inclusive
+    intervals: pieces tile the union, gaps tile the rest of the sphere's column."""
+    m, n = lo.shape
+    if n == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return (empty, empty, empty), (col, klo, khi)
+    none = lo > hi
+    lo = np.where(none, khi[:, None] + 1, lo)
+    hi = np.where(none, klo[:, None] - 1, hi)
+    order = np.argsort(lo, axis=1, kind="stable")   # empty ones last
+    lo = np.take_along_axis(lo, order, axis=1)
+    hi = np.take_along_axis(hi, order, axis=1)
+    none = np.take_along_axis(none, order, axis=1)
+    # Largest end among the earlier intervals (klo - 1 before the first).
+    reach = np.maximum.accumulate(np.concatenate([(klo - 1)[:, None], hi], axis=1), axis=1)
+    prev = reach[:, :n]
+    p0 = np.maximum(lo, prev + 1)
+    keep = ~none & (p0 <= hi)
+    g0, g1 = prev + 1, np.minimum(lo - 1, khi[:, None])
+    gap = ~none & (g0 <= g1)
+    last0 = reach[:, n] + 1
+    tail = last0 <= khi
+    colm = np.broadcast_to(col[:, None], lo.shape)
+    pieces = (colm[keep], p0[keep], hi[keep])
+    gaps = (np.concatenate([colm[gap], col[tail]]), np.concatenate([g0[gap], last0[tail]]),
+            np.concatenate([g1[gap], khi[tail]]))
+    return pieces, gaps

@@ -66,6 +66,8 @@ class Verdict:
     positions: np.ndarray
     path_failures: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    # Slabs the voxel checks ran in (verify.blocks); not in the JSON: any count gives the same verdict.
+    blocks: int = 1
 
     @property
     def passed(self) -> bool:

@@ -94,7 +94,9 @@ box = st.builds(lambda a, s: vcases.box(a, np.array(a) + np.array(s)),
        robots=st.lists(st.tuples(coord, coord, coord, st.floats(1, 15)), min_size=1, max_size=5),
        h=st.floats(0.8, 2.5))
 def test_pruned_sight_equals_every_ray(obstacles, robots, h):
-    obstacles = [o for o in obstacles if not all(lo <= 0 <= hi for lo, hi in zip(o["min"], o["max"]))]
+    # The ship sits at the origin: drop boxes holding it (within float32 reach, as the scene
+    # loader tests it).
+    obstacles = [o for o in obstacles if not all(lo <= 1e-3 and -1e-3 <= hi for lo, hi in zip(o["min"], o["max"]))]
     sc = vcases.scene(hi=(20, 20, 20), ships=((0, 0, 0),), obstacles=obstacles)
     grid = make_grid((0, 0, 0), (20, 20, 20), h)
     obs = Obstacles.from_scene(sc)

@@ -2,11 +2,14 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
 from uwcover.scene import parse_scene
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def scene(lo=(0, 0, 0), hi=(40, 40, 40), ships=((20, 20, 0),), obstacles=(), name="case", path=None):
