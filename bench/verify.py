@@ -1,12 +1,16 @@
-"""Benchmark of the verifier on the paper scene at h = 1 m (200^3 = 8 million voxels).
+"""Benchmark of the verifier: the paper scene at h = 1 m (200^3 = 8 million voxels), then a
+big generated site.
 
-    python bench/verify.py [--runs N] [--resolution H]
+    python bench/verify.py [--runs N] [--resolution H] [--no-site | --site-only]
 
-Prints medians over N runs of each stage of geometric plus line-of-sight coverage, and two
-baselines run in the same process:
+Paper scene: medians over N runs of each stage of geometric plus line-of-sight coverage, and
+two baselines run in the same process:
 
-- the Open3D floor: ``test_occlusions`` alone on as many rays as the sight check cast (robot
-  to voxel centre segments in the same scene), so the ratio says what the bookkeeping costs;
+- the Open3D floor: ``test_occlusions`` alone on as many rays as the line-of-sight check
+  casts without culling (every voxel-robot pair, robot to voxel centre segments in the same
+  scene). The check with culling casts a small part of them; its whole time against the
+  floor says whether culling plus bookkeeping beat casting every ray (target <= 1.0x). The
+  culled and unculled checks are checked to see the same voxels.
 - brute-force geometric coverage (chunked numpy, every voxel against every sphere), against
   the column kernel.
 
@@ -15,12 +19,20 @@ peak of one full ``verify.check`` (numpy's allocations, not Open3D's).
 
 The deployment is the engine's run of ``scenes/paper.toml`` when the engine is importable,
 else a fixed robot set drawn from a seeded generator; the output says which.
+
+Big site: an open 1.2 km x 1.2 km x 200 m site with 16 seeded rocks (spheres of 15 to 40 m
+on the seabed) and about 2,000 robots of r_dc = 100 m on a 55 m lattice (4 depths), verified
+at 2 m (36 M voxels; target under 30 s) and at 1 m (288 M voxels) in slabs (target: peak
+memory under 4 GB). Each resolution runs in a child process of its own, which reports its
+own peak resident memory (``ru_maxrss``) and the memory it held before the check.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import statistics
+import subprocess
 import sys
 import time
 import tracemalloc
@@ -90,11 +102,98 @@ def floor_rays(grid, free, centers, radii, count, rng):
     return rays
 
 
+def site(size=(1200.0, 1200.0, 200.0), spacing=55.0, levels=4, r_dc=100.0, rocks=16, seed=5):
+    """The big site: (scene, deployment). Robots on a ``spacing`` lattice in x and y at
+    ``levels`` depths, lattice points in or within 1 m of a rock left out; four ships."""
+    from uwcover.deployment import Deployment, RobotRecord
+    from uwcover.scene import parse_scene
+
+    rng = np.random.default_rng(seed)
+    x, y, z = size
+    stones = []
+    for _ in range(rocks):
+        r = float(rng.uniform(15, 40))
+        c = np.array([rng.uniform(100, x - 100), rng.uniform(100, y - 100), z - rng.uniform(0, 20)])
+        stones.append((c, r))
+    ships = [(x * a, y * b, 0.0) for a, b in ((0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75))]
+    scene = parse_scene(data={
+        "name": "big-site", "seed": 1, "workspace": {"min": [0.0, 0.0, 0.0], "max": [x, y, z]},
+        "ships": [{"name": f"s{k + 1}", "position": list(p), "robots": 1,
+                   "manifest": [{"r_dc": r_dc, "speed": 1.0}]} for k, p in enumerate(ships)],
+        "obstacles": [{"type": "sphere", "center": c.tolist(), "radius": r} for c, r in stones]})
+    axes = [np.arange(spacing / 2, x, spacing), np.arange(spacing / 2, y, spacing), (np.arange(levels) + 0.5) * z / levels]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    keep = np.ones(len(pts), dtype=bool)
+    for c, r in stones:
+        keep &= np.linalg.norm(pts - c, axis=1) > r + 1.0
+    robots = [RobotRecord(id=k, r_dc=r_dc, position=p.tolist()) for k, p in enumerate(pts[keep])]
+    return scene, Deployment(robots=robots)
+
+
+def site_child(resolution: float, runs: int) -> int:
+    """Verify the big site ``runs`` times at ``resolution``; print one JSON line."""
+    import verify
+    import verify.geometry  # noqa: F401  (loads Open3D: the baseline below includes it)
+
+    scene, dep = site()
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        v = verify.check(dep, scene, resolution=resolution)
+        times.append(time.perf_counter() - t0)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    los = v.checks["los_coverage"].figures
+    print(json.dumps({"robots": len(dep.robots), "grid": v.inputs["grid_shape"], "blocks": v.blocks,
+                      "seconds": times, "rss_before_mb": rss0, "rss_peak_mb": rss,
+                      "rays": los["rays_cast"], "timings": v.timings,
+                      "verdict": v.summary().splitlines()[:3]}))
+    return 0
+
+
+def run_site(resolution: float, runs: int) -> dict:
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--site-child", str(resolution),
+                           "--runs", str(runs)], capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--resolution", type=float, default=1.0)
+    part = ap.add_mutually_exclusive_group()
+    part.add_argument("--no-site", action="store_true", help="the paper scene only")
+    part.add_argument("--site-only", action="store_true", help="the big site only")
+    ap.add_argument("--site-child", type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.site_child is not None:
+        return site_child(args.site_child, args.runs)
+    if not args.site_only:
+        paper(args)
+    if not args.no_site:
+        big_site(args)
+    return 0
+
+
+def big_site(args) -> None:
+    print("big site: 1200 x 1200 x 200 m, 16 rocks, robots of r_dc 100 m on a 55 m lattice at 4 depths")
+    for resolution, runs, target in ((2.0, min(3, args.runs), "under 30 s"), (1.0, 1, "peak under 4 GB")):
+        r = run_site(resolution, runs)
+        med = statistics.median(r["seconds"])
+        shape = " x ".join(map(str, r["grid"]))
+        voxels = int(np.prod(r["grid"]))
+        print(f"  h = {resolution:g} m: {shape} = {voxels:,} voxels in {r['blocks']} slabs, {r['robots']:,} robots; "
+              f"verify.check {med:.1f} s (median of {len(r['seconds'])}); {r['rays']:,} rays cast")
+        stages = ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v:.1f}" for k, v in r["timings"].items())
+        print(f"    stages [s]: {stages}")
+        print(f"    peak memory {r['rss_peak_mb']:,.0f} MB (child process ru_maxrss; "
+              f"{r['rss_before_mb']:,.0f} MB before the check)")
+        print(f"    {r['verdict'][0].strip()}")
+        met = med < 30 if resolution == 2.0 else r["rss_peak_mb"] < 4096
+        print(f"    target ({target}): {'met' if met else 'NOT met'}")
+
+
+def paper(args) -> None:
 
     import verify
     from uwcover.scene import load_scene
@@ -111,8 +210,9 @@ def main() -> int:
     print(f"grid: {' x '.join(map(str, grid.shape))} = {grid.size:,} voxels at {args.resolution:g} m; "
           f"{len(scene.obstacles)} obstacles; {args.runs} runs, medians")
 
-    times = {k: [] for k in ("free space", "geometric", "line of sight", "geometric + LOS")}
-    rays = 0
+    times = {k: [] for k in ("free space", "geometric", "line of sight", "geometric + LOS",
+                             "line of sight, every ray")}
+    rays = every = 0
     for _ in range(args.runs):
         t0 = time.perf_counter()
         obstacles = Obstacles.from_scene(scene)
@@ -122,27 +222,34 @@ def main() -> int:
         t2 = time.perf_counter()
         seen, stats = seen_mask(grid, free, covered, centers, radii, obstacles)
         t3 = time.perf_counter()
+        seen_all, stats_all = seen_mask(grid, free, covered, centers, radii, obstacles, cull=False)
+        t4 = time.perf_counter()
         times["free space"].append(t1 - t0)
         times["geometric"].append(t2 - t1)
         times["line of sight"].append(t3 - t2)
         times["geometric + LOS"].append(t3 - t0)
-        rays = stats.rays
+        times["line of sight, every ray"].append(t4 - t3)
+        rays, every = stats.rays, stats_all.rays
+        assert np.array_equal(seen, seen_all), "culled and unculled line of sight disagree"
     med = {k: statistics.median(v) for k, v in times.items()}
     for k, v in med.items():
-        print(f"  {k:<18} {v:7.3f} s")
-    print(f"  rays cast          {rays:,} ({stats.robots_without_rays} robots needed none)")
+        print(f"  {k:<24} {v:7.3f} s")
+    print(f"  rays cast                {rays:,} with culling, {every:,} without "
+          f"({stats.robots_without_rays} robots needed none); same voxels seen (checked)")
 
     rng = np.random.default_rng(1)
-    ray_set = floor_rays(grid, free, centers, radii, max(rays, 1), rng)
+    ray_set = floor_rays(grid, free, centers, radii, max(every, 1), rng)
     floor = []
     for _ in range(args.runs):
         t0 = time.perf_counter()
         obstacles.occluded(ray_set, tfar=SIGHT_TFAR)
         floor.append(time.perf_counter() - t0)
     fl = statistics.median(floor)
-    print(f"Open3D floor: test_occlusions on {len(ray_set):,} rays: {fl:.3f} s; "
-          f"line of sight / floor = {med['line of sight'] / fl:.2f}, "
-          f"geometric + LOS / floor = {med['geometric + LOS'] / fl:.2f}")
+    ratio = med["line of sight"] / fl
+    print(f"Open3D floor: test_occlusions on all {len(ray_set):,} rays: {fl:.3f} s; "
+          f"line of sight / floor = {ratio:.2f}x (target <= 1.0x: {'met' if ratio <= 1.0 else 'NOT met'}); "
+          f"geometric + LOS / floor = {med['geometric + LOS'] / fl:.2f}x; "
+          f"without culling {med['line of sight, every ray'] / fl:.2f}x")
 
     brute = []
     for _ in range(max(1, min(3, args.runs))):
@@ -172,7 +279,6 @@ def main() -> int:
           f"{peak / 2 ** 20:,.0f} MB")
     target = med["geometric + LOS"] < 5.0 and rss < 2048
     print(f"target (geometric + LOS < 5 s, peak < 2 GB): {'met' if target else 'NOT met'}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ import numpy as np
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
-from verify.cover import covered_mask
+from verify.cover import covered_mask, sphere_columns
 from verify.geometry import Obstacles
 from verify.grid import Grid
 from verify.holes import HoleSet, label, make_holes
@@ -242,7 +242,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         lap("free_space_s")
         say("coverage", frac)
         mine = np.flatnonzero((xr[:, 0] < x1) & (xr[:, 1] >= x0))
-        covered = covered_mask(win, centers[mine], radii[mine])
+        # Each sphere's columns on this slab, for coverage and line of sight alike.
+        columns = {int(i): sphere_columns(win, centers[i], radii[i]) for i in mine}
+        covered = covered_mask(win, centers[mine], radii[mine], [columns[int(i)] for i in mine])
         lap("coverage_s")
         free_lab, nf = label(free)
         fbase = free_p.add(free_lab, nf, x0)
@@ -257,7 +259,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         lap("labels_s")
         if los:
             seen, st = seen_mask(win, free, covered, centers, radii, obstacles, cull=cull, robots=mine,
-                                 touches=touches,
+                                 touches=touches, columns=columns,
                                  progress=lambda f: say("line of sight", (b + f) / len(parts)))
             sight.rays += st.rays
             quiet |= st.quiet
@@ -268,7 +270,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
             los_p.add(los_lab, nl, x0, free_lab, fbase)
             del los_lab
             lap("labels_s")
-        del free, covered, free_lab
+        del free, covered, free_lab, columns
     if los:
         say("line of sight", 1.0)
         sight.quiet = quiet

@@ -80,12 +80,16 @@ def sphere_columns(grid: Grid | Window, center, radius: float) -> Columns | None
         d = z[kc] - cz
         return (a + d * d <= r2) & (k >= 0) & (k < nz)
 
-    # sqrt and the division are each off by at most a rounding: two passes settle the ends.
+    # sqrt and the division are each off by at most a rounding: two passes settle the ends
+    # (a pass that moves nothing would move nothing the second time: stop there).
     for _ in range(2):
+        before = (klo.copy(), khi.copy())
         klo -= inside(klo - 1)
         klo += ~inside(klo) & (klo <= khi)
         khi += inside(khi + 1)
         khi -= ~inside(khi) & (khi >= klo)
+        if np.array_equal(before[0], klo) and np.array_equal(before[1], khi):
+            break
     outside = s < 0  # a > r*r: no z can bring the sum back under r*r
     klo[outside] = nz
     khi[outside] = -1
@@ -93,18 +97,21 @@ def sphere_columns(grid: Grid | Window, center, radius: float) -> Columns | None
     return None if cols.empty() else cols
 
 
-def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray,
+                 columns: list[Columns | None] | None = None) -> np.ndarray:
     """Voxels whose centres lie in at least one sphere: ``grid.shape`` bool.
 
     ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m]. On a :class:`Window` the
     answer is the whole grid's, cut to the window (each column is decided on its own).
+    ``columns``: :func:`sphere_columns` of each sphere on ``grid``, when already known.
     """
     nx, ny, nz = grid.shape
     marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
     flat = marks.reshape(-1)
     starts, ends = [], []
-    for c, r in zip(np.asarray(centers, dtype=float).reshape(-1, 3), np.asarray(radii, dtype=float)):
-        cols = sphere_columns(grid, c, r)
+    for k, (c, r) in enumerate(zip(np.asarray(centers, dtype=float).reshape(-1, 3),
+                                   np.asarray(radii, dtype=float).reshape(-1))):
+        cols = sphere_columns(grid, c, r) if columns is None else columns[k]
         if cols is None:
             continue
         ni, nj = cols.klo.shape

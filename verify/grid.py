@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -30,10 +31,12 @@ class Grid:
     hi: tuple[float, float, float]
     shape: tuple[int, int, int]
 
-    @property
+    @cached_property
     def spacing(self) -> np.ndarray:
-        """Cell size per axis, ``(3,) float`` [m]."""
-        return (np.asarray(self.hi) - np.asarray(self.lo)) / np.asarray(self.shape)
+        """Cell size per axis, ``(3,) float`` [m] (read-only: kernels ask for it per sphere)."""
+        out = (np.asarray(self.hi) - np.asarray(self.lo)) / np.asarray(self.shape)
+        out.flags.writeable = False
+        return out
 
     @property
     def voxel_volume(self) -> float:
@@ -45,8 +48,15 @@ class Grid:
         return int(np.prod(self.shape))
 
     def axis(self, a: int) -> np.ndarray:
-        """Centres of the cells along axis ``a``, ``(shape[a],) float64`` [m]."""
-        return self.lo[a] + (np.arange(self.shape[a]) + 0.5) * self.spacing[a]
+        """Centres of the cells along axis ``a``, ``(shape[a],) float64`` [m] (read-only)."""
+        return self._axes[a]
+
+    @cached_property
+    def _axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        axes = tuple(self.lo[a] + (np.arange(self.shape[a]) + 0.5) * self.spacing[a] for a in range(3))
+        for ax in axes:
+            ax.flags.writeable = False
+        return axes
 
     def centres(self, idx: np.ndarray) -> np.ndarray:
         """Centres of the cells ``idx: (m, 3) int`` -> ``(m, 3) float64`` [m]."""

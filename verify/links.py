@@ -33,18 +33,19 @@ class Links:
         """Links i -> j with no j -> i, ``(k, 2) int``."""
         if len(self.edges) == 0:
             return self.edges
-        both = self.symmetric()
-        have = {(int(a), int(b)) for a, b in both}
-        keep = [k for k, (a, b) in enumerate(self.edges) if (int(a), int(b)) not in have]
-        return self.edges[keep]
+        return self.edges[~self._reverse_exists()]
 
     def symmetric(self) -> np.ndarray:
         """Links i -> j whose reverse j -> i also exists, ``(k, 2) int`` (each pair twice)."""
         if len(self.edges) == 0:
             return self.edges
-        pairs = {(int(a), int(b)) for a, b in self.edges}
-        keep = [k for k, (a, b) in enumerate(self.edges) if (int(b), int(a)) in pairs]
-        return self.edges[keep]
+        return self.edges[self._reverse_exists()]
+
+    def _reverse_exists(self) -> np.ndarray:
+        """Per edge, whether its reverse is an edge too: ``(e,) bool``."""
+        a, b = self.edges[:, 0].astype(np.int64), self.edges[:, 1].astype(np.int64)
+        n = max(self.n, 1)
+        return np.isin(b * n + a, a * n + b)
 
 
 def find_links(positions: np.ndarray, radii: np.ndarray, obstacles: Obstacles) -> Links:

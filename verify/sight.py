@@ -79,15 +79,16 @@ def robots_touching(obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray
 def seen_mask(grid: Grid | Window, free: np.ndarray, covered: np.ndarray, centers: np.ndarray,
               radii: np.ndarray, obstacles: Obstacles,
               progress: Callable[[float], None] | None = None, *, cull: bool = True,
-              robots: np.ndarray | None = None,
-              touches: np.ndarray | None = None) -> tuple[np.ndarray, SightStats]:
+              robots: np.ndarray | None = None, touches: np.ndarray | None = None,
+              columns: dict | None = None) -> tuple[np.ndarray, SightStats]:
     """Free voxels some robot sees: ``grid.shape`` bool, and the work done.
 
     ``free``, ``covered``: ``grid.shape`` bool (free space; geometrically covered, which
     every seen voxel must be). ``centers: (n, 3)`` [m], ``radii: (n,)`` [m]. ``cull``: cast
     only rays that could be blocked (same answer, see the module docstring). ``robots``:
     indices of the robots to use (default all); ``touches``: :func:`robots_touching`, when
-    already known. On a :class:`Window` the answer is the whole grid's, cut to the window.
+    already known; ``columns``: robot index -> :func:`verify.cover.sphere_columns` on ``grid``,
+    when already known. On a :class:`Window` the answer is the whole grid's, cut to the window.
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -114,7 +115,7 @@ def seen_mask(grid: Grid | Window, free: np.ndarray, covered: np.ndarray, center
     pending = 0
     jobs = []
     for i in order:
-        cols = sphere_columns(grid, centers[i], radii[i])
+        cols = columns[i] if columns is not None else sphere_columns(grid, centers[i], radii[i])
         if cols is None:
             continue
         ii, jj = np.nonzero(cols.klo <= cols.khi)
