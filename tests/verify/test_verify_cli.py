@@ -194,3 +194,26 @@ def test_progress_goes_to_a_terminal_stderr_only(files, capsys, monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     code, out, err = run_cli(dep_path, "--resolution", "3", "--quiet", capsys=capsys)
     assert code == 0 and err == ""
+
+
+def test_slab_flags_bound_memory_and_keep_the_verdict(files, tmp_path, capsys):
+    _, dep_path, _ = files
+    dep = dio.read(dep_path)
+    dep.robots = [r for r in dep.robots if min(r.position) < 45]  # a hole in the far corner
+    path = tmp_path / "run" / "holed.json"
+    dio.write(dep, path)
+    verdicts = {}
+    for name, argv in (("one", []), ("layers", ["--block-voxels", "1_200"]), ("memory", ["--max-memory", "1G"])):
+        out_json = tmp_path / f"{name}.json"
+        code, out, _ = run_cli(path, "--resolution", "3", "--json", out_json, *argv, capsys=capsys)
+        assert code == 1
+        verdicts[name] = out_json.read_bytes()
+        if name == "layers":      # 20 x 20 x 20 voxels, 1200 a slab: 3 layers, 7 slabs
+            assert "in 7 slabs" in out
+    assert verdicts["one"] == verdicts["layers"] == verdicts["memory"]
+    assert json.loads(verdicts["one"])["checks"]["coverage"]["figures"]["hole_components"] == 1
+    for argv in (["--block-voxels", "0"], ["--block-voxels", "x"], ["--max-memory", "10M"],
+                 ["--max-memory", "lots"], ["--block-voxels", "5", "--max-memory", "2G"]):
+        code, _, err = run_cli(path, *argv, capsys=capsys)
+        assert code == 2, argv
+        assert "Traceback" not in err
