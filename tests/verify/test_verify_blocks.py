@@ -61,7 +61,7 @@ def matches_whole_grid(v, ref) -> None:
 
 @pytest.fixture(scope="module")
 def paper():
-    from uwcover.engine import run
+    from uwcover.sim.engine import run
     from uwcover.scene import load_scene
 
     sc = load_scene(vcases.ROOT / "scenes" / "paper.toml")

@@ -27,7 +27,7 @@ def both(sc, centers, radii, h):
 
 @pytest.fixture(scope="module")
 def paper():
-    from uwcover.engine import run
+    from uwcover.sim.engine import run
 
     sc = load_scene(vcases.ROOT / "scenes" / "paper.toml")
     return sc, run(sc)
@@ -53,7 +53,7 @@ def test_paper_scene_culled_equals_every_ray_at_2_m(paper):
 @pytest.mark.parametrize("name, fraction", [("rocks", 0.1), ("narrow-passage", 0.2)])
 def test_mesh_and_box_scenes_culled_equals_every_ray(name, fraction):
     """Rock meshes (balls), a seabed box and a wall (triangles): same voxels, few rays."""
-    from uwcover.engine import run
+    from uwcover.sim.engine import run
 
     sc = load_scene(vcases.ROOT / "scenes" / f"{name}.toml")
     dep = run(sc)
