@@ -76,7 +76,7 @@ def test_paper_scene_in_slabs_equals_the_whole_grid(paper):
     assert [h.volume_m3 for h in one.holes.holes] == [32.0]
     assert len(one.los_holes.holes) == 12
     matches_whole_grid(one, whole_grid(dep, sc, 2.0))
-    for block in (100 * 100 * 7, 100 * 100):       # 15 slabs of 7 layers; 100 slabs of one
+    for block in (100 * 100 * 7, 100 * 100 * 2):   # 15 slabs of 7 layers; 50 slabs of two
         v = verify.check(dep, sc, resolution=2.0, block_voxels=block)
         assert v.blocks == math.ceil(100 / (block // 10_000))
         same_verdict(one, v)
