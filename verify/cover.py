@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.grid import Grid
+from verify.grid import Grid, Window
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class Columns:
         return (k >= klo) & (k <= khi)
 
 
-def sphere_columns(grid: Grid, center, radius: float) -> Columns | None:
+def sphere_columns(grid: Grid | Window, center, radius: float) -> Columns | None:
     """The cells of ``grid`` whose centres lie in the ball ``center (3,)``, ``radius`` [m];
     ``None`` when it holds none."""
     cx, cy, cz = (float(v) for v in center)
@@ -80,12 +80,16 @@ def sphere_columns(grid: Grid, center, radius: float) -> Columns | None:
         d = z[kc] - cz
         return (a + d * d <= r2) & (k >= 0) & (k < nz)
 
-    # sqrt and the division are each off by at most a rounding: two passes settle the ends.
+    # sqrt and the division are each off by at most a rounding: two passes settle the ends
+    # (a pass that moves nothing would move nothing the second time: stop there).
     for _ in range(2):
+        before = (klo.copy(), khi.copy())
         klo -= inside(klo - 1)
         klo += ~inside(klo) & (klo <= khi)
         khi += inside(khi + 1)
         khi -= ~inside(khi) & (khi >= klo)
+        if np.array_equal(before[0], klo) and np.array_equal(before[1], khi):
+            break
     outside = s < 0  # a > r*r: no z can bring the sum back under r*r
     klo[outside] = nz
     khi[outside] = -1
@@ -93,17 +97,21 @@ def sphere_columns(grid: Grid, center, radius: float) -> Columns | None:
     return None if cols.empty() else cols
 
 
-def covered_mask(grid: Grid, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray,
+                 columns: list[Columns | None] | None = None) -> np.ndarray:
     """Voxels whose centres lie in at least one sphere: ``grid.shape`` bool.
 
-    ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m].
+    ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m]. On a :class:`Window` the
+    answer is the whole grid's, cut to the window (each column is decided on its own).
+    ``columns``: :func:`sphere_columns` of each sphere on ``grid``, when already known.
     """
     nx, ny, nz = grid.shape
     marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
     flat = marks.reshape(-1)
     starts, ends = [], []
-    for c, r in zip(np.asarray(centers, dtype=float).reshape(-1, 3), np.asarray(radii, dtype=float)):
-        cols = sphere_columns(grid, c, r)
+    for k, (c, r) in enumerate(zip(np.asarray(centers, dtype=float).reshape(-1, 3),
+                                   np.asarray(radii, dtype=float).reshape(-1))):
+        cols = sphere_columns(grid, c, r) if columns is None else columns[k]
         if cols is None:
             continue
         ni, nj = cols.klo.shape
@@ -112,9 +120,20 @@ def covered_mask(grid: Grid, centers: np.ndarray, radii: np.ndarray) -> np.ndarr
         base = ((cols.i0 + ii) * ny + (cols.j0 + jj)) * (nz + 1)
         starts.append(base + cols.klo[keep])
         ends.append(base + cols.khi[keep] + 1)
-    if starts:
-        np.add.at(flat, np.concatenate(starts), 1)
-        np.add.at(flat, np.concatenate(ends), -1)
+    add_marks(flat, starts, ends)
     np.cumsum(marks, axis=2, out=marks)
     return marks[:, :, :nz] > 0
 
+
+
+def add_marks(flat: np.ndarray, starts: list[np.ndarray], ends: list[np.ndarray]) -> None:
+    """``flat[s] += 1`` for every start and ``flat[e] -= 1`` for every end (repeats add up).
+
+    ``flat: int32``. The values go in as an int32 array: ``np.add.at`` with a Python scalar
+    takes a slow path, about ten times slower."""
+    if not starts:
+        return
+    s = np.concatenate(starts)
+    e = np.concatenate(ends)
+    np.add.at(flat, s, np.ones(len(s), dtype=flat.dtype))
+    np.add.at(flat, e, np.full(len(e), -1, dtype=flat.dtype))
