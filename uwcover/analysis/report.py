@@ -58,7 +58,7 @@ def _spread(values) -> dict:
 def _table(header: list[str], body: list[list]) -> str:
     def cell(x):
         if isinstance(x, float):
-            return f"{x:.3g}" if abs(x) < 1e4 else f"{x:,.0f}"
+            return f"{x:.3g}" if abs(x) < 100 else f"{x:,.0f}"
         return "" if x is None else str(x)
 
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -107,7 +107,10 @@ def local_cluster(workers: int | None = None) -> OnDask:
     with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}), _environ(ONE_THREAD):
         cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, silence_logs=logging.ERROR, env=dict(ONE_THREAD))
+            dashboard_address=None, silence_logs=logging.ERROR, env=dict(ONE_THREAD),
+            # No dashboard; the scheduler's health routes on a free loopback port (its
+            # default, 8787, may be another cluster's).
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     client = distributed.Client(cluster, set_as_default=False)
     return OnDask(client, cluster)
 
