@@ -64,7 +64,10 @@ def paper():
     from uwcover.sim.engine import run
     from uwcover.scene import load_scene
 
-    sc = load_scene(vcases.ROOT / "scenes" / "paper.toml")
+    from uwcover.pipeline import LITERAL
+
+    # The paper's Algorithm 1 alone (0.2's defaults close the wall hole these tests need).
+    sc = load_scene(vcases.ROOT / "scenes" / "paper.toml").with_(**LITERAL)
     return sc, run(sc)
 
 
@@ -72,9 +75,9 @@ def test_paper_scene_in_slabs_equals_the_whole_grid(paper):
     sc, dep = paper
     one = verify.check(dep, sc, resolution=2.0)
     assert one.blocks == 1
-    # The engine's run of the paper scene at 2 m: one 32 m^3 hole, 12 line-of-sight holes.
-    assert [h.volume_m3 for h in one.holes.holes] == [32.0]
-    assert len(one.los_holes.holes) == 12
+    # Algorithm 1 on the paper scene at 2 m: one 40 m^3 hole, 11 line-of-sight holes.
+    assert [h.volume_m3 for h in one.holes.holes] == [40.0]
+    assert len(one.los_holes.holes) == 11
     matches_whole_grid(one, whole_grid(dep, sc, 2.0))
     for block in (100 * 100 * 7, 100 * 100 * 2):   # 15 slabs of 7 layers; 50 slabs of two
         v = verify.check(dep, sc, resolution=2.0, block_voxels=block)

@@ -29,7 +29,10 @@ def both(sc, centers, radii, h):
 def paper():
     from uwcover.sim.engine import run
 
-    sc = load_scene(vcases.ROOT / "scenes" / "paper.toml")
+    from uwcover.pipeline import LITERAL
+
+    # The paper's Algorithm 1 alone (0.2's defaults close the wall hole these tests need).
+    sc = load_scene(vcases.ROOT / "scenes" / "paper.toml").with_(**LITERAL)
     return sc, run(sc)
 
 
@@ -39,10 +42,10 @@ def test_paper_scene_culled_equals_every_ray_at_2_m(paper):
     assert np.array_equal(every, culled)
     # Six spheres: 26 robots would cast about 0.9 M rays; culling leaves about 1.5 % of them.
     assert s_every.rays > 800_000 and s_culled.rays < 0.02 * s_every.rays
-    assert s_culled.robots_without_rays == s_every.robots_without_rays == 4
+    assert s_culled.robots_without_rays == s_every.robots_without_rays == 6
     v_every = verify.check(dep, sc, resolution=2.0, cull=False)
     v_culled = verify.check(dep, sc, resolution=2.0)
-    assert v_culled.los_holes.holes == v_every.los_holes.holes and len(v_every.los_holes.holes) == 12
+    assert v_culled.los_holes.holes == v_every.los_holes.holes and len(v_every.los_holes.holes) == 11
     assert np.array_equal(v_culled.los_holes.cells, v_every.los_holes.cells)
     every_json, culled_json = v_every.to_json(), v_culled.to_json()
     for v in (every_json, culled_json):   # the one figure that differs, by design
