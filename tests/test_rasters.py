@@ -1,6 +1,6 @@
-"""Bathymetry readers (uwcover/geometry/rasters.py): GeoTIFF, netCDF and XYZ files of one grid
-give one seabed; orientation, projection to metres, nodata and land, crop, resample; every bad
-file is one InputError naming the option at fault."""
+"""Bathymetry readers (read_grid in uwcover/geometry/heightfield.py): GeoTIFF, netCDF and XYZ
+files of one grid give one seabed; orientation, projection to metres, nodata and land, crop,
+resample; every bad file is one InputError naming the option at fault."""
 from __future__ import annotations
 
 import importlib.util
@@ -19,7 +19,7 @@ pyproj = pytest.importorskip("pyproj")
 
 from rasterio.transform import Affine  # noqa: E402
 
-from uwcover.geometry.rasters import (  # noqa: E402
+from uwcover.geometry.heightfield import (  # noqa: E402
     LAND_DEPTH,
     Crop,
     describe,
@@ -401,15 +401,18 @@ def test_npy_and_npz_keep_todays_semantics(tmp_path):
     assert np.array_equal(g.depth, load_depth_grid(seabed, "seabed.toml", "obstacles[0]"))
     assert g.depth.dtype == np.float64 and g.depth.min() == -5.0  # land kept as given
     assert (g.cell, g.origin, g.frame.projection) == ((2.5, 2.5), (0.0, 0.0), "none")
-    # The same words for the same faults.
+    # The words of before the rasters, exactly.
     np.save(tmp_path / "bad.npy", np.array([[1.0, np.nan], [2.0, 3.0]]))
     np.savez(tmp_path / "two.npz", a=np.zeros((2, 2)), b=np.zeros((2, 2)))
-    for name in ("bad.npy", "two.npz"):
-        with pytest.raises(InputError) as old:
+    for name, line in (
+        ("bad.npy", "s.toml: obstacles[0].file: depth grid must hold finite numbers; [0, 1] is "
+                    "nan (1 such cells)"),
+        ("two.npz", "s.toml: obstacles[0].key: missing: two.npz holds a, b; name the depth "
+                    "grid with key"),
+    ):
+        with pytest.raises(InputError) as err:
             load_depth_grid(Heightfield(tmp_path / name, (1.0, 1.0)), "s.toml", "obstacles[0]")
-        with pytest.raises(InputError) as new:
-            read_grid(tmp_path / name, cell=(1.0, 1.0), where="s.toml", prefix="obstacles[0]")
-        assert str(new.value) == str(old.value)
+        assert str(err.value) == line
 
 
 # --------------------------------------------------------------------------- the shipped site
@@ -464,6 +467,7 @@ def test_bad_rasters_name_the_option_and_the_problem(tmp_path):
     y = M_N0 + M_DY * np.arange(M_NY)
     good = write_tif(tmp_path / "good.tif", -metric_depth(), x, y, "EPSG:32610")
     (tmp_path / "text.tif").write_text("not a tiff\n")
+    (tmp_path / "seabed.grd").write_text("a GMT grid, say\n")
     with pytest.warns(rasterio.errors.NotGeoreferencedWarning):  # writing one warns too
         with rasterio.open(tmp_path / "plain.tif", "w", driver="GTiff", width=4, height=3,
                            count=1, dtype="float32") as dst:
@@ -497,7 +501,8 @@ def test_bad_rasters_name_the_option_and_the_problem(tmp_path):
         (dict(path=good, values="depth", crop=Crop((5, 0), (1, 1))), "obstacles[0].crop.max",
          "must exceed"),
         (dict(path=tmp_path / "missing.tif"), "obstacles[0].file", "file not found"),
-        (dict(path=tmp_path / "seabed.grd"), "obstacles[0].file", "unknown grid format '.grd'"),
+        (dict(path=tmp_path / "seabed.grd", cell=(1.0, 1.0)), "obstacles[0].file",
+         ".grd is read as NumPy"),
         (dict(path=SCENES / "grids" / "georgia.npz", key="depth"), "obstacles[0].cell", "missing"),
     ]
     for kw, key, words in cases:

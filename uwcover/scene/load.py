@@ -16,11 +16,17 @@ from typing import Any
 
 from uwcover.errors import InputError
 from uwcover.scene.model import (
+    CROP_FRAMES,
+    GRID_PROJECTIONS,
+    GRID_VALUES,
     POLICIES,
+    RASTER_SUFFIXES,
+    XYZ_SUFFIXES,
     Box,
     Cylinder,
     Delays,
     Faults,
+    GridCrop,
     Heightfield,
     MeshFile,
     Noise,
@@ -59,8 +65,12 @@ OBSTACLE_KEYS = {
     "box": {"type", "min", "max"},
     "cylinder": {"type", "center", "radius", "height", "axis"},
     "mesh": {"type", "file", "scale", "translate"},
-    "heightfield": {"type", "file", "cell", "origin", "key"},
+    "heightfield": {"type", "file", "cell", "origin", "key", "values", "variable", "crop",
+                    "resample", "projection", "crs"},
 }
+# Keys of a heightfield that read a raster file (GeoTIFF, netCDF, XYZ): it gives its own grid.
+RASTER_KEYS = ("values", "variable", "crop", "resample", "projection", "crs")
+CROP_KEYS = {"min", "max", "crs"}
 
 
 class _Reader:
@@ -358,6 +368,8 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
             out.append(MeshFile(path=r.file(o, "file", key),
                                 scale=r.number(o, "scale", key, default=1.0, positive=True),
                                 translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0))))
+        elif isinstance(o.get("file"), str) and Path(o["file"]).suffix.lower() in RASTER_SUFFIXES:
+            out.append(_raster_heightfield(r, o, key))
         else:
             cell = r.vector(o, "cell", key, n=2)
             for a, size in enumerate(cell):
@@ -368,10 +380,78 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
             if array is not None and hf_path.suffix.lower() != ".npz":
                 raise r.fail(f"{key}.key", f"only a .npz file holds named arrays; {hf_path.name} "
                              "is not one")
-            out.append(Heightfield(path=hf_path, cell=cell,
-                                   origin=r.vector(o, "origin", key, n=2, default=(0.0, 0.0)),
-                                   key=array))
+            for name in RASTER_KEYS:
+                if name in o:
+                    raise r.fail(f"{key}.{name}", f"applies to raster grid files "
+                                 f"({', '.join(RASTER_SUFFIXES)}), not to the array {hf_path.name}")
+            out.append(Heightfield(hf_path, cell, r.vector(o, "origin", key, n=2,
+                                                           default=(0.0, 0.0)), array))
     return tuple(out)
+
+
+def _raster_heightfield(r: _Reader, o: dict, key: str) -> Heightfield:
+    """A heightfield on a GeoTIFF, netCDF or XYZ file: the keys are recorded and checked here;
+    the file is read by the geometry layer (uwcover.geometry.heightfield)."""
+    path = r.file(o, "file", key)
+    name, suffix = path.name, path.suffix.lower()
+    if "cell" in o:
+        raise r.fail(f"{key}.cell", f"does not apply to {name}: the file gives its own grid "
+                     "spacing (resample changes it)")
+    if "origin" in o:
+        raise r.fail(f"{key}.origin", f"does not apply to {name}: a raster's first node is "
+                     "(0, 0) of the scene's frame")
+    if "key" in o:
+        raise r.fail(f"{key}.key", f"only a .npz file holds named arrays; {name} is not one")
+    if "variable" in o and suffix != ".nc":
+        raise r.fail(f"{key}.variable", f"only a netCDF (.nc) file holds named variables; "
+                     f"{name} is not one")
+    if "crs" in o and suffix not in XYZ_SUFFIXES:
+        raise r.fail(f"{key}.crs", f"does not apply to {name}: the file names its own CRS "
+                     f"(crs is for XYZ point files: {', '.join(XYZ_SUFFIXES)})")
+    if suffix != ".nc" and "values" not in o:  # only netCDF metadata may say
+        raise r.fail(f"{key}.values", f"missing: say whether {name} holds \"elevation\" "
+                     "(negative below the sea surface, as GEBCO) or \"depth\" (positive down)")
+    values = r.string(o, "values", key, choices=GRID_VALUES) if "values" in o else None
+    variable = r.string(o, "variable", key, nonempty=True) if "variable" in o else None
+    crs = r.string(o, "crs", key, nonempty=True) if "crs" in o else None
+    return Heightfield(path, values=values, variable=variable, crop=_crop(r, o, key),
+                       resample=_resample(r, o, key), crs=crs,
+                       projection=r.string(o, "projection", key, default="utm",
+                                           choices=GRID_PROJECTIONS))
+
+
+def _crop(r: _Reader, o: dict, key: str) -> GridCrop | None:
+    if "crop" not in o:
+        return None
+    k = f"{key}.crop"
+    d = r.check_keys(o["crop"], k, CROP_KEYS)
+    lo, hi = r.vector(d, "min", k, n=2), r.vector(d, "max", k, n=2)
+    frame = r.string(d, "crs", k, default="lonlat", choices=CROP_FRAMES)
+    for a, axis in enumerate("xy"):
+        if hi[a] <= lo[a]:
+            raise r.fail(f"{k}.max", f"{axis} must exceed crop.min ({hi[a]:g} <= {lo[a]:g})")
+    if frame == "lonlat":
+        for name, (lon, lat) in (("min", lo), ("max", hi)):
+            if not -90.0 <= lat <= 90.0:
+                raise r.fail(f"{k}.{name}[1]", f"a latitude must lie in -90..90, got {lat:g}")
+            if not -180.0 <= lon <= 360.0:
+                raise r.fail(f"{k}.{name}[0]", f"a longitude must lie in -180..360, got {lon:g}")
+    return GridCrop(min=lo, max=hi, crs=frame)
+
+
+def _resample(r: _Reader, o: dict, key: str) -> tuple[float, float] | None:
+    if "resample" not in o:
+        return None
+    k = f"{key}.resample"
+    value = o["resample"]
+    if isinstance(value, list):
+        cell = r.vector(o, "resample", key, n=2)
+    else:
+        cell = (r.finite(value, k),) * 2
+    for a, size in enumerate(cell):
+        if size <= 0:
+            raise r.fail(k, f"cell size must be > 0, got {size:g}")
+    return cell
 
 
 def _sensing(r: _Reader, data: dict) -> Sensing:

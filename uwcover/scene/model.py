@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Union
+from typing import Callable, Union
 
 Vec3 = tuple[float, float, float]
 
@@ -85,16 +85,107 @@ class MeshFile:
     kind: str = field(default="mesh", init=False)
 
 
+#: Grid files a heightfield reads: georeferenced rasters that give their own grid (GeoTIFF,
+#: netCDF, XYZ points), and NumPy arrays (any other suffix; ``cell`` and ``origin`` from the
+#: scene).
+ARRAY_SUFFIXES = (".npy", ".npz")
+XYZ_SUFFIXES = (".xyz", ".txt", ".csv")
+RASTER_SUFFIXES = (".tif", ".tiff", ".nc") + XYZ_SUFFIXES
+GRID_VALUES = ("depth", "elevation")
+GRID_PROJECTIONS = ("utm", "local")
+CROP_FRAMES = ("lonlat", "file")
+
+
 @dataclass(frozen=True)
+class GridCrop:
+    """Part of a grid file to keep: the box ``min``..``max`` (x, y), in lon/lat degrees
+    (``crs = "lonlat"``) or in the file's own coordinates (``crs = "file"``)."""
+
+    min: tuple[float, float]
+    max: tuple[float, float]
+    crs: str = "lonlat"
+
+
+# The geometry layer (uwcover.geometry.heightfield) reads raster grid files; the format layer
+# records their keys and imports no reader, so that layer registers here how a raster
+# heightfield's cell and origin are found.
+_raster_frame: Callable[["Heightfield"], tuple[tuple[float, float], tuple[float, float]]] | None = None
+
+
+def register_raster_frame(reader: Callable[["Heightfield"],
+                                           tuple[tuple[float, float], tuple[float, float]]]) -> None:
+    """Set the function that reads a raster heightfield's (cell, origin) [m]."""
+    global _raster_frame
+    _raster_frame = reader
+
+
+@dataclass(frozen=True, init=False)
 class Heightfield:
-    """A seabed: ``depth[i, j]`` [m] (z of the sea floor) at x = origin[0] + i*cell[0],
-    y = origin[1] + j*cell[1]. Everything deeper than the floor is solid."""
+    """A seabed grid file: ``depth[i, j]`` [m] (z of the sea floor) at x = origin[0] +
+    i*cell[0], y = origin[1] + j*cell[1]. Everything deeper than the floor is solid.
+
+    ``.npy``/``.npz`` (``key``: the array in a ``.npz``): ``cell`` and ``origin`` [m] are the
+    scene's. Raster files (GeoTIFF, netCDF, XYZ) give their own grid: ``values`` (``"depth"``
+    or ``"elevation"``), ``variable`` (netCDF), ``crop`` (:class:`GridCrop`), ``resample`` (a
+    new cell [m]), ``projection`` (``"utm"`` or ``"local"``, for lon/lat files) and ``crs``
+    (of an XYZ file's x, y) say how to read it, and ``cell``/``origin`` are what the reader in
+    :mod:`uwcover.geometry.heightfield` finds (the metric frame's (0, 0) is the grid's first
+    node). The dataclass fields are the scene's keys as given (``given_cell``,
+    ``given_origin``: None for a raster).
+    """
 
     path: Path
-    cell: tuple[float, float]
-    origin: tuple[float, float] = (0.0, 0.0)
-    key: str | None = None
+    given_cell: tuple[float, float] | None
+    given_origin: tuple[float, float] | None
+    key: str | None
+    values: str | None
+    variable: str | None
+    crop: GridCrop | None
+    resample: tuple[float, float] | None
+    projection: str
+    crs: str | None
     kind: str = field(default="heightfield", init=False)
+
+    def __init__(self, path: Path, cell: tuple[float, float] | None = None,
+                 origin: tuple[float, float] | None = None, key: str | None = None, *,
+                 values: str | None = None, variable: str | None = None,
+                 crop: GridCrop | None = None, resample: tuple[float, float] | None = None,
+                 projection: str = "utm", crs: str | None = None):
+        put = object.__setattr__  # frozen: the generated __init__ does the same
+        put(self, "path", Path(path))
+        put(self, "given_cell", cell)
+        put(self, "given_origin", origin)
+        for name, value in (("key", key), ("values", values), ("variable", variable),
+                            ("crop", crop), ("resample", resample), ("projection", projection),
+                            ("crs", crs)):
+            put(self, name, value)
+
+    @property
+    def is_raster(self) -> bool:
+        """Whether the file gives its own grid (GeoTIFF, netCDF, XYZ); any other suffix is
+        read as a NumPy array."""
+        return self.path.suffix.lower() in RASTER_SUFFIXES
+
+    @property
+    def cell(self) -> tuple[float, float]:
+        """Grid spacing (dx, dy) [m] in the scene's frame."""
+        if not self.is_raster:
+            assert self.given_cell is not None, "a .npy/.npz heightfield needs its cell"
+            return self.given_cell
+        return self._frame()[0]
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """x, y [m] of ``depth[0, 0]`` in the scene's frame."""
+        if not self.is_raster:
+            return self.given_origin if self.given_origin is not None else (0.0, 0.0)
+        return self._frame()[1]
+
+    def _frame(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        if _raster_frame is None:
+            raise RuntimeError(f"the grid of {self.path.name} is read by "
+                               "uwcover.geometry.heightfield: import it first")
+        return _raster_frame(self)
 
 
 Obstacle = Union[Sphere, Box, Cylinder, MeshFile, Heightfield]
