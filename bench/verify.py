@@ -24,7 +24,8 @@ Big site: an open 1.2 km x 1.2 km x 200 m site with 16 seeded rocks (spheres of 
 on the seabed) and about 2,000 robots of r_dc = 100 m on a 55 m lattice (4 depths), verified
 at 2 m (36 M voxels; target under 30 s) and at 1 m (288 M voxels) in slabs (target: peak
 memory under 4 GB). Each resolution runs in a child process of its own, which reports its
-own peak resident memory (``ru_maxrss``) and the memory it held before the check.
+own peak resident memory (``VmHWM``; ``ru_maxrss`` would count the parent's size at the fork)
+and the peak before the check (imports, Open3D, the scene).
 """
 from __future__ import annotations
 
@@ -130,19 +131,31 @@ def site(size=(1200.0, 1200.0, 200.0), spacing=55.0, levels=4, r_dc=100.0, rocks
     return scene, Deployment(robots=robots)
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory [MB]: ``VmHWM`` where Linux has it (ru_maxrss of a
+    child process starts at its parent's size when it forked), else ``ru_maxrss``."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def site_child(resolution: float, runs: int) -> int:
     """Verify the big site ``runs`` times at ``resolution``; print one JSON line."""
     import verify
     import verify.geometry  # noqa: F401  (loads Open3D: the baseline below includes it)
 
     scene, dep = site()
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss0 = peak_rss_mb()
     times = []
     for _ in range(runs):
         t0 = time.perf_counter()
         v = verify.check(dep, scene, resolution=resolution)
         times.append(time.perf_counter() - t0)
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss = peak_rss_mb()
     los = v.checks["los_coverage"].figures
     print(json.dumps({"robots": len(dep.robots), "grid": v.inputs["grid_shape"], "blocks": v.blocks,
                       "seconds": times, "rss_before_mb": rss0, "rss_peak_mb": rss,
@@ -186,7 +199,7 @@ def big_site(args) -> None:
               f"verify.check {med:.1f} s (median of {len(r['seconds'])}); {r['rays']:,} rays cast")
         stages = ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v:.1f}" for k, v in r["timings"].items())
         print(f"    stages [s]: {stages}")
-        print(f"    peak memory {r['rss_peak_mb']:,.0f} MB (child process ru_maxrss; "
+        print(f"    peak memory {r['rss_peak_mb']:,.0f} MB (peak resident memory of the child process; "
               f"{r['rss_before_mb']:,.0f} MB before the check)")
         print(f"    {r['verdict'][0].strip()}")
         met = med < 30 if resolution == 2.0 else r["rss_peak_mb"] < 4096

@@ -242,9 +242,17 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         lap("free_space_s")
         say("coverage", frac)
         mine = np.flatnonzero((xr[:, 0] < x1) & (xr[:, 1] >= x0))
-        # Each sphere's columns on this slab, for coverage and line of sight alike.
-        columns = {int(i): sphere_columns(win, centers[i], radii[i]) for i in mine}
-        covered = covered_mask(win, centers[mine], radii[mine], [columns[int(i)] for i in mine])
+        # Each sphere's columns on this slab, shared by coverage and line of sight while they
+        # fit about 2 bytes a slab voxel (past that each works them out again, one at a time).
+        columns, kept = {}, 0
+        for i in mine:
+            if kept > win.size // 8:
+                break
+            cols = sphere_columns(win, centers[i], radii[i])
+            columns[int(i)] = cols
+            kept += 0 if cols is None else cols.klo.size
+        covered = covered_mask(win, centers[mine], radii[mine],
+                               {k: columns[int(i)] for k, i in enumerate(mine) if int(i) in columns})
         lap("coverage_s")
         free_lab, nf = label(free)
         fbase = free_p.add(free_lab, nf, x0)

@@ -15,6 +15,9 @@ import numpy as np
 
 from verify.grid import Grid, Window
 
+# Column intervals buffered before they are written into the marks (16 B each).
+MARKS_PER_FLUSH = 4_000_000
+
 
 @dataclass(frozen=True)
 class Columns:
@@ -98,20 +101,21 @@ def sphere_columns(grid: Grid | Window, center, radius: float) -> Columns | None
 
 
 def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray,
-                 columns: list[Columns | None] | None = None) -> np.ndarray:
+                 columns: dict[int, Columns | None] | None = None) -> np.ndarray:
     """Voxels whose centres lie in at least one sphere: ``grid.shape`` bool.
 
     ``centers: (n, 3) float`` [m], ``radii: (n,) float`` [m]. On a :class:`Window` the
     answer is the whole grid's, cut to the window (each column is decided on its own).
-    ``columns``: :func:`sphere_columns` of each sphere on ``grid``, when already known.
+    ``columns``: sphere index -> :func:`sphere_columns` on ``grid``, for the spheres whose
+    columns are already known (the others are worked out one at a time).
     """
     nx, ny, nz = grid.shape
     marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
     flat = marks.reshape(-1)
-    starts, ends = [], []
+    starts, ends, pending = [], [], 0
     for k, (c, r) in enumerate(zip(np.asarray(centers, dtype=float).reshape(-1, 3),
                                    np.asarray(radii, dtype=float).reshape(-1))):
-        cols = sphere_columns(grid, c, r) if columns is None else columns[k]
+        cols = columns[k] if columns is not None and k in columns else sphere_columns(grid, c, r)
         if cols is None:
             continue
         ni, nj = cols.klo.shape
@@ -120,10 +124,13 @@ def covered_mask(grid: Grid | Window, centers: np.ndarray, radii: np.ndarray,
         base = ((cols.i0 + ii) * ny + (cols.j0 + jj)) * (nz + 1)
         starts.append(base + cols.klo[keep])
         ends.append(base + cols.khi[keep] + 1)
+        pending += len(base)
+        if pending >= MARKS_PER_FLUSH:  # bounds the buffered marks, whatever the robot count
+            add_marks(flat, starts, ends)
+            starts, ends, pending = [], [], 0
     add_marks(flat, starts, ends)
     np.cumsum(marks, axis=2, out=marks)
     return marks[:, :, :nz] > 0
-
 
 
 def add_marks(flat: np.ndarray, starts: list[np.ndarray], ends: list[np.ndarray]) -> None:

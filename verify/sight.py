@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verify.cover import add_marks, sphere_columns
+from verify.cover import MARKS_PER_FLUSH, add_marks, sphere_columns
 from verify.geometry import Obstacles
 from verify.grid import Grid, Window
 
@@ -51,8 +51,6 @@ from verify.grid import Grid, Window
 SIGHT_TFAR = 1.0 - 1e-5
 # Cells handled at once: bounds the index arrays and the rays (24 B a ray).
 CELLS_PER_SLAB = 4_000_000
-# Column intervals buffered before they are written into the marks (16 B each).
-MARKS_PER_FLUSH = 4_000_000
 # Below this |uz^2 - cos^2(a)| the quadratic is nearly linear: take the whole column instead.
 FLAT_CONE = 1e-6
 # A bound a * t >= rhs with |a| below this is taken as 0 >= rhs, failed only when rhs is
@@ -88,7 +86,8 @@ def seen_mask(grid: Grid | Window, free: np.ndarray, covered: np.ndarray, center
     only rays that could be blocked (same answer, see the module docstring). ``robots``:
     indices of the robots to use (default all); ``touches``: :func:`robots_touching`, when
     already known; ``columns``: robot index -> :func:`verify.cover.sphere_columns` on ``grid``,
-    when already known. On a :class:`Window` the answer is the whole grid's, cut to the window.
+    for the robots whose columns are already known (others are worked out). On a
+    :class:`Window` the answer is the whole grid's, cut to the window.
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -107,51 +106,66 @@ def seen_mask(grid: Grid | Window, free: np.ndarray, covered: np.ndarray, center
         pts = np.vstack([ends, centers])
         shapes = obstacles.cull_shapes(pts.min(axis=0), pts.max(axis=0))
     nx, ny, nz = grid.shape
-    # Cells a robot sees without a ray, as +1/-1 marks along z (as in verify.cover).
+
+    def pieces_of(i: int):
+        """Robot ``i``'s column intervals: ``(rays, clear)``, each ``(col, k0, k1)`` or None:
+        cells that may need a ray, cells it sees without one."""
+        cols = columns.get(i) if columns is not None else None
+        if cols is None and (columns is None or i not in columns):
+            cols = sphere_columns(grid, centers[i], radii[i])
+        if cols is None:
+            return None, None
+        ii, jj = np.nonzero(cols.klo <= cols.khi)
+        klo, khi = cols.klo[ii, jj], cols.khi[ii, jj]
+        col = (cols.i0 + ii) * ny + (cols.j0 + jj)
+        if not touches[i]:
+            return None, (col, klo, khi)
+        if shapes is None:
+            return (col, klo, khi), None
+        args = (grid, centers[i], radii[i], cols.i0 + ii, cols.j0 + jj, klo, khi)
+        lo_b, hi_b = _ball_intervals(*args, shapes[0], shapes[1])
+        lo_t, hi_t = _triangle_intervals(*args, shapes[2], obstacles.cull_slack)
+        return _split(col, klo, khi, np.concatenate([lo_b, lo_t], axis=1), np.concatenate([hi_b, hi_t], axis=1))
+
+    # Pass 1: every cell some robot sees without a ray, as +1/-1 marks along z (as in
+    # verify.cover). The ray intervals are kept for pass 2 while they fit a budget of about
+    # 3 bytes a cell of the grid; past it pass 2 works them out again (same answer).
     marks = np.zeros((nx, ny, nz + 1), dtype=np.int32)
     flat_marks = marks.reshape(-1)
     starts: list[np.ndarray] = []
     ends: list[np.ndarray] = []
     pending = 0
-    jobs = []
+    jobs: list[tuple[int, tuple | None]] = []
+    budget = max(1_000_000, grid.size // 8)
     for i in order:
-        cols = columns[i] if columns is not None else sphere_columns(grid, centers[i], radii[i])
-        if cols is None:
-            continue
-        ii, jj = np.nonzero(cols.klo <= cols.khi)
-        klo, khi = cols.klo[ii, jj], cols.khi[ii, jj]
-        col = (cols.i0 + ii) * ny + (cols.j0 + jj)
-        if not touches[i]:
+        rays, clear = pieces_of(i)
+        if not touches[i] and clear is not None:
             stats.quiet.add(int(i))
-            clear = (col, klo, khi)
-        elif shapes is None:
-            jobs.append((i, col, klo, khi))
-            continue
-        else:
-            args = (grid, centers[i], radii[i], cols.i0 + ii, cols.j0 + jj, klo, khi)
-            lo_b, hi_b = _ball_intervals(*args, shapes[0], shapes[1])
-            lo_t, hi_t = _triangle_intervals(*args, shapes[2], obstacles.cull_slack)
-            pieces, clear = _split(col, klo, khi, np.concatenate([lo_b, lo_t], axis=1),
-                                   np.concatenate([hi_b, hi_t], axis=1))
-            if len(pieces[0]):
-                jobs.append((i, *pieces))
-        c, a, b = clear
-        starts.append(c * (nz + 1) + a)
-        ends.append(c * (nz + 1) + b + 1)
-        pending += len(c)
+        if rays is not None and len(rays[0]):
+            keep = budget >= len(rays[0])
+            budget -= len(rays[0]) if keep else 0
+            jobs.append((i, rays if keep else None))
+        if clear is not None and len(clear[0]):
+            c, a, b = clear
+            starts.append(c * (nz + 1) + a)
+            ends.append(c * (nz + 1) + b + 1)
+            pending += len(c)
         if pending >= MARKS_PER_FLUSH:
             add_marks(flat_marks, starts, ends)
             starts, ends, pending = [], [], 0
     add_marks(flat_marks, starts, ends)
+    del starts, ends
     np.cumsum(marks, axis=2, out=marks)
     need = free & covered & (marks[:, :, :nz] <= 0)  # still waiting for a robot that sees it
     del marks, flat_marks
     stats.robots_without_rays = len(stats.quiet)
+    # Pass 2: the rays, robot by robot; a cell one robot sees is not cast again.
     flat_need = need.reshape(-1)
     axes = [grid.axis(a) for a in range(3)]
-    for step, (i, col, k0, k1) in enumerate(jobs):
+    for step, (i, rays) in enumerate(jobs):
         if progress is not None:
             progress(step / max(1, len(jobs)))
+        col, k0, k1 = rays if rays is not None else pieces_of(i)[0]
         stats.rays += _cast(flat_need, axes, ny, nz, centers[i], col, k0, k1, obstacles)
     if progress is not None:
         progress(1.0)

@@ -98,7 +98,7 @@ obstacle = st.one_of(
 
 
 def _clear_of_ship(o: dict) -> bool:
-    ship = np.zeros(3)
+    """The ship sits at the origin: keep obstacles clear of it."""
     if o["type"] == "sphere":
         return np.linalg.norm(np.asarray(o["center"])) > o["radius"] + 0.1
     return not all(lo - 0.1 <= 0 <= hi + 0.1 for lo, hi in zip(o["min"], o["max"]))
