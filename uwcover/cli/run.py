@@ -20,10 +20,14 @@ def add_parser(sub) -> None:
     run.add_argument("--margin", type=float, help="overrides policy.margin [m]")
     run.add_argument("--break", dest="break_count", type=int, metavar="K",
                      help="overrides faults.break: K robots break after the network is built")
+    run.add_argument("--rrd", type=Path, help="recording file (default OUT/recording.rrd; with --spawn "
+                     "or --connect, written only when given)")
     live = run.add_mutually_exclusive_group()
-    live.add_argument("--rrd", type=Path, help="recording file (default OUT/recording.rrd)")
-    live.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer")
-    live.add_argument("--connect", metavar="ADDR", help="stream to a running Rerun viewer (gRPC URL)")
+    live.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer (needs a display)")
+    live.add_argument("--connect", metavar="ADDR",
+                      help="stream to a running Rerun viewer: rerun+http://HOST:PORT/proxy, HOST:PORT or PORT")
+    run.add_argument("--sonar-rays", action="store_true",
+                     help="record the newest robot's sonar rays that found free space (world/sonar)")
     run.add_argument("--no-record", action="store_true", help="write no recording")
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
@@ -76,8 +80,10 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_record:
         from uwcover.sinks.recording import Recorder
 
-        rrd = None if (args.spawn or args.connect) else (args.rrd or out / "recording.rrd")
-        recorder = Recorder(scene, rrd=rrd, spawn=args.spawn, connect=args.connect)
+        live = args.spawn or args.connect is not None
+        rrd = args.rrd if live else (args.rrd or out / "recording.rrd")
+        recorder = Recorder(scene, rrd=rrd, spawn=args.spawn, connect=args.connect,
+                            sonar_rays=args.sonar_rays)
     result = pipeline.deploy(scene, verify=not args.no_verify,
                              repair=not (args.no_verify or args.no_repair), literal=args.literal,
                              repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
