@@ -11,6 +11,7 @@ from uwcover.algorithm import repair
 from uwcover.algorithm.directions import fibonacci_directions
 
 REPAIR_DIRECTIONS = 4096  # about 3 degrees apart: the repair loop's search for a way through
+GREEDY_DIRS = 256  # candidate directions around each host for line-of-sight repair
 
 
 class RepairQueue:
@@ -22,6 +23,7 @@ class RepairQueue:
         self.rounds = 0
         self.unserved = 0
         self._fine: np.ndarray | None = None
+        self._ring: np.ndarray | None = None
 
     def reset(self, points: np.ndarray, see: bool) -> None:
         self.points = [np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3)]
@@ -50,6 +52,11 @@ class RepairQueue:
         est = np.array([h.est for h in hosts])
         pos = np.array([h.pos for h in hosts])
         span = np.array([h.r_dc for h in hosts]) - margin
+        if self.see and len(self.points) > 1:
+            found = self._greedy(r_new, est, pos, span, claims, clear, lo, hi)
+            if found is not None:
+                k, best, offset = found
+                return hosts[best].id, paths[best], offset, self.points.pop(k)
         k = 0
         while k < len(self.points):
             p = self.points[k]
@@ -69,6 +76,43 @@ class RepairQueue:
             best, offset = found
             return hosts[best].id, paths[best], offset, p
         return None
+
+    def _greedy(self, r_new: float, est: np.ndarray, pos: np.ndarray, span: np.ndarray, claims,
+                clear, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, np.ndarray] | None:
+        """Line-of-sight holes: of candidate targets around the reachable hosts (``GREEDY_DIRS``
+        directions at full and half span, on a clear line from the host), the one that sees
+        the most pending points (greedy set cover: one robot serves as much shadow as it can).
+        Returns (index of a point it sees, host index, offset) or ``None`` when no candidate
+        sees any point."""
+        open_ = [k for k, p in enumerate(self.points)
+                 if not any(np.linalg.norm(p - t) < r for t, r in claims)]
+        if not open_:
+            return None
+        if self._ring is None:
+            self._ring = fibonacci_directions(GREEDY_DIRS)
+        pts = np.array([self.points[k] for k in open_])
+        host = np.repeat(np.arange(len(est)), 2 * len(self._ring))
+        reach = np.concatenate([np.concatenate([s * self._ring, 0.5 * s * self._ring]) for s in span])
+        c_est = est[host] + reach
+        keep = np.all((c_est >= lo) & (c_est <= hi), axis=1)
+        d = np.linalg.norm(c_est[:, None, :] - pts[None, :, :], axis=2)      # (c, p)
+        keep &= (d < r_new).any(axis=1)
+        host, reach, c_est, d = host[keep], reach[keep], c_est[keep], d[keep]
+        if not len(host):
+            return None
+        c_pos = pos[host] + reach
+        ok = clear(pos[host], c_pos)
+        host, reach, c_est, c_pos, d = host[ok], reach[ok], c_est[ok], c_pos[ok], d[ok]
+        ci, pi = np.nonzero(d < r_new)
+        if not len(ci):
+            return None
+        seen = clear(c_pos[ci], c_pos[ci] + pts[pi] - c_est[ci])
+        score = np.bincount(ci[seen], minlength=len(host))
+        best = int(np.argmax(score))
+        if score[best] == 0:
+            return None
+        first = int(pi[seen & (ci == best)][0])
+        return open_[first], int(host[best]), reach[best]
 
     def served_by(self, est: np.ndarray, pos: np.ndarray, r_dc: float, clear) -> None:
         """Drop the points a robot that just arrived covers (or sees)."""
