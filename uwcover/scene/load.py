@@ -45,6 +45,16 @@ SCHEMES = ("rotation", "fibonacci")
 # TOML integers are 64-bit; Python's reader accepts any size, so the loader enforces it.
 INT64_MAX = 2**63 - 1
 MAX_ROBOTS_PER_SHIP = 100_000
+# Limits checked before anything is allocated (each error says which key to change):
+MAX_ROBOTS = 100_000          # robots of all ships together
+MAX_COORDINATE = 1.0e7        # |any length or coordinate| [m]: 10,000 km
+MAX_TIME = 1.0e9              # any time [s]
+MAX_STEPS = 1_000_000_000     # time_limit_s / dt: simulated steps of a run
+MAX_MOVE_STEPS = 1_000_000    # steps of the longest move: workspace diagonal / (speed * dt)
+MAX_NAME = 255                # characters of a name (the scene's becomes a directory name)
+MAX_SCENE_BYTES = 64 * 2**20  # the TOML file itself
+MAX_FILE_BYTES = 1 * 2**30    # a mesh or grid file
+MAX_MESH_FACES = 5_000_000    # triangles of a mesh file
 MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
 MAX_FIBONACCI_Q = 1_000_000
 TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
@@ -58,7 +68,7 @@ TABLE_KEYS = {
     "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"},
     "policy": {"frontier", "margin", "correct_arrival"},
     "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
-    "faults": {"break", "ids", "replace", "relink"},
+    "faults": {"break", "ids", "replace", "relink", "at_s"},
 }
 OBSTACLE_KEYS = {
     "sphere": {"type", "center", "radius"},
@@ -92,21 +102,23 @@ class _Reader:
         return data
 
     def number(self, data: dict, name: str, key: str, default: float | None = None, *,
-               positive: bool = False, nonnegative: bool = False) -> float:
+               positive: bool = False, nonnegative: bool = False,
+               maximum: float = MAX_COORDINATE) -> float:
         full = f"{key}.{name}" if key else name
         if name not in data:
             if default is None:
                 raise self.fail(full, "missing (required)")
             return float(default)
-        value = self.finite(data[name], full)
+        value = self.finite(data[name], full, maximum)
         if positive and value <= 0:
             raise self.fail(full, f"must be > 0, got {value:g}")
         if nonnegative and value < 0:
             raise self.fail(full, f"must be >= 0, got {value:g}")
         return value
 
-    def finite(self, value: Any, full: str) -> float:
-        """``value`` as a finite float, or the error naming ``full``."""
+    def finite(self, value: Any, full: str, maximum: float = MAX_COORDINATE) -> float:
+        """``value`` as a finite float of magnitude at most ``maximum``, or the error naming
+        ``full``."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(full, f"must be a number, got {_typename(value)}")
         try:
@@ -115,6 +127,9 @@ class _Reader:
             raise self.fail(full, "must be finite, got an integer too large for a float") from None
         if not math.isfinite(out):
             raise self.fail(full, f"must be finite, got {out}")
+        if abs(out) > maximum:
+            raise self.fail(full, f"{out:g} is beyond the limit of {maximum:g} in magnitude "
+                            "(metres or seconds); give a value in range")
         return out
 
     def integer(self, data: dict, name: str, key: str, default: int | None = None, *,
@@ -143,8 +158,10 @@ class _Reader:
         value = data[name]
         if not isinstance(value, str):
             raise self.fail(full, f"must be a string, got {_typename(value)}")
+        if len(value) > MAX_NAME and choices is None:
+            raise self.fail(full, f"is {len(value):,} characters long; the limit is {MAX_NAME}")
         if choices is not None and value not in choices:
-            raise self.fail(full, f"must be one of {', '.join(choices)}; got {value!r}")
+            raise self.fail(full, f"must be one of {', '.join(choices)}; got {value[:80]!r}")
         if nonempty and not value.strip():
             raise self.fail(full, "must not be empty")
         return value
@@ -170,9 +187,18 @@ class _Reader:
 
     def file(self, data: dict, name: str, key: str) -> Path:
         rel = self.string(data, name, key)
-        path = (self.path.parent / rel).resolve()
-        if not path.is_file():
-            raise self.fail(f"{key}.{name}", f"file not found: {rel}")
+        full = f"{key}.{name}"
+        try:
+            path = (self.path.parent / rel).resolve()
+            if not path.is_file():
+                raise self.fail(full, f"file not found: {rel}")
+            size = path.stat().st_size
+        except (OSError, RuntimeError) as err:  # RuntimeError: a symlink loop (Python < 3.13)
+            problem = getattr(err, "strerror", None) or str(err)
+            raise self.fail(full, f"cannot open {rel}: {problem}") from None
+        if size > MAX_FILE_BYTES:
+            raise self.fail(full, f"{rel} is {size / 2**20:,.0f} MB; the limit is "
+                            f"{MAX_FILE_BYTES // 2**20:,} MB (decimate or crop the file)")
         return path
 
 
@@ -191,9 +217,12 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate the scene file at ``path``. Raises :class:`InputError`."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_SCENE_BYTES + 1)
     except OSError as err:
         raise InputError(path, "", f"cannot read scene file: {err.strerror or err}") from None
+    if len(raw) > MAX_SCENE_BYTES:
+        raise InputError(path, "", f"scene file is larger than the limit of {MAX_SCENE_BYTES // 2**20} MB")
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))  # tolerate a byte-order mark
     except UnicodeDecodeError:
@@ -223,8 +252,8 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
         path=path if path.name != "<scene>" else None,
         sha256=sha256,
         seed=r.integer(data, "seed", "", default=0, minimum=0),
-        dt=r.number(data, "dt", "", default=1.0, positive=True),
-        time_limit_s=r.number(data, "time_limit_s", "", default=1.0e6, positive=True),
+        dt=r.number(data, "dt", "", default=1.0, positive=True, maximum=MAX_TIME),
+        time_limit_s=r.number(data, "time_limit_s", "", default=1.0e6, positive=True, maximum=MAX_TIME),
         workspace=ws,
         ships=_ships(r, data, ws),
         obstacles=_obstacles(r, data),
@@ -236,6 +265,7 @@ def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -
     )
     _check_margin(r, data, scene)
     _check_faults(r, scene)
+    _check_steps(r, data, scene)
     return dataclasses.replace(scene, source=data)
 
 
@@ -288,9 +318,16 @@ def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
     if not isinstance(ships_d, list) or not ships_d:
         raise r.fail("ships", "must be a non-empty array of tables ([[ships]])")
     ships = []
+    total = 0
     for k, ship_d in enumerate(ships_d):
         key = f"ships[{k}]"
         r.check_keys(ship_d, key, TABLE_KEYS["ships"])
+        count = ship_d.get("robots")
+        if isinstance(count, int) and not isinstance(count, bool) and 0 < count <= MAX_ROBOTS_PER_SHIP:
+            total += count
+            if total > MAX_ROBOTS:  # before any manifest is built
+                raise r.fail(f"{key}.robots", f"the ships carry {total:,} robots or more; the "
+                             f"limit is {MAX_ROBOTS:,} in total (lower ships[].robots)")
         pos = r.vector(ship_d, "position", key)
         for a, axis in enumerate("xyz"):
             if not ws.min[a] <= pos[a] <= ws.max[a]:
@@ -314,6 +351,8 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
         return tuple(paper_robot(i) for i in range(1, count + 1))
     if not isinstance(manifest, list) or not manifest:
         raise r.fail(f"{key}.manifest", "must be \"paper\" or a non-empty list of robot tables")
+    if len(manifest) > MAX_ROBOTS:
+        raise r.fail(f"{key}.manifest", f"{len(manifest):,} robot tables; the limit is {MAX_ROBOTS:,} in total")
     specs = []
     for j, robot_d in enumerate(manifest):
         rkey = f"{key}.manifest[{j}]"
@@ -365,7 +404,7 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
                                 height=r.number(o, "height", key, positive=True),
                                 axis=tuple(a / norm for a in axis)))
         elif kind == "mesh":
-            out.append(MeshFile(path=r.file(o, "file", key),
+            out.append(MeshFile(path=_mesh_file(r, o, key),
                                 scale=r.number(o, "scale", key, default=1.0, positive=True),
                                 translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0))))
         elif isinstance(o.get("file"), str) and Path(o["file"]).suffix.lower() in RASTER_SUFFIXES:
@@ -488,9 +527,10 @@ def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
 
 def _delays(r: _Reader, data: dict) -> Delays:
     d = r.check_keys(data.get("delays", {}), "delays", TABLE_KEYS["delays"])
-    return Delays(path_search_s=r.number(d, "path_search_s", "delays", default=0.0, nonnegative=True),
-                  per_hop_s=r.number(d, "per_hop_s", "delays", default=0.0, nonnegative=True),
-                  ack_timeout_s=r.number(d, "ack_timeout_s", "delays", default=30.0, nonnegative=True))
+    t = {"nonnegative": True, "maximum": MAX_TIME}
+    return Delays(path_search_s=r.number(d, "path_search_s", "delays", default=0.0, **t),
+                  per_hop_s=r.number(d, "per_hop_s", "delays", default=0.0, **t),
+                  ack_timeout_s=r.number(d, "ack_timeout_s", "delays", default=30.0, **t))
 
 
 def _faults(r: _Reader, data: dict) -> Faults:
@@ -508,7 +548,8 @@ def _faults(r: _Reader, data: dict) -> Faults:
                      "or ids, not both")
     return Faults(break_count=r.integer(d, "break", "faults", default=0, minimum=0),
                   break_ids=tuple(ids), replace=r.boolean(d, "replace", "faults", default=True),
-                  relink=r.boolean(d, "relink", "faults", default=True))
+                  relink=r.boolean(d, "relink", "faults", default=True),
+                  at_s=r.number(d, "at_s", "faults", default=None, nonnegative=True) if "at_s" in d else None)
 
 
 def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:
@@ -519,6 +560,59 @@ def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:
         how = "" if given else " (the default, 3 * noise.placement_sigma)"
         raise r.fail("policy.margin", f"must be smaller than the smallest r_dc ({smallest:g} m), "
                      f"got {scene.policy.margin:g}{how}")
+
+
+def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
+    """Steps of dt the run may simulate, and the steps of the longest move (its waypoints are
+    arrays of that length), within the limits, before the engine allocates anything."""
+    steps = scene.time_limit_s / scene.dt
+    if steps > MAX_STEPS:
+        raise r.fail("dt", f"time_limit_s / dt = {steps:.3g} steps, more than the limit of "
+                     f"{MAX_STEPS:,}: raise dt or lower time_limit_s")
+    lo, hi = scene.workspace.min, scene.workspace.max
+    diagonal = math.sqrt(sum((b - a) ** 2 for a, b in zip(lo, hi)))
+    slowest = min(spec.speed for ship in scene.ships for spec in ship.robots)
+    move = diagonal / (slowest * scene.dt)
+    if move > MAX_MOVE_STEPS:
+        key = "dt"
+        for k, ship_d in enumerate(data["ships"]):
+            manifest = ship_d.get("manifest")
+            if isinstance(manifest, list):
+                j = next((j for j, m in enumerate(manifest) if m.get("speed") == slowest), None)
+                if j is not None:
+                    key = f"ships[{k}].manifest[{j}].speed"
+                    break
+        raise r.fail(key, f"a robot at {slowest:g} m/s crossing the workspace ({diagonal:,.0f} m) "
+                     f"takes {move:.3g} steps of dt = {scene.dt:g} s, more than the limit of "
+                     f"{MAX_MOVE_STEPS:,}: raise the speed or dt")
+
+
+def _mesh_file(r: _Reader, o: dict, key: str) -> Path:
+    """The mesh file, with its triangle count checked from its header where the format gives
+    one (binary STL, PLY) or by counting face lines (OBJ), before any mesh is built."""
+    path = r.file(o, "file", key)
+    faces = None
+    try:
+        suffix = path.suffix.lower()
+        with open(path, "rb") as f:
+            head = f.read(512)
+            if suffix == ".stl" and not head[:5].lower().startswith(b"solid") and len(head) >= 84:
+                faces = int.from_bytes(head[80:84], "little")
+            elif suffix == ".ply":
+                for line in head.split(b"\n"):
+                    parts = line.split()
+                    if len(parts) == 3 and parts[:2] == [b"element", b"face"] and parts[2].isdigit():
+                        faces = int(parts[2])
+            elif suffix in (".obj", ".stl"):
+                f.seek(0)
+                token = b"f " if suffix == ".obj" else b"facet"
+                faces = sum(line.lstrip().startswith(token) for line in f)
+    except OSError as err:
+        raise r.fail(f"{key}.file", f"cannot read: {err.strerror or err}") from None
+    if faces is not None and faces > MAX_MESH_FACES:
+        raise r.fail(f"{key}.file", f"{path.name} has {faces:,} faces; the limit is "
+                     f"{MAX_MESH_FACES:,} (decimate the mesh)")
+    return path
 
 
 def _check_faults(r: _Reader, scene: Scene) -> None:

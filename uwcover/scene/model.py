@@ -244,13 +244,14 @@ class Delays:
 
 @dataclass(frozen=True)
 class Faults:
-    """Robots that break after the network is built (Section 3.2): ``break_count`` chosen
-    by the run's generator, or the explicit ``break_ids``. ``replace``: ships send new robots
-    to the holes that open."""
+    """Robots that break (Section 3.2): ``break_count`` chosen by the run's generator, or the
+    explicit ``break_ids``, after the network is built, or at ``at_s`` [s] of simulated time
+    during the deployment. ``replace``: ships send new robots to the holes that open."""
 
     break_count: int = 0
     break_ids: tuple[int, ...] = ()
     replace: bool = True
+    at_s: float | None = None
     #: After the replacements, robots no first robot reaches (their in-links came from broken
     #: robots) are re-linked by new robots (Theorem 3 needs it; the paper does not say how).
     relink: bool = True

@@ -96,6 +96,9 @@ class Engine:
         self.schedule = Schedule()
         for ship in self.ships:
             self.schedule.push(0.0, READY, ship.idx)
+        if self.faults_due and scene.faults.at_s is not None:  # failures during the deployment
+            self.faults_due = False
+            self.schedule.push(scene.faults.at_s, BREAK, 0)
         self._samples = unit_ball_samples()
         self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
 
