@@ -1,4 +1,5 @@
 # `make run`: the main job. `make test`: the tests. Both create .venv on first use.
+# Open3D comes from the cpu extra (open3d-cpu on Linux x86_64); see pyproject.toml.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -9,7 +10,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[cpu,test]'
 	touch $(STAMP)
 
 # Exit status 1 is a verdict (holes or failed links, printed above), not a failed job.

@@ -1,6 +1,8 @@
 """A plain assertion for other people's test suites: fail when a deployment leaves holes."""
 from __future__ import annotations
 
+MAX_LISTED = 50  # holes listed one a line; the rest are counted
+
 
 def assert_no_holes(deployment, scene, resolution: float = 1.0, los: bool = False,
                     hole_tolerance: float = 0.0) -> None:
@@ -20,4 +22,6 @@ def assert_no_holes(deployment, scene, resolution: float = 1.0, los: bool = Fals
                 lines.append(f"  {name}: {h.volume_m3:.3f} m^3 ({h.voxels} voxels) at ({c})")
     if lines:
         head = f"{len(lines)} holes at resolution {resolution:g} m:"
-        raise AssertionError("\n".join([head] + lines[:50] + (["  ..."] if len(lines) > 50 else [])))
+        more = len(lines) - MAX_LISTED
+        tail = [f"  and {more} more ({len(lines)} in all, each kind largest first)"] if more > 0 else []
+        raise AssertionError("\n".join([head] + lines[:MAX_LISTED] + tail))

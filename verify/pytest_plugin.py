@@ -1,10 +1,9 @@
-"""pytest plugin (entry point ``uwcover_verify``): a hole check for your own test suite.
+"""The ``assert_no_holes`` fixture for ``pytest -p verify.pytest_plugin``.
 
-    def test_my_deployment(assert_no_holes):
-        assert_no_holes(deployment, scene, resolution=2.0)
-
-The fixture is :func:`verify.assert_no_holes`: it raises ``AssertionError`` listing each hole
-(volume, centroid) when the deployment leaves a reachable hole.
+The plugin that installs with uwcover is :mod:`uwcover_verify_plugin` (entry point
+``pytest11``: ``uwcover_verify``): pytest loads it in every run of the environment, and a
+project's own ``verify.py`` would shadow this module, so the entry point names that module
+instead. This one stays for suites that load the plugin by this name.
 """
 from __future__ import annotations
 

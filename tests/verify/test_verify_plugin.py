@@ -39,3 +39,36 @@ def test_helper_lists_the_holes():
     with pytest.raises(AssertionError, match=r"hole: \d+\.\d+ m\^3 \(\d+ voxels\) at \(30\.00, 5\.00, 5\.00\)"):
         verify.assert_no_holes(dep, sc, resolution=1.0)
     verify.assert_no_holes(dep, sc, resolution=1.0, hole_tolerance=1e4)   # small enough: passes
+
+
+def test_a_project_with_its_own_verify_module_still_runs(pytester):
+    """pytest loads the installed plugin in every run; a local verify.py (first on sys.path
+    under ``python -m pytest``) must not break collection. Only the fixture needs the verifier."""
+    pytester.makepyfile(verify="def check(x):\n    return x == 1\n",
+                        test_mine="import verify\n\ndef test_mine():\n    assert verify.check(1)\n",
+                        test_fixture="def test_holes(assert_no_holes):\n    pass\n")
+    result = pytester.runpytest_subprocess("-p", "no:cacheprovider")
+    result.assert_outcomes(passed=1, errors=1)
+    result.stdout.fnmatch_lines(["*assert_no_holes needs uwcover's verifier*rename that module*"])
+
+
+def test_the_plugin_imports_no_verifier_until_asked():
+    import subprocess
+    import sys
+
+    code = "import sys, uwcover_verify_plugin; print('verify' in sys.modules, 'uwcover' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
+
+
+def test_more_than_fifty_holes_are_counted_not_cut():
+    # 60 disjoint gaps along a 1-D row of boxes: robots cover every other 2 m cell.
+    n = 60
+    sc = vcases.scene(hi=(4 * n, 2, 2), ships=((1, 1, 0),))
+    dep = vcases.deployment([(4 * k + 1, 1, 1) for k in range(n)], [1.2] * n)
+    with pytest.raises(AssertionError) as err:
+        verify.assert_no_holes(dep, sc, resolution=1.0)
+    lines = str(err.value).splitlines()
+    count = int(lines[0].split()[0])
+    assert count > 50 and len(lines) == 1 + 50 + 1
+    assert lines[-1] == f"  and {count - 50} more ({count} in all, each kind largest first)"
