@@ -11,6 +11,7 @@ SHIP_COLORS: tuple[tuple[int, int, int], ...] = (
 )
 BROKEN_COLOR = (128, 128, 128)
 OBSTACLE_COLOR = (160, 96, 63)
+SEABED_COLOR = (112, 84, 60)       # darker than rock: contour lines of a seabed read over it
 HOLE_COLOR = (214, 39, 40)
 LOS_HOLE_COLOR = (255, 140, 0)
 FRONTIER_COLOR = (60, 220, 120)
