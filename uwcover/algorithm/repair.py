@@ -75,4 +75,5 @@ def covers(p: np.ndarray, est: np.ndarray, pos: np.ndarray, r_dc: float, clear: 
     """Whether a robot placed at ``pos`` (localized at ``est``) covers, or with ``see`` sees, ``p``."""
     if np.linalg.norm(p - est) >= r_dc:
         return False
-    return not see or bool(clear(pos[None], (pos + p - est)[None])[0])
+    # Seeing is physics: from where the robot is to the point itself.
+    return not see or bool(clear(pos[None], np.asarray(p, dtype=float)[None])[0])

@@ -53,7 +53,7 @@ class RepairQueue:
         pos = np.array([h.pos for h in hosts])
         span = np.array([h.r_dc for h in hosts]) - margin
         if self.see and len(self.points) > 1:
-            found = self._greedy(r_new, est, pos, span, claims, clear, lo, hi)
+            found = self._greedy(r_new, est, pos, span, claims, clear, lo, hi, margin)
             if found is not None:
                 k, best, offset = found
                 return hosts[best].id, paths[best], offset, self.points.pop(k)
@@ -78,10 +78,11 @@ class RepairQueue:
         return None
 
     def _greedy(self, r_new: float, est: np.ndarray, pos: np.ndarray, span: np.ndarray, claims,
-                clear, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, np.ndarray] | None:
+                clear, lo: np.ndarray, hi: np.ndarray, margin: float) -> tuple[int, int, np.ndarray] | None:
         """Line-of-sight holes: of candidate targets around the reachable hosts (``GREEDY_DIRS``
         directions at full and half span, on a clear line from the host), the one that sees
-        the most pending points (greedy set cover: one robot serves as much shadow as it can).
+        the most pending points (greedy set cover: one robot serves as much shadow as it can),
+        seen robustly: from the target and from points ``margin`` around it.
         Returns (index of a point it sees, host index, offset) or ``None`` when no candidate
         sees any point."""
         open_ = [k for k, p in enumerate(self.points)
@@ -106,7 +107,12 @@ class RepairQueue:
         ci, pi = np.nonzero(d < r_new)
         if not len(ci):
             return None
-        seen = clear(c_pos[ci], c_pos[ci] + pts[pi] - c_est[ci])
+        # A robot lands up to about the margin from its target (placement noise): a point
+        # counts as seen only if it is seen from the target and from six points a margin away.
+        # Seeing is physics: the true target against the hole point (the verifier's truth).
+        seen = np.ones(len(ci), dtype=bool)
+        for shift in np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]) * margin:
+            seen &= clear(c_pos[ci] + shift, pts[pi])
         score = np.bincount(ci[seen], minlength=len(host))
         best = int(np.argmax(score))
         if score[best] == 0:
