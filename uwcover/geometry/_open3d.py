@@ -24,6 +24,13 @@ def _preload_libusb() -> None:
 
 _preload_libusb()
 
-import open3d as o3d  # noqa: E402
+try:
+    import open3d as o3d  # noqa: E402
+except ModuleNotFoundError as err:  # Open3D is an extra: two builds share one folder
+    if err.name != "open3d":
+        raise
+    raise ModuleNotFoundError("uwcover needs Open3D: pip install 'uwcover[cpu]' (open3d-cpu where it "
+                              "exists) or 'uwcover[open3d]', or install either build yourself",
+                              name="open3d") from None
 
 __all__ = ["o3d"]
