@@ -8,6 +8,7 @@ from tests.obstacles import box_world
 from uwcover.geometry.world import World
 from uwcover.scene import Noise
 from uwcover.sim.sensors import Sensors
+from uwcover.tol import TOL
 
 
 def test_sonar_marks_rays_into_the_box_blocked():
@@ -41,4 +42,5 @@ def test_settle_stops_short_of_an_obstacle_and_stays_in_the_box():
     assert not w.inside(ends).any()
     assert w.segments_clear(np.broadcast_to(target, ends.shape), ends).all()
     assert np.all((ends >= w.lo) & (ends <= w.hi))
-    assert np.any(ends[:, 2] == 0.0)  # sigma = 30 m pushes some above the surface: clipped to it
+    # sigma = 30 m pushes some above the surface: clipped to TOL.wall_inset below it
+    assert np.any(ends[:, 2] == TOL.wall_inset)

@@ -101,7 +101,8 @@ class World:
         """The point of segment a -> b farthest along it that is still in the workspace box,
         for ``a`` inside. ``a, b: (3,)`` [m] -> ``(3,)``. A ``b`` outside by rounding only
         (``TOL.boundary`` of the box's size: a target on a wall) is clipped onto the wall
-        rather than cutting the segment short."""
+        rather than cutting the segment short. The result stays ``TOL.wall_inset`` inside the
+        walls."""
         d = b - a
         t = 1.0
         slack = TOL.boundary * float(np.max(self.hi - self.lo))
@@ -110,7 +111,7 @@ class World:
                 t = min(t, (self.hi[k] - a[k]) / d[k])
             elif d[k] < 0 and b[k] < self.lo[k] - slack:
                 t = min(t, (self.lo[k] - a[k]) / d[k])
-        return np.clip(a + max(t, 0.0) * d, self.lo, self.hi)
+        return np.clip(a + max(t, 0.0) * d, self.lo + TOL.wall_inset, self.hi - TOL.wall_inset)
 
 
 def solids_contain(scene: Scene, points: np.ndarray) -> np.ndarray:

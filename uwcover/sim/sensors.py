@@ -7,6 +7,7 @@ import numpy as np
 from uwcover.algorithm.localize import relative_position
 from uwcover.scene import Noise
 from uwcover.geometry.world import World
+from uwcover.tol import TOL
 
 
 class Sensors:
@@ -48,7 +49,7 @@ class Sensors:
         """Where a robot aiming at ``target`` comes to rest: Section 4's Gaussian placement
         error per axis, stopped ``clearance`` [m] short of an obstacle and kept in the box."""
         end = np.clip(target + self.rng.normal(0.0, self.noise.placement_sigma, size=3),
-                      self.world.lo, self.world.hi)
+                      self.world.lo + TOL.wall_inset, self.world.hi - TOL.wall_inset)
         drift = end - target
         frac = self.world.segment_free_fraction(target[None], end[None])[0]
         if frac < 1.0:
