@@ -1,0 +1,17 @@
+"""The engine reproduces the stored reference deployments byte for byte (tests/fixtures/).
+
+A speed-up must not change what the engine does. After a deliberate change to the algorithm,
+regenerate them with ``python tests/fixtures/make_fixtures.py`` and commit them with it.
+"""
+from __future__ import annotations
+
+import pytest
+
+from tests.fixtures.make_fixtures import CASES, HERE, run_case
+
+
+@pytest.mark.parametrize("name, path, seed, overrides", CASES, ids=[c[0] for c in CASES])
+def test_engine_reproduces_stored_deployment(name, path, seed, overrides):
+    dep_text, ev_text = run_case(path, seed, overrides)
+    assert dep_text == (HERE / f"{name}.json").read_text(), f"{name}: deployment changed"
+    assert ev_text == (HERE / f"{name}.events.json").read_text(), f"{name}: events changed"
