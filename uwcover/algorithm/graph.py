@@ -1,10 +1,51 @@
 """The traversable graph I (Section 2.2): placed robots, directed edges i -> j when L(i, j) is
 safe and ||n_i - n_j|| <= r_i^dc, weighted by the USBL range. One graph holds every ship's
 robots; I^s is what the directed search from ship s's first robot reaches, so two ships'
-graphs "merge" exactly when an edge joins their components."""
+graphs "merge" exactly when an edge joins their components.
+
+The undirected components (who hears a broadcast, which ships' graphs have merged) are kept
+in a union-find as edges arrive. Which nodes each root reaches by directed edges is kept too,
+as one bit per root in every node, and with it the *marked* nodes each root reaches (the
+engine marks the robots with an open frontierPoint), so a search that would find nothing is
+answered without running it. Removing a node (a robot breaks) drops both; the next question
+rebuilds them from the edges. The directed search runs layer by layer and can stop at the
+first node its caller wants.
+"""
 from __future__ import annotations
 
 from collections import deque
+from typing import Iterator
+
+
+class Components:
+    """Union-find over node ids: the undirected components of a graph that only grows."""
+
+    def __init__(self) -> None:
+        self.parent: dict[int, int] = {}
+        self.size: dict[int, int] = {}
+
+    def add(self, node: int) -> None:
+        if node not in self.parent:
+            self.parent[node] = node
+            self.size[node] = 1
+
+    def find(self, node: int) -> int:
+        parent = self.parent
+        root = node
+        while parent[root] != root:
+            root = parent[root]
+        while parent[node] != root:  # path compression
+            parent[node], node = root, parent[node]
+        return root
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra == rb:
+            return
+        if self.size[ra] < self.size[rb]:
+            ra, rb = rb, ra
+        self.parent[rb] = ra
+        self.size[ra] += self.size.pop(rb)
 
 
 class TraversableGraph:
@@ -13,16 +54,33 @@ class TraversableGraph:
     def __init__(self) -> None:
         self.succ: dict[int, dict[int, float]] = {}
         self.pred: dict[int, dict[int, float]] = {}
+        self._components: Components | None = Components()  # None: rebuild on next use
+        self.marked: set[int] = set()
+        self._reach: dict[int, int] = {}     # node -> bits of the roots that reach it
+        self._bit: dict[int, int] = {}       # root -> its bit
+        self._hit: list[set[int]] = []       # bit -> marked nodes its root reaches
 
     def add_node(self, node: int) -> None:
         self.succ.setdefault(node, {})
         self.pred.setdefault(node, {})
+        if self._components is not None:
+            self._components.add(node)
 
     def add_edge(self, src: int, dst: int, weight: float) -> None:
         self.succ[src][dst] = weight
         self.pred[dst][src] = weight
+        if self._components is not None:
+            self._components.union(src, dst)
+        if self._bit:
+            reach = self._reach
+            bits = reach.get(src, 0) & ~reach.get(dst, 0)
+            if bits:
+                self._spread(dst, bits)
 
     def remove_node(self, node: int) -> None:
+        self._components = None
+        self.marked.discard(node)
+        self._reach, self._bit, self._hit = {}, {}, []
         for dst in self.succ.pop(node, {}):
             del self.pred[dst][node]
         for src in self.pred.pop(node, {}):
@@ -35,7 +93,13 @@ class TraversableGraph:
     def search(self, root: int) -> list[tuple[int, int, list[int]]]:
         """Directed breadth-first search from ``root``: every reachable node as
         ``(node, hops, path root..node)`` in order of hops, then path length [m], then id."""
+        return list(self.iter_search(root))
+
+    def iter_search(self, root: int) -> Iterator[tuple[int, int, list[int]]]:
+        """:meth:`search` one hop layer at a time: a caller that stops at the first node it
+        wants pays only for the layers up to it."""
         best: dict[int, tuple[int, float, list[int]]] = {root: (0, 0.0, [root])}
+        yield root, 0, [root]
         frontier = [root]
         hops = 0
         while frontier:
@@ -46,13 +110,14 @@ class TraversableGraph:
                 for nxt, w in self.succ[node].items():
                     if nxt in best:
                         continue
-                    cand = (hops, length + w, path + [nxt])
-                    if nxt not in layer or cand[1:] < layer[nxt][1:]:
-                        layer[nxt] = cand
+                    # The shorter path [m] wins; at equal lengths, the smaller list of ids.
+                    new, old = length + w, layer.get(nxt)
+                    if old is None or new < old[1] or (new == old[1] and path + [nxt] < old[2]):
+                        layer[nxt] = (hops, new, path + [nxt])
             best.update(layer)
             frontier = sorted(layer, key=lambda k: (layer[k][1], k))
-        order = sorted(best, key=lambda k: (best[k][0], best[k][1], k))
-        return [(k, best[k][0], best[k][2]) for k in order]
+            for k in frontier:
+                yield k, hops, layer[k][2]
 
     def hops(self, src: int, dst: int) -> int | None:
         """Fewest directed hops from ``src`` to ``dst``, or ``None`` when unreachable."""
@@ -81,3 +146,88 @@ class TraversableGraph:
                     seen.add(nxt)
                     stack.append(nxt)
         return seen
+
+    def components(self) -> Components:
+        """The union-find of the undirected components, rebuilt after a removal."""
+        if self._components is None:
+            uf = Components()
+            for node in self.succ:
+                uf.add(node)
+            for src, out in self.succ.items():
+                for dst in out:
+                    uf.union(src, dst)
+            self._components = uf
+        return self._components
+
+    def component_size(self, node: int) -> int:
+        """``len(self.component(node))``, from the union-find."""
+        uf = self.components()
+        return uf.size[uf.find(node)]
+
+    def connected(self, a: int | None, b: int | None) -> bool:
+        """Whether both are nodes and one edge path (either direction) joins them:
+        ``a in self.component(b)``."""
+        if a not in self.succ or b not in self.succ:
+            return False
+        uf = self.components()
+        return uf.find(a) == uf.find(b)
+
+    def component_id(self, node: int) -> int:
+        """A node standing for ``node``'s component until the graph next changes."""
+        return self.components().find(node)
+
+    # ---- directed reach from roots, and the marked nodes it holds ------------------------
+
+    def mark(self, node: int, on: bool = True) -> None:
+        """Mark (or unmark) ``node``; :meth:`marked_reachable` answers from the marks."""
+        if on == (node in self.marked):
+            return
+        if on:
+            self.marked.add(node)
+        else:
+            self.marked.discard(node)
+        for bit in _bits(self._reach.get(node, 0)):
+            if on:
+                self._hit[bit].add(node)
+            else:
+                self._hit[bit].discard(node)
+
+    def marked_reachable(self, root: int) -> set[int]:
+        """The marked nodes the directed search from ``root`` reaches (``root`` included)."""
+        bit = self._bit.get(root)
+        if bit is None:
+            bit = self._bit[root] = len(self._hit)
+            self._hit.append(set())
+            self._spread(root, 1 << bit)
+        return self._hit[bit]
+
+    def reaches(self, root: int, node: int) -> bool:
+        """Whether a directed path leads from ``root`` to ``node``."""
+        self.marked_reachable(root)
+        return bool(self._reach.get(node, 0) >> self._bit[root] & 1)
+
+    def _spread(self, node: int, bits: int) -> None:
+        """The roots of ``bits`` now reach ``node``: mark what they reach through it."""
+        reach, succ, marked, hit = self._reach, self.succ, self.marked, self._hit
+        stack = [(node, bits)]
+        while stack:
+            cur, b = stack.pop()
+            have = reach.get(cur, 0)
+            add = b & ~have
+            if not add:
+                continue
+            reach[cur] = have | add
+            if cur in marked:
+                for bit in _bits(add):
+                    hit[bit].add(cur)
+            for nxt in succ.get(cur, ()):
+                if add & ~reach.get(nxt, 0):
+                    stack.append((nxt, add))
+
+
+def _bits(mask: int) -> Iterator[int]:
+    """The positions of the set bits of ``mask``."""
+    while mask:
+        low = mask & -mask
+        yield low.bit_length() - 1
+        mask ^= low

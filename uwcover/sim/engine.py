@@ -34,6 +34,7 @@ from uwcover.algorithm.faults import choose_broken
 from uwcover.algorithm.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
 from uwcover.algorithm.graph import TraversableGraph
 from uwcover.algorithm.localize import chain
+from uwcover.algorithm.spatial import HashGrid
 from uwcover.algorithm.motion import trajectory
 from uwcover.deployment import Deployment
 from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
@@ -61,7 +62,7 @@ class Engine:
     def __init__(self, scene: Scene, on_event: Callable[[Event], None] | None = None, *,
                  sensors: Sensors | None = None):
         self.scene = scene
-        self.emit = on_event or (lambda event: None)
+        self.emit = self._watch(on_event or (lambda event: None))
         if sensors is None:
             from uwcover.geometry.world import World
 
@@ -82,6 +83,9 @@ class Engine:
                 ids.append(len(self.robots))
                 self.robots.append(Robot(len(self.robots), s, i, spec.r_dc, spec.speed))
             self.ships.append(Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
+        # Placed robots by true and by localized position: who can be near whom.
+        cell = max((r.r_dc for r in self.robots), default=1.0)
+        self._at, self._at_est = HashGrid(cell, len(self.robots)), HashGrid(cell, len(self.robots))
         self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
         self.repairs = RepairQueue()  # holes to cover, from outside the engine
@@ -248,13 +252,18 @@ class Engine:
         returns (host, path root..host, target relative to the host, the frontierPoint) or
         None."""
         r_new = self.robots[ship.robots[ship.dropped]].r_dc
-        for node, _, path in self.graph.search(ship.root):
+        claims = _claim_arrays(self.claims)
+        if not self._any_open(ship.root, claims):
+            return None
+        for node, _, path in self.graph.iter_search(ship.root):
+            if node not in self.graph.marked:  # no open frontierPoint
+                continue
             m = self.robots[node]
             ks = np.flatnonzero(m.frontier)
             if len(ks) == 0:
                 continue
             fp_est = m.est + m.r_dc * m.dirs[ks]
-            for target_est, r in self.claims.values():
+            for target_est, r in _claims_near(claims, m.est, m.r_dc):
                 keep = np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
                 ks, fp_est = ks[keep], fp_est[keep]
             if len(ks) == 0:
@@ -262,7 +271,7 @@ class Engine:
             targets = m.est + (m.r_dc - self.margin) * m.dirs[ks]
             scores = None
             if self.policy == "max_new_volume":
-                near = [r for r in self._placed() if
+                near = [r for r in self._placed_near(m.est, m.r_dc + r_new, estimate=True) if
                         np.linalg.norm(r.est - m.est) < m.r_dc + r_new + r.r_dc]
                 scores = new_volume_score(targets, r_new, np.array([r.est for r in near]).reshape(-1, 3),
                                           np.array([r.r_dc for r in near]), self.lo, self.hi, self._samples)
@@ -345,6 +354,7 @@ class Engine:
     def _settle(self, robot: Robot) -> float:
         """Sense, link, update frontiers, count pings; return the report delay [s]."""
         robot.status = "placed"
+        self._index(robot)
         robot.t_arrive = self.t
         self.t_last_arrival = max(self.t_last_arrival, self.t)
         robot.dirs = self._probe_directions(robot)
@@ -371,11 +381,11 @@ class Engine:
                 nb.frontier[ks[inside]] = False
                 self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_dc * nb.dirs[nb.frontier]))
         ship = self.ships[robot.ship]
-        self.pings["broadcast"] += len(self.graph.component(robot.id))
+        self.pings["broadcast"] += self.graph.component_size(robot.id)
         hops = self.graph.hops(robot.id, ship.root) if robot.id != ship.root else 0
         self.coverage.add(robot.est, robot.r_dc)
         self.emit(Arrived(self.t, robot.id, robot.pos.copy(), robot.est.copy(), robot.hops,
-                          self._ping_total() + (hops or 0), len(self._placed_ids()),
+                          self._ping_total() + (hops or 0), self._placed_count(),
                           self.coverage.fraction()))
         if robot.replaces is not None:
             self.emit(Replaced(self.t, robot.replaces, robot.id))
@@ -390,7 +400,7 @@ class Engine:
         ``out_ok[j]`` robot -> near[j], ``in_ok[j]`` near[j] -> robot. A link i -> j needs
         ||n_i - n_j|| <= r_i and a clear segment (assumption A1; the verifier's rule too).
         Who hears whom is physics, so true positions decide."""
-        near = [r for r in self._placed() if r.id != robot.id and
+        near = [r for r in self._placed_near(robot.pos, robot.r_dc) if r.id != robot.id and
                 np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
         if not near:
             return near, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
@@ -416,7 +426,7 @@ class Engine:
         self.graph.add_node(robot.id)
         if not (out_ok.any() or in_ok.any()):
             return
-        before = self._ship_groups()
+        before = self._ship_groups() if self._may_merge(robot, near, out_ok | in_ok) else None
         for nb, rng, out, inc in zip(near, ranges, out_ok, in_ok):
             if out:
                 self.graph.add_edge(robot.id, nb.id, float(rng))
@@ -424,18 +434,27 @@ class Engine:
             if inc:
                 self.graph.add_edge(nb.id, robot.id, float(rng))
                 self.emit(EdgeAdded(self.t, nb.id, robot.id, float(rng)))
+        if before is None:
+            return
         group = frozenset(s.idx for s in self.ships
-                          if s.root is not None and s.root in self.graph.component(robot.id))
+                          if s.root is not None and self.graph.connected(s.root, robot.id))
         if len(group) > 1 and group not in before:
             self.emit(GraphsMerged(self.t, tuple(sorted(group))))
 
+    def _may_merge(self, robot: Robot, near: list[Robot], linked: np.ndarray) -> bool:
+        """Whether ``robot``'s new links can join two ships' graphs. A robot that is no
+        ship's first robot and links into one component only joins that component's group,
+        which is a group already."""
+        if self.ships[robot.ship].root == robot.id:
+            return True
+        return len({self.graph.component_id(near[j].id) for j in np.flatnonzero(linked)}) > 1
+
     def _ship_groups(self) -> set[frozenset[int]]:
-        groups = set()
+        by_component: dict[int, set[int]] = {}
         for s in self.ships:
             if s.root is not None and s.root in self.graph.succ:
-                comp = self.graph.component(s.root)
-                groups.add(frozenset(o.idx for o in self.ships if o.root in comp))
-        return groups
+                by_component.setdefault(self.graph.component_id(s.root), set()).add(s.idx)
+        return {frozenset(g) for g in by_component.values()}
 
     # ---- Section 3.2: broken robots --------------------------------------------------------
 
@@ -443,6 +462,7 @@ class Engine:
         for rid in ids:
             robot = self.robots[rid]
             robot.status = "broken"
+            self._unindex(rid)
             self.graph.remove_node(rid)
             self.broken_open.append(rid)
             self.emit(Broken(self.t, rid))
@@ -450,7 +470,7 @@ class Engine:
             if ship.root in ids:
                 ship.root = None
         broken = [self.robots[i] for i in ids]
-        for robot in self._placed():
+        for robot in self._placed_near_any(broken):
             if not any(np.linalg.norm(robot.pos - b.pos) < robot.r_dc + b.r_dc for b in broken):
                 continue
             near, out_ok, in_ok = self._links(robot)
@@ -490,10 +510,59 @@ class Engine:
         return np.vstack([self.dirs, extra]) if len(extra) else self.dirs
 
     def _placed(self) -> list[Robot]:
-        return [r for r in self.robots if r.status == "placed"]
+        return [self.robots[i] for i in self._at.keys()]
 
     def _placed_ids(self) -> list[int]:
-        return [r.id for r in self.robots if r.status == "placed"]
+        return self._at.keys()
+
+    def _placed_count(self) -> int:
+        return len(self._at)
+
+    def _index(self, robot: Robot) -> None:
+        """A robot is placed: keep it in the grids :meth:`_placed_near` asks."""
+        self._at.insert(robot.id, robot.pos, robot.r_dc)
+        self._at_est.insert(robot.id, robot.est, robot.r_dc)
+
+    def _unindex(self, rid: int) -> None:
+        self._at.remove(rid)
+        self._at_est.remove(rid)
+        self.graph.mark(rid, False)
+
+    def _watch(self, sink: Callable[[Event], None]) -> Callable[[Event], None]:
+        """``sink``, marking in the graph the robots with an open frontierPoint, from the
+        FrontierChanged event every change of a frontier emits."""
+        def emit(event: Event) -> None:
+            if type(event) is FrontierChanged:
+                self.graph.mark(event.robot, len(event.points) > 0)
+            sink(event)
+        return emit
+
+    def _any_open(self, root: int, claims) -> bool:
+        """Whether some robot the directed search from ``root`` reaches has an open
+        frontierPoint no moving robot claims: without one, the search finds none."""
+        for rid in self.graph.marked_reachable(root):
+            m = self.robots[rid]
+            fp_est = m.est + m.r_dc * m.dirs[m.frontier]
+            keep = np.ones(len(fp_est), dtype=bool)
+            for target_est, r in _claims_near(claims, m.est, m.r_dc):
+                keep &= np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
+            if keep.any():
+                return True
+        return False
+
+    def _placed_near(self, point: np.ndarray, reach: float, *, estimate: bool = False) -> list[Robot]:
+        """Placed robots, in id order, whose Sphere^dc may reach within ``reach`` [m] of
+        ``point`` (true positions, or localized ones with ``estimate``): a superset of those
+        with ``|p - point| < r_dc + reach``, for the caller's exact test."""
+        grid = self._at_est if estimate else self._at
+        return [self.robots[i] for i in grid.near(point, reach)]
+
+    def _placed_near_any(self, robots: list[Robot]) -> list[Robot]:
+        """Placed robots, in id order, whose Sphere^dc may overlap any of ``robots``'."""
+        ids = set()
+        for b in robots:
+            ids.update(self._at.near(b.pos, b.r_dc))
+        return [self.robots[i] for i in sorted(ids)]
 
     def _frontier_left(self) -> int:
         return int(sum(r.frontier.sum() for r in self._placed()))
@@ -514,6 +583,25 @@ class Engine:
         return deployment_of(self.scene, self.robots, self.ships, self.graph.edges(), self.pings,
                              status=status, mission_time_s=self.t_last_arrival, steps=self.steps,
                              frontier_left=self._frontier_left(), reports_lost=self.reports_lost)
+
+
+def _claim_arrays(claims: dict[int, tuple[np.ndarray, float]]) -> tuple[list, np.ndarray, np.ndarray]:
+    """The claims ``(target_est, r)`` of moving robots, in order, with their centres and radii
+    as arrays for :func:`_claims_near`."""
+    values = list(claims.values())
+    return (values, np.array([t for t, _ in values], dtype=float).reshape(-1, 3),
+            np.array([r for _, r in values], dtype=float))
+
+
+def _claims_near(claims: tuple[list, np.ndarray, np.ndarray], center: np.ndarray, r_dc: float) -> list:
+    """The claims whose sphere may hold a point of the Boundary^dc of radius ``r_dc`` [m]
+    around ``center``; the others keep every such point (the caller's test, skipped)."""
+    values, centres, radii = claims
+    if not values:
+        return values
+    d = centres - center
+    near = np.sqrt(np.einsum("ij,ij->i", d, d)) < radii + r_dc + 1e-6 * (1.0 + r_dc)
+    return [values[k] for k in np.flatnonzero(near)]
 
 
 def run(scene: Scene, on_event: Callable[[Event], None] | None = None) -> Deployment:
