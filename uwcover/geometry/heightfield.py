@@ -54,13 +54,15 @@ import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import trimesh
 
 from uwcover.errors import InputError
 from uwcover.scene import model as _model
+
+if TYPE_CHECKING:
+    import trimesh
 from uwcover.scene.model import (
     CROP_FRAMES,
     GRID_PROJECTIONS,
@@ -1064,6 +1066,8 @@ def heightfield_solid(depth: np.ndarray, cell: tuple[float, float], origin: tupl
     rev = edges[:, 1] * n + edges[:, 0]
     u, v = edges[~np.isin(code, rev)].T
     walls = np.concatenate([np.column_stack([v, u, u + n]), np.column_stack([v, u + n, v + n])])
+    import trimesh
+
     return trimesh.Trimesh(vertices=np.vstack([top, bottom]),
                            faces=np.vstack([top_faces, bottom_faces, walls]), process=False)
 

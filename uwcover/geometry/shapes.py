@@ -14,12 +14,16 @@ from __future__ import annotations
 import hashlib
 from functools import lru_cache
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import trimesh
 
 from uwcover.errors import InputError
 from uwcover.geometry.heightfield import seabed_solid
 from uwcover.scene.model import Box, Cylinder, Heightfield, MeshFile, Obstacle, Scene, Sphere
+
+if TYPE_CHECKING:
+    import trimesh
 
 SPHERE_SUBDIVISIONS = 4
 CYLINDER_SECTIONS = 64
@@ -27,6 +31,8 @@ CYLINDER_SECTIONS = 64
 
 def obstacle_mesh(obstacle: Obstacle, scene: Scene, key: str = "obstacles") -> trimesh.Trimesh:
     """One obstacle as a closed, outward-oriented triangle mesh [m]."""
+    import trimesh  # about a second: only scenes with obstacles pay for it
+
     if isinstance(obstacle, Sphere):
         mesh = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=obstacle.radius)
         mesh.apply_translation(obstacle.center)
@@ -74,6 +80,8 @@ def _obstacle_meshes(scene: Scene, digests: tuple[str, ...]) -> tuple[trimesh.Tr
 
 def combined_mesh(scene: Scene) -> trimesh.Trimesh:
     """All obstacles in one mesh (for ray casting; overlapping solids are not merged)."""
+    import trimesh
+
     meshes = obstacle_meshes(scene)
     if not meshes:
         return trimesh.Trimesh(vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64))
@@ -81,6 +89,8 @@ def combined_mesh(scene: Scene) -> trimesh.Trimesh:
 
 
 def _mesh_file(obstacle: MeshFile, scene: Scene, key: str) -> trimesh.Trimesh:
+    import trimesh
+
     where = scene.path or "<scene>"
     try:
         mesh = trimesh.load(obstacle.path, force="mesh")

@@ -42,8 +42,8 @@ class World:
         self.lo = np.array(scene.workspace.min, dtype=float)
         self.hi = np.array(scene.workspace.max, dtype=float)
         self.origin = self.lo.copy()
-        mesh = combined_mesh(scene)
-        self.empty = len(mesh.faces) == 0
+        mesh = combined_mesh(scene) if scene.obstacles else None  # no obstacles: no mesh library
+        self.empty = mesh is None or len(mesh.faces) == 0
         self._all = None if self.empty else raycasting_scene(mesh.vertices, mesh.faces, self.origin)
         self._solids = None
 
