@@ -1,0 +1,124 @@
+"""Engine wall time against the number of robots, at constant robot density, in one process.
+
+Each size is an open workspace 200 m deep whose square surface grows with the robots (about
+1,900 m^2 of surface per robot, so the fleet is about what the site needs), with ships on a
+300 m grid at the surface carrying the paper's ``i mod 3`` robots; scenes are built here with
+``uwcover.scene.parse_scene`` and seeded. For each size it prints the engine's wall time and
+peak memory, then the exponent of a least-squares fit of time against robots dropped over the
+sizes from 500 on. The baseline is the same engine on the graph and neighbour search it had
+before (``bench/old_engine.py``), run for the smaller sizes in the same process; the script
+checks that both give the same deployment before it prints the speed-up.
+
+    python bench/scale.py [--max-robots N] [--old-max N] [--seed S]
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from old_engine import old_engine  # noqa: E402
+
+from uwcover.scene import parse_scene  # noqa: E402
+from uwcover.sim import engine  # noqa: E402
+
+SIZES = (100, 250, 500, 1000, 2000, 5000, 10000)
+SURFACE_PER_ROBOT = 1900.0  # m^2 of sea surface per robot, 200 m deep
+SHIP_SPACING = 300.0        # m between ships on the surface grid
+FIT_FROM = 500
+
+
+def scale_scene(robots: int, seed: int = 0):
+    """An open workspace [0, L]^2 x [0, 200] with ``robots`` robots over ships on a grid."""
+    side = math.sqrt(robots * SURFACE_PER_ROBOT)
+    k = max(1, round(side / SHIP_SPACING))
+    per, extra = divmod(robots, k * k)
+    ships = [{"name": f"s{i * k + j}", "position": [(i + 0.5) * side / k, (j + 0.5) * side / k, 0.0],
+              "robots": per + (1 if i * k + j < extra else 0), "manifest": "paper"}
+             for i in range(k) for j in range(k)]
+    return parse_scene({
+        "name": f"scale-{robots}", "seed": seed, "dt": 1.0,
+        "workspace": {"min": [0.0, 0.0, 0.0], "max": [side, side, 200.0]},
+        "ships": [s for s in ships if s["robots"] > 0],
+        "sensing": {"scheme": "rotation", "steps": 36},
+        "noise": {"placement_sigma": 1.0},
+        "policy": {"frontier": "first"},
+    })
+
+
+def _reset_peak() -> bool:
+    """Reset the process's peak resident memory (Linux); False where it cannot be."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_mb() -> float:
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # since the start
+
+
+def timed_run(scene):
+    gc.collect()
+    t0 = time.perf_counter()
+    dep = engine.run(scene)
+    return time.perf_counter() - t0, dep
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--max-robots", type=int, default=SIZES[-1], help="largest size to run")
+    ap.add_argument("--old-max", type=int, default=500, help="largest size the old baseline runs")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    sizes = [n for n in SIZES if n <= args.max_robots]
+    engine.run(scale_scene(20, args.seed))  # imports and caches
+    resettable = _reset_peak()
+    print(f"{'robots':>7} {'ships':>5} {'dropped':>7} {'status':>13} {'engine_s':>9} {'old_s':>8} "
+          f"{'speedup':>7} {'peak_MB':>8}")
+    fit = []
+    for n in sizes:
+        scene = scale_scene(n, args.seed)
+        _reset_peak()
+        new_s, dep = timed_run(scene)
+        peak = _peak_mb()
+        dropped = sum(s.dropped for s in dep.ships)
+        old = ""
+        if n <= args.old_max:
+            with old_engine():
+                old_s, ref = timed_run(scene)
+            assert ref.to_json() == dep.to_json(), f"{n} robots: old and new engine disagree"
+            old = f"{old_s:>8.2f} {old_s / new_s:>6.1f}x"
+        else:
+            old = f"{'':>8} {'':>7}"
+        if n >= FIT_FROM:
+            fit.append((dropped, new_s))
+        print(f"{n:>7} {len(scene.ships):>5} {dropped:>7} {dep.status:>13} {new_s:>9.2f} {old} {peak:>8.0f}",
+              flush=True)
+    if len(fit) >= 2:
+        x, y = np.log([f[0] for f in fit]), np.log([f[1] for f in fit])
+        slope = np.polyfit(x, y, 1)[0]
+        print(f"time ~ robots^{slope:.2f} (least squares over {len(fit)} sizes, "
+              f"{fit[0][0]}..{fit[-1][0]} robots dropped)")
+    print("peak_MB: peak resident memory of this process during the size's run"
+          + ("" if resettable else " (since the start: this system cannot reset it)"))
+
+
+if __name__ == "__main__":
+    main()
