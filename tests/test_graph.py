@@ -33,3 +33,56 @@ def test_remove_node_drops_its_edges():
     g.remove_node(1)
     assert g.edges() == [(2, 0, 1.0)]
     assert g.hops(0, 2) is None
+
+
+def _random_graph(rng, n=40, m=120):
+    g = TraversableGraph()
+    for node in range(n):
+        g.add_node(node)
+    edges = []
+    for _ in range(m):
+        s, d = (int(x) for x in rng.choice(n, size=2, replace=False))
+        w = float(rng.integers(1, 4))  # few distinct weights: ties in length happen
+        edges.append((s, d, w))
+    return g, edges
+
+
+def _brute_reach(g, root):
+    return {n for n, _, _ in g.search(root)}
+
+
+def test_incremental_components_reach_and_marks_match_brute_force():
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    g, edges = _random_graph(rng)
+    roots = [0, 5, 9]
+    for node in range(0, 40, 3):
+        g.mark(node)
+    for k, (s, d, w) in enumerate(edges):
+        if s not in g.succ or d not in g.succ:
+            continue  # an end broke
+        g.add_edge(s, d, w)
+        if k % 7 == 0:
+            g.mark(s, k % 2 == 0)
+        if k % 10 == 0 and k:
+            g.remove_node(int(rng.integers(40)))  # a robot breaks: rebuilt on the next question
+        for root in roots:
+            if root not in g.succ:
+                continue
+            assert g.marked_reachable(root) == _brute_reach(g, root) & g.marked
+        for node in list(g.succ)[::5]:
+            comp = g.component(node)
+            assert g.component_size(node) == len(comp)
+            assert all(g.connected(node, other) == (other in comp) for other in g.succ)
+
+
+def test_lazy_search_yields_the_full_search_in_order():
+    import numpy as np
+
+    rng = np.random.default_rng(5)
+    g, edges = _random_graph(rng, n=30, m=90)
+    for s, d, w in edges:
+        g.add_edge(s, d, w)
+    for root in range(0, 30, 4):
+        assert list(g.iter_search(root)) == g.search(root)
