@@ -1,26 +1,472 @@
 """Writing output files: the one place that decides how a result reaches the disk.
 
-A reader must never see half a file: outputs go to a temporary file in the same folder and are
-renamed over the target.
+Rules every command follows:
+
+- A reader never sees half a file: a regular target is written to a temporary file in the
+  same folder, flushed to the disk (``fsync``) and renamed over the target.
+- A target that is not a regular file (a device such as ``/dev/null`` or ``/dev/full``, a
+  FIFO, ``/dev/stdout``) is written directly, never renamed over: renaming would replace the
+  node itself. ``-`` means standard output.
+- An output path that is one of the command's inputs is refused (:func:`refuse_inputs`).
+- Every write error is an :class:`OutputError` (exit status 2) naming the path; a command
+  says "wrote" only after the bytes are written and flushed.
+- A run's files are published together (:class:`Publication`): written into a staging
+  folder inside the output folder, then moved into place, so an interrupted or failed run
+  leaves the previous complete one untouched. A lock file refuses a second run into the same
+  folder while one is writing.
+
+Also :func:`save_traceback`, where every command's guard puts the traceback of an internal
+error (exit status 3).
 """
 from __future__ import annotations
 
+import errno
+import hashlib
 import os
+import shutil
+import stat
+import sys
 import tempfile
+import traceback
 from pathlib import Path
+from typing import Callable, Iterable
+
+#: ``fsync`` on these (pipes, terminals, some devices) says "not supported": nothing to flush.
+_NO_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EROFS, errno.EBADF}
+STDOUT = "-"
+#: The folder of a run's staged files, inside its output folder; renamed to READY once every
+#: file is written and flushed (the commit point), then emptied into the folder.
+STAGING_PREFIX = ".staging-"
+READY = ".ready"
+LOCK = ".lock"
+#: The files ``uwcover run`` publishes into its output folder, in the order it names them.
+RUN_OUTPUTS = ("deployment.json", "verdict.json", "recording.rrd", "figure.png")
+
+
+class OutputError(ValueError):
+    """An output cannot be written: exit status 2, one line naming the path (the same shape
+    as :class:`uwcover.errors.InputError`, which this layer cannot import; every command's
+    guard treats both alike)."""
+
+    def __init__(self, path: str | Path, key: str, problem: str):
+        self.path = str(path)
+        self.key = key
+        self.problem = problem
+        super().__init__((f"{self.path}: {key}: " if key else f"{self.path}: ") + problem)
+
+
+def _problem(err: OSError) -> str:
+    return err.strerror or str(err)
+
+
+def is_special(path: str | Path) -> bool:
+    """``path`` is ``-`` or names something that is not a regular file (or a symlink to one):
+    a device, a FIFO, a socket, ``/dev/stdout``. Those are written directly."""
+    if str(path) == STDOUT:
+        return True
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    if stat.S_ISDIR(st.st_mode):
+        return False
+    if not stat.S_ISREG(st.st_mode):
+        return True
+    real = os.path.realpath(path)
+    return real.startswith(("/proc/", "/dev/"))  # /dev/stdout -> /proc/self/fd/1 -> a file
+
+
+def check_target(path: str | Path, flag: str = "") -> None:
+    """Refuse an output path that cannot be a file: a directory, or a path under a file.
+    Raises :class:`OutputError` naming it (and ``flag``)."""
+    if str(path) == STDOUT:
+        return
+    p = Path(path)
+    where = f"{flag} {p}" if flag else str(p)
+    try:
+        if p.is_dir():
+            raise OutputError(where, "", "is a directory; give a file name")
+    except OSError as err:
+        raise OutputError(where, "", f"cannot use: {_problem(err)}") from None
+    for parent in p.parents:
+        try:
+            if parent.exists() and not parent.is_dir():
+                raise OutputError(where, "", f"{parent} is not a directory")
+            if parent.is_dir():
+                break
+        except OSError as err:
+            raise OutputError(where, "", f"cannot use: {_problem(err)}") from None
+
+
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """``a`` and ``b`` name the same file (after symlinks; ``False`` when either is missing
+    or special)."""
+    if STDOUT in (str(a), str(b)):
+        return False
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b) and not is_special(a)
+        return os.path.realpath(a) == os.path.realpath(b)
+    except (OSError, ValueError):
+        return False
+
+
+def refuse_inputs(output: str | Path, inputs: Iterable[str | Path], flag: str = "") -> None:
+    """Raise :class:`OutputError` when ``output`` is one of ``inputs``: writing it would
+    destroy the input."""
+    for p in inputs:
+        if p is not None and same_file(output, p):
+            where = f"{flag} {output}" if flag else str(output)
+            raise OutputError(where, "", f"is an input of this command ({p}); choose another output")
+
+
+def _fsync(fd: int) -> None:
+    try:
+        os.fsync(fd)
+    except OSError as err:
+        if err.errno not in _NO_FSYNC:
+            raise
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        _fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _umask_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path``: atomically (temp file, fsync, rename) for a regular file,
+    directly for a special one, to stdout for ``-``. Raises :class:`OutputError`."""
+    if str(path) == STDOUT:
+        try:
+            sys.stdout.flush()
+            out = sys.stdout.buffer
+            out.write(data)
+            out.flush()
+        except OSError as err:
+            raise OutputError("<stdout>", "", f"cannot write: {_problem(err)}") from None
+        return
+    path = Path(path)
+    if is_special(path):
+        try:
+            with open(path, "wb") as f:
+                f.write(data)
+                f.flush()
+                _fsync(f.fileno())
+        except OSError as err:
+            raise OutputError(path, "", f"cannot write: {_problem(err)}") from None
+        return
+    check_target(path)
+    real = Path(os.path.realpath(path))  # a symlink to a regular file: replace its target
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{real.stem[:40]}-", suffix=real.suffix[:16], dir=real.parent)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            _fsync(f.fileno())
+        os.chmod(tmp, _umask_mode())
+        os.replace(tmp, real)
+        tmp = None
+        _fsync_dir(real.parent)
+    except OSError as err:
+        raise OutputError(path, "", f"cannot write: {_problem(err)}") from None
+    finally:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """:func:`write_bytes` of ``text`` in UTF-8."""
+    write_bytes(path, text.encode("utf-8"))
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temp file in the same folder and a rename, so a
-    reader never sees half a file. The file gets the usual permissions (0666 less umask)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    """Write ``text`` to ``path`` so a reader never sees half a file (see :func:`write_bytes`:
+    special targets are written directly). The file gets the usual permissions (0666 less
+    umask)."""
+    write_text(path, text)
+
+
+def write_with(path: str | Path, produce: Callable[[Path], object], suffix: str = "") -> None:
+    """``produce(tmp)`` writes a file (a figure, say) at the path it is given; the result
+    reaches ``path`` by the rules of :func:`write_bytes` (renamed into place for a regular
+    file, copied for a special one or ``-``)."""
+    target = str(path)
+    if target != STDOUT and not is_special(path):
+        check_target(path)
+        real = Path(os.path.realpath(path))
+        folder, name = real.parent, real.name
+    else:
+        folder, name = Path(tempfile.gettempdir()), Path(target).name or "out"
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name[:40]}-", suffix=suffix or Path(name).suffix[:16],
+                                   dir=folder)
+        os.close(fd)
+    except OSError as err:
+        raise OutputError(path, "", f"cannot write: {_problem(err)}") from None
+    try:
+        try:
+            produce(Path(tmp))
+        except OSError as err:
+            raise OutputError(path, "", f"cannot write: {_problem(err)}") from None
+        if target == STDOUT or is_special(path):
+            write_bytes(path, Path(tmp).read_bytes())
+            return
+        try:
+            with open(tmp, "rb+") as f:
+                _fsync(f.fileno())
+            os.chmod(tmp, _umask_mode())
+            os.replace(tmp, real)
+            _fsync_dir(real.parent)
+        except OSError as err:
+            raise OutputError(path, "", f"cannot write: {_problem(err)}") from None
+    finally:
         Path(tmp).unlink(missing_ok=True)
-        raise
+
+
+def publish(folder: str | Path, writers: dict[str, Callable[[Path], object]], *,
+            publication: "Publication | None" = None) -> list[Path]:
+    """Write a run's outputs into ``folder`` together: ``writers`` maps each output name (of
+    :data:`RUN_OUTPUTS`) to a function that writes it at the path it is given (a staging
+    path). ``publication``: one opened before the run (it holds the lock and what the run
+    staged already, such as its recording). Returns the published paths; on any error
+    nothing is published and the previous run's files stay (:class:`OutputError`)."""
+    pub = publication if publication is not None else Publication(folder, RUN_OUTPUTS)
+    with pub:
+        for name, write in writers.items():
+            try:
+                write(pub.path(name))
+            except OutputError as err:
+                raise OutputError(Path(folder) / name, "", err.problem) from None
+            except OSError as err:
+                raise OutputError(Path(folder) / name, "", f"cannot write: {_problem(err)}") from None
+        return pub.commit()
+
+
+def sha256_file(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes, read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def save_traceback() -> str:
+    """Write the traceback being handled to a new file in the temp folder; its path (or a
+    note when even that fails)."""
+    try:
+        with tempfile.NamedTemporaryFile("w", prefix="uwcover-traceback-", suffix=".txt",
+                                         delete=False) as fh:
+            traceback.print_exc(file=fh)
+        return fh.name
+    except OSError as err:
+        return f"<not saved: {_problem(err)}>"
+
+
+class Publication:
+    """The outputs of one run, published together.
+
+    ``Publication(folder, names)`` takes the folder's lock (a second run into it is refused
+    with :class:`OutputError`), finishes a publication that a killed run had committed but
+    not moved, removes what an interrupted run left staged, and makes a fresh staging folder
+    inside ``folder``. :meth:`path` gives where to write each output (``name`` is one of
+    ``names``, or an outside path: staged next to it). :meth:`commit` flushes every staged
+    file, renames the staging folder to the commit marker, then moves each file into place
+    and removes the outputs of ``names`` this run did not make, so the folder never mixes two
+    runs. :meth:`abort` (or leaving the ``with`` block on an error) removes the staged files:
+    the previous run stays as it was.
+    """
+
+    def __init__(self, folder: str | Path, names: Iterable[str]):
+        self.folder = Path(folder)
+        self.names = tuple(names)
+        self._outside: dict[Path, Path] = {}   # outside target -> its staged file
+        self._done = False
+        self._lock_fd: int | None = None
+        check_target(self.folder / "x", "--out")  # the folder must be a folder (or makeable)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise OutputError(self.folder, "", "exists and is not a directory") from None
+        except OSError as err:
+            raise OutputError(self.folder, "", f"cannot create the output folder: {_problem(err)}") from None
+        self._lock()
+        try:
+            self._recover()
+            try:
+                self.stage = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.folder))
+            except OSError as err:
+                raise OutputError(self.folder, "", f"cannot write into the output folder: {_problem(err)}") from None
+        except BaseException:
+            self._unlock()
+            raise
+
+    # -- lock ---------------------------------------------------------------------------------
+
+    def _lock(self) -> None:
+        import fcntl
+
+        lock = self.folder / LOCK
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as err:
+            raise OutputError(self.folder, "", f"cannot write into the output folder: {_problem(err)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                other = os.read(fd, 32).decode(errors="replace").strip()
+            except OSError:
+                other = ""
+            os.close(fd)
+            who = f" (pid {other})" if other.isdigit() else ""
+            raise OutputError(self.folder, "", f"another run is writing into this folder{who}; "
+                              "wait for it to finish or choose another --out") from None
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+        except OSError:
+            pass
+        self._lock_fd = fd
+
+    def _unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # closing releases the flock; the file stays (harmless)
+            self._lock_fd = None
+
+    def _recover(self) -> None:
+        """Under the lock: roll forward a committed publication, drop interrupted staging."""
+        ready = self.folder / READY
+        if ready.is_dir():
+            manifest = ready / ".manifest"
+            made = manifest.read_text().split("\n") if manifest.exists() else None
+            if made is not None:  # committed: finish moving it in
+                self._move_in(ready, [m for m in made if m])
+            shutil.rmtree(ready, ignore_errors=True)
+        for p in self.folder.glob(STAGING_PREFIX + "*"):
+            shutil.rmtree(p, ignore_errors=True)
+
+    # -- staging ------------------------------------------------------------------------------
+
+    def path(self, name: str | Path) -> Path:
+        """Where to write the output ``name``: in the staging folder for a name of the set;
+        for an outside regular path, a temp name next to it (renamed at commit); a special
+        outside target (device, FIFO) is returned as it is, written directly."""
+        if isinstance(name, str) and name in self.names:
+            return self.stage / name
+        target = Path(name)
+        if is_special(target):
+            return target
+        check_target(target)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise OutputError(target, "", f"cannot create its folder: {_problem(err)}") from None
+        if target not in self._outside:
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:40]}-", suffix=".partial",
+                                           dir=target.parent)
+                os.close(fd)
+            except OSError as err:
+                raise OutputError(target, "", f"cannot write: {_problem(err)}") from None
+            self._outside[target] = Path(tmp)
+        return self._outside[target]
+
+    def commit(self) -> list[Path]:
+        """Publish every staged file; return the final paths, staged names first (in the order
+        of ``names``), then outside targets. Raises :class:`OutputError` on a write error, and
+        then the previous run is untouched."""
+        made = [n for n in self.names if (self.stage / n).exists()]
+        try:
+            for p in [self.stage / n for n in made] + list(self._outside.values()):
+                with open(p, "rb+") as f:
+                    _fsync(f.fileno())
+                os.chmod(p, _umask_mode())
+            (self.stage / ".manifest").write_text("\n".join(made) + "\n")
+            with open(self.stage / ".manifest", "rb+") as f:
+                _fsync(f.fileno())
+            _fsync_dir(self.stage)
+            for target, tmp in self._outside.items():
+                os.replace(tmp, target)
+                _fsync_dir(target.parent)
+            ready = self.folder / READY
+            shutil.rmtree(ready, ignore_errors=True)
+            os.replace(self.stage, ready)  # the commit point
+            _fsync_dir(self.folder)
+        except OSError as err:
+            self.abort()
+            raise OutputError(self.folder, "", f"cannot publish the run's files: {_problem(err)}") from None
+        self._move_in(ready, made)
+        shutil.rmtree(ready, ignore_errors=True)
+        _fsync_dir(self.folder)
+        self._done = True
+        self._unlock()
+        return [self.folder / n for n in made] + list(self._outside)
+
+    def _move_in(self, ready: Path, made: list[str]) -> None:
+        for n in made:
+            src = ready / n
+            if src.exists():
+                os.replace(src, self.folder / n)
+        for n in self.names:  # an output of the set this run did not make is the old run's
+            if n not in made:
+                (self.folder / n).unlink(missing_ok=True)
+
+    def abort(self) -> None:
+        """Remove every staged file; the folder keeps the previous run."""
+        if self._done:
+            return
+        self._done = True
+        shutil.rmtree(self.stage, ignore_errors=True)
+        for tmp in self._outside.values():
+            tmp.unlink(missing_ok=True)
+        self._unlock()
+
+    def __enter__(self) -> "Publication":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if not self._done:
+            self.abort()
+
+
+def referenced_files(scene) -> dict[str, Path]:
+    """The files a scene references (mesh and grid files of its obstacles), keyed by the path
+    relative to the scene file's folder (as the scene names them)."""
+    out: dict[str, Path] = {}
+    base = Path(scene.path).resolve().parent if getattr(scene, "path", None) else None
+    for o in getattr(scene, "obstacles", ()):
+        p = getattr(o, "path", None)
+        if p is None:
+            continue
+        p = Path(p)
+        key = os.path.relpath(p, base) if base is not None else p.name
+        out[key.replace(os.sep, "/")] = p
+    return out
+
+
+def referenced_files_sha256(scene) -> dict[str, str]:
+    """SHA-256 of every file :func:`referenced_files` names; a file that cannot be read has
+    the empty digest (so it never matches a recorded one)."""
+    out = {}
+    for key, p in referenced_files(scene).items():
+        try:
+            out[key] = sha256_file(p)
+        except OSError:
+            out[key] = ""
+    return out
