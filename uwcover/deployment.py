@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from uwcover.errors import InputError
-from uwcover.files import write_text_atomic
+from uwcover.files import is_special, write_text_atomic
 
 SCHEMA = "uwcover.deployment/1"
 ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit
@@ -80,6 +80,9 @@ class Deployment:
     steps: int | None = None            # dt steps simulated
     frontier_left: int | None = None    # frontierPoints still open at the end
     reports_lost: int | None = None     # arrival reports with no directed route to the ship
+    #: SHA-256 of every file the scene references (meshes, grids), keyed by the path as the
+    #: scene names it; ``None`` in files written before 0.3 (then only the TOML is compared).
+    files_sha256: dict[str, str] | None = None
     schema: str = SCHEMA
 
     def placed(self) -> list[RobotRecord]:
@@ -134,17 +137,24 @@ class Deployment:
         order = ["schema", "scene", "scene_sha256", "seed", "engine_version", "status",
                  "mission_time_s", "steps", "policy", "margin", "frontier_left", "reports_lost", "pings",
                  "ships", "robots", "edges"]
-        return {k: data[k] for k in order}
+        out = {k: data[k] for k in order}
+        if self.files_sha256 is not None:  # files without it keep their bytes
+            out = {**{k: out[k] for k in order[:3]}, "files_sha256": dict(sorted(self.files_sha256.items())),
+                   **{k: out[k] for k in order[3:]}}
+        return out
 
 
-def write(deployment: Deployment, path: str | Path) -> None:
+def write(deployment: Deployment, path: str | Path, *, relative_to: str | Path | None = None) -> None:
     """Write ``deployment`` to ``path`` atomically (temp file + rename), scene path made
-    relative to the file's folder. Same record, same bytes."""
+    relative to the file's folder (or to ``relative_to``, the folder the file is published
+    into when ``path`` is a staging name). Same record, same bytes."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if not is_special(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
     data = deployment.to_json()
     if data["scene"] is not None:
-        data["scene"] = os.path.relpath(Path(data["scene"]).resolve(), path.parent.resolve())
+        base = Path(relative_to) if relative_to is not None else path.parent
+        data["scene"] = os.path.relpath(Path(data["scene"]).resolve(), base.resolve())
     text = _NUMBER_LIST.sub(_inline, json.dumps(data, indent=1, allow_nan=False)) + "\n"
     write_text_atomic(path, text)
 
@@ -157,6 +167,22 @@ def _inline(match: re.Match) -> str:
     return "[" + ", ".join(x.strip() for x in match.group(1).split(",")) + "]"
 
 
+#: Limits of the format, checked while reading (the JSON Schema states the same ones).
+MAX_ID = 2**63 - 1             # ids and counts fit an int64
+MAX_COORDINATE = 1.0e7         # |coordinate|, r_dc, weights [m]
+MAX_TIME = 1.0e9               # t_drop, t_arrive, mission_time_s [s]
+MAX_SPEED = 1.0e7              # [m/s]
+MAX_NAME = 255                 # characters of a ship name, policy, engine version
+MAX_PATH = 4096                # characters of the scene path
+MAX_ROBOTS = 1_000_000         # robots in one file
+MAX_SHIPS = 100_000
+MAX_EDGES = 50_000_000
+MAX_WAYPOINTS = 1_000_000      # waypoints of one robot's path
+MAX_FILE_BYTES = 2 * 2**30
+_SHA256 = re.compile(r"^([0-9a-f]{64})?$")
+_SHA256_FULL = re.compile(r"^[0-9a-f]{64}$")
+
+
 def read(path: str | Path) -> Deployment:
     """Read and validate a deployment JSON file. Raises :class:`InputError`.
 
@@ -164,16 +190,26 @@ def read(path: str | Path) -> Deployment:
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as err:
         raise InputError(path, "", f"cannot read deployment file: {err.strerror or err}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise InputError(path, "", f"larger than the limit of {MAX_FILE_BYTES // 2**30} GB")
+    try:
+        data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise InputError(path, "", f"not valid JSON: {err}") from None
+    except RecursionError:
+        raise InputError(path, "", "not a deployment: JSON nested too deeply") from None
     return from_json(data, path)
 
 
 def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
-    """Validate a parsed deployment document."""
+    """Validate a parsed deployment document: everything the JSON Schema
+    ``schemas/deployment-1.schema.json`` requires (the tests check that both reject the same
+    documents), and what a schema cannot say: robot ids unique, edges between known robots.
+    Raises :class:`InputError` naming the key."""
     path = Path(path)
 
     def fail(key: str, problem: str) -> InputError:
@@ -182,14 +218,16 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
     if not isinstance(data, dict):
         raise fail("", "top level must be a JSON object")
     if data.get("schema") != SCHEMA:
-        raise fail("schema", f"must be {SCHEMA!r}, got {data.get('schema')!r}")
+        raise fail("schema", f"must be {SCHEMA!r}, got {_short(data.get('schema'))}")
     known = set(Deployment.__dataclass_fields__)
     unknown = sorted(set(data) - known)
     if unknown:
-        raise fail(unknown[0], "unknown key")
+        raise fail(_short_key(unknown[0]), "unknown key")
     robots_d = data.get("robots")
     if not isinstance(robots_d, list):
         raise fail("robots", "missing or not a list")
+    if len(robots_d) > MAX_ROBOTS:
+        raise fail("robots", f"{len(robots_d):,} robots; the limit is {MAX_ROBOTS:,}")
     robot_keys = set(RobotRecord.__dataclass_fields__)
     robots = []
     seen: set[int] = set()
@@ -199,17 +237,17 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
             raise fail(key, "must be an object")
         unknown = sorted(set(rd) - robot_keys)
         if unknown:
-            raise fail(f"{key}.{unknown[0]}", "unknown key")
-        rid = rd.get("id", k)
-        if isinstance(rid, bool) or not isinstance(rid, int) or rid < 0:
-            raise fail(f"{key}.id", f"must be an integer >= 0, got {rid!r}")
+            raise fail(f"{key}.{_short_key(unknown[0])}", "unknown key")
+        if "r_dc" not in rd:
+            raise fail(f"{key}.r_dc", "missing (required)")
+        rid = _count(rd["id"], f"{key}.id", fail) if "id" in rd else k
         if rid in seen:
             raise fail(f"{key}.id", f"duplicate robot id {rid}")
         seen.add(rid)
         status = rd.get("status", "placed")
-        if status not in ROBOT_STATUSES:
-            raise fail(f"{key}.status", f"must be one of {', '.join(ROBOT_STATUSES)}; got {status!r}")
-        r_dc = _number(rd.get("r_dc"), f"{key}.r_dc", fail, positive=True)
+        if not isinstance(status, str) or status not in ROBOT_STATUSES:
+            raise fail(f"{key}.status", f"must be one of {', '.join(ROBOT_STATUSES)}; got {_short(status)}")
+        r_dc = _number(rd["r_dc"], f"{key}.r_dc", fail, positive=True)
         needs_position = status != "in_ship"
         position = _vec(rd.get("position"), f"{key}.position", fail, required=needs_position)
         rec = RobotRecord(id=rid, r_dc=r_dc, position=position, status=status)
@@ -218,15 +256,18 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
         path_d = rd.get("path", [])
         if not isinstance(path_d, list):
             raise fail(f"{key}.path", "must be a list of [x, y, z] waypoints")
+        if len(path_d) > MAX_WAYPOINTS:
+            raise fail(f"{key}.path", f"{len(path_d):,} waypoints; the limit is {MAX_WAYPOINTS:,}")
         rec.path = [_vec(p, f"{key}.path[{j}]", fail, required=True) for j, p in enumerate(path_d)]
-        for name in ("speed", "t_drop", "t_arrive"):
+        if rd.get("speed") is not None:
+            rec.speed = _number(rd["speed"], f"{key}.speed", fail, positive=True, limit=MAX_SPEED)
+        for name in ("t_drop", "t_arrive"):
             if rd.get(name) is not None:
-                setattr(rec, name, _number(rd[name], f"{key}.{name}", fail, positive=(name == "speed"),
-                                           nonnegative=True))
+                setattr(rec, name, _number(rd[name], f"{key}.{name}", fail, nonnegative=True, limit=MAX_TIME))
         for name in ("ship", "index", "host", "hops", "replaces"):
             value = rd.get(name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-                raise fail(f"{key}.{name}", f"must be an integer >= 0, got {value!r}")
+            if value is not None:
+                value = _count(value, f"{key}.{name}", fail, minimum=1 if name == "index" else 0)
             setattr(rec, name, value)
         robots.append(rec)
 
@@ -235,47 +276,98 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
     if scene is not None:
         if not isinstance(scene, str):
             raise fail("scene", "must be a path string")
+        if len(scene) > MAX_PATH or "\0" in scene:
+            raise fail("scene", f"not a usable path ({len(scene):,} characters; the limit is {MAX_PATH})")
         scene_path = Path(scene)
         if not scene_path.is_absolute():
-            scene_path = (path.parent / scene_path).resolve()
+            try:
+                scene_path = (path.parent / scene_path).resolve()
+            except (OSError, RuntimeError) as err:  # RuntimeError: a symlink loop
+                raise fail("scene", f"cannot resolve {_short(scene)}: {err}") from None
         dep.scene = str(scene_path)
     for name in ("scene_sha256", "engine_version", "policy"):
-        if data.get(name) is not None and not isinstance(data[name], str):
-            raise fail(name, "must be a string")
-        setattr(dep, name, data.get(name))
-    status = data.get("status", "external")
-    if status not in RUN_STATUSES:
-        raise fail("status", f"must be one of {', '.join(RUN_STATUSES)}; got {status!r}")
-    dep.status = status
-    for name in ("seed", "steps", "frontier_left", "reports_lost"):
         value = data.get(name)
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
-            raise fail(name, f"must be an integer, got {value!r}")
+        if value is not None:
+            if not isinstance(value, str):
+                raise fail(name, "must be a string")
+            if len(value) > MAX_NAME:
+                raise fail(name, f"{len(value):,} characters; the limit is {MAX_NAME}")
+            if name == "scene_sha256" and not _SHA256.match(value):
+                raise fail(name, "must be 64 hexadecimal digits (lower case) or empty")
         setattr(dep, name, value)
-    for name in ("mission_time_s", "margin"):
+    files = data.get("files_sha256")
+    if files is not None:
+        if not isinstance(files, dict):
+            raise fail("files_sha256", "must be an object of file -> SHA-256")
+        for name, digest in files.items():
+            if len(name) > MAX_PATH or not isinstance(digest, str) or not _SHA256_FULL.match(digest):
+                raise fail(f"files_sha256.{_short_key(name)}", "must be 64 hexadecimal digits (lower case)")
+        dep.files_sha256 = dict(files)
+    status = data.get("status", "external")
+    if not isinstance(status, str) or status not in RUN_STATUSES:
+        raise fail("status", f"must be one of {', '.join(RUN_STATUSES)}; got {_short(status)}")
+    dep.status = status
+    seed = data.get("seed")
+    if seed is not None:
+        seed = _count(seed, "seed", fail, minimum=-MAX_ID - 1)
+    dep.seed = seed
+    for name in ("steps", "frontier_left", "reports_lost"):
+        value = data.get(name)
+        setattr(dep, name, None if value is None else _count(value, name, fail))
+    for name, limit in (("mission_time_s", MAX_TIME), ("margin", MAX_COORDINATE)):
         if data.get(name) is not None:
-            setattr(dep, name, _number(data[name], name, fail, nonnegative=True))
+            setattr(dep, name, _number(data[name], name, fail, nonnegative=True, limit=limit))
     ships_d = data.get("ships", [])
     if not isinstance(ships_d, list):
         raise fail("ships", "must be a list")
+    if len(ships_d) > MAX_SHIPS:
+        raise fail("ships", f"{len(ships_d):,} ships; the limit is {MAX_SHIPS:,}")
     for k, sd in enumerate(ships_d):
+        key = f"ships[{k}]"
         if not isinstance(sd, dict) or not {"name", "position", "robots"} <= set(sd):
-            raise fail(f"ships[{k}]", "must be an object with name, position and robots")
-        dep.ships.append(ShipRecord(name=str(sd["name"]),
-                                    position=_vec(sd["position"], f"ships[{k}].position", fail, required=True),
-                                    robots=int(sd["robots"]), dropped=int(sd.get("dropped", 0))))
+            raise fail(key, "must be an object with name, position and robots")
+        unknown = sorted(set(sd) - set(ShipRecord.__dataclass_fields__))
+        if unknown:
+            raise fail(f"{key}.{_short_key(unknown[0])}", "unknown key")
+        name = sd["name"]
+        if not isinstance(name, str):
+            raise fail(f"{key}.name", "must be a string")
+        if len(name) > MAX_NAME:
+            raise fail(f"{key}.name", f"{len(name):,} characters; the limit is {MAX_NAME}")
+        dep.ships.append(ShipRecord(name=name,
+                                    position=_vec(sd["position"], f"{key}.position", fail, required=True),
+                                    robots=_count(sd["robots"], f"{key}.robots", fail),
+                                    dropped=_count(sd.get("dropped", 0), f"{key}.dropped", fail)))
     edges = data.get("edges", [])
     if not isinstance(edges, list):
         raise fail("edges", "must be a list of [from_id, to_id, weight]")
+    if len(edges) > MAX_EDGES:
+        raise fail("edges", f"{len(edges):,} edges; the limit is {MAX_EDGES:,}")
     for k, e in enumerate(edges):
-        if not (isinstance(e, list) and len(e) == 3 and e[0] in seen and e[1] in seen):
-            raise fail(f"edges[{k}]", "must be [from_id, to_id, weight] with known robot ids")
-        dep.edges.append([int(e[0]), int(e[1]), _number(e[2], f"edges[{k}][2]", fail, nonnegative=True)])
+        if not (isinstance(e, list) and len(e) == 3):
+            raise fail(f"edges[{k}]", "must be [from_id, to_id, weight]")
+        a = _count(e[0], f"edges[{k}][0]", fail)
+        b = _count(e[1], f"edges[{k}][1]", fail)
+        w = _number(e[2], f"edges[{k}][2]", fail, nonnegative=True)
+        for j, rid in ((0, a), (1, b)):
+            if rid not in seen:
+                raise fail(f"edges[{k}][{j}]", f"no robot has id {rid}")
+        dep.edges.append([a, b, w])
     pings = data.get("pings", {})
-    if not isinstance(pings, dict) or any(isinstance(v, bool) or not isinstance(v, int) for v in pings.values()):
+    if not isinstance(pings, dict):
         raise fail("pings", "must be an object of integer counts")
-    dep.pings = dict(pings)
+    dep.pings = {name: _count(v, f"pings.{_short_key(name)}", fail) for name, v in pings.items()}
     return dep
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to a readable length (a hostile file may hold megabytes)."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _short_key(key: str) -> str:
+    return key if len(key) <= 80 else key[:77] + "..."
 
 
 def read_robots_csv(path: str | Path) -> Deployment:
@@ -319,16 +411,34 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def _number(value: Any, key: str, fail, *, positive: bool = False, nonnegative: bool = False) -> float:
+def _number(value: Any, key: str, fail, *, positive: bool = False, nonnegative: bool = False,
+            limit: float = MAX_COORDINATE) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise fail(key, f"must be a number, got {value!r}")
-    value = float(value)
+        raise fail(key, f"must be a number, got {_short(value)}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise fail(key, f"must be at most {limit:g} in magnitude") from None
     if not math.isfinite(value):
         raise fail(key, "must be finite")
     if positive and value <= 0:
         raise fail(key, f"must be > 0, got {value:g}")
     if nonnegative and value < 0:
         raise fail(key, f"must be >= 0, got {value:g}")
+    if abs(value) > limit:
+        raise fail(key, f"{value:g} is beyond the limit of {limit:g} in magnitude")
+    return value
+
+
+def _count(value: Any, key: str, fail, *, minimum: int = 0) -> int:
+    """An integer in ``minimum .. 2^63 - 1`` (a float with no fraction counts, as in JSON
+    Schema)."""
+    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise fail(key, f"must be an integer >= {minimum}, got {_short(value)}")
+    if not minimum <= value <= MAX_ID:
+        raise fail(key, f"must be an integer in {minimum} .. 2^63 - 1, got {_short(value)}")
     return value
 
 
