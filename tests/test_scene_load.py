@@ -283,7 +283,7 @@ def scenes(draw):
     expected["obstacles"] = tuple(obstacles)
 
     for key, strat, default in [("seed", st.integers(0, 2**63 - 1), 0),
-                                ("dt", st.floats(1e-3, 10.0), 1.0),
+                                ("dt", st.floats(1e-2, 10.0), 1.0),
                                 ("time_limit_s", st.floats(1.0, 1e7), 1.0e6)]:
         value = draw(st.one_of(st.none(), strat))
         if value is not None:

@@ -49,8 +49,8 @@ MAX_ROBOTS_PER_SHIP = 100_000
 MAX_ROBOTS = 100_000          # robots of all ships together
 MAX_COORDINATE = 1.0e7        # |any length or coordinate| [m]: 10,000 km
 MAX_TIME = 1.0e9              # any time [s]
-MAX_STEPS = 1_000_000_000     # time_limit_s / dt: simulated steps of a run
-MAX_MOVE_STEPS = 1_000_000    # steps of the longest move: workspace diagonal / (speed * dt)
+MAX_STEPS = 10**12            # time_limit_s / dt: simulated steps of a run
+MAX_MOVE_STEPS = 10_000_000   # steps of the longest move: workspace diagonal / (speed * dt)
 MAX_NAME = 255                # characters of a name (the scene's becomes a directory name)
 MAX_SCENE_BYTES = 64 * 2**20  # the TOML file itself
 MAX_FILE_BYTES = 1 * 2**30    # a mesh or grid file
@@ -229,6 +229,8 @@ def load_scene(path: str | Path) -> Scene:
         raise InputError(path, "", "not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(path, "", f"TOML syntax error: {err}") from None
+    except RecursionError:
+        raise InputError(path, "", "TOML nested too deeply") from None
     return parse_scene(data, path=path, sha256=hashlib.sha256(raw).hexdigest())
 
 
