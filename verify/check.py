@@ -25,12 +25,21 @@ What fails the verdict (``enforced``), and why:
   localized 20 m off is still caught. ``not_applicable`` without estimates.
 - ``safe_paths``: a travelled segment crossing an obstacle or leaving the workspace, or a final
   position in a solid or outside.
+- ``consistency``: the record agrees with itself and with the scene: every recorded edge joins
+  two placed robots within the source's r_dc on a clear segment (allowing 6 sigma of range
+  noise), with its weight, the measured range, within max(1 m, 6 sigma) of the distance; every path starts at its ship's drop point; the ships are the scene's (same
+  count, same positions); ``t_drop <= t_arrive``; every ``host`` and ``replaces`` names a
+  robot of the record; every ``ship`` names a ship of the scene. A deployment without ships,
+  edges or drop order (a CSV) has nothing to contradict.
 - ``certified`` (with ``certify_eps``): the octree certificate leaves a hole or an undecided
   cell (see :mod:`verify.certified`).
 
-Roots of the network: placed robots with ``index == 1`` (each ship's first robot). A
-deployment without drop order (a CSV) has none; then the roots are the placed robots within
-their own r_dc of a scene ship, on a safe segment: robots the ship can talk to directly.
+Roots of the network: placed robots with ``index == 1`` (each ship's first robot) that sit at
+their ship's drop point, within the placement tolerance (3 placement sigma of the scene, at
+least 1 mm): a first robot elsewhere is no root (and ``consistency`` names it), so setting
+``index`` cannot make a stray robot one. A deployment without drop order (a CSV) has none;
+then the roots are the placed robots within their own r_dc of a scene ship, on a safe
+segment: robots the ship can talk to directly.
 """
 from __future__ import annotations
 
@@ -118,7 +127,8 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
 
     say("connectivity", 0.0)
     links = find_links(positions, radii, obstacles)
-    roots, rule = _roots(placed, positions, radii, ships, obstacles)
+    tol = drop_tolerance(scene)
+    roots, rule = _roots(placed, positions, radii, ships, obstacles, tol)
     down = hops_from(len(ids), links.edges, roots)
     up = hops_from(len(ids), links.edges, roots, reverse=True)
     sym_edges = links.symmetric()
@@ -140,6 +150,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
         for a, b in one_way[:MAX_WHERE]]
     lap("connectivity_s")
 
+    checks["consistency"] = consistency_check(deployment, scene, obstacles, tol)
     checks["localization"] = _localization(placed, ids, down, max_loc_error)
     failures = _safe_paths(deployment, obstacles, ws)
     checks["safe_paths"] = failures[0]
@@ -214,10 +225,29 @@ def _reach_check(found: Scan, scene, ids, positions, vv) -> CheckResult:
     return CheckResult("reachability", "fail" if where else "pass", figures, where, note=note)
 
 
-def _roots(placed, positions, radii, ships, obstacles) -> tuple[np.ndarray, str]:
+def drop_tolerance(scene) -> float:
+    """How far a first robot, or a path's first waypoint, may lie from its ship's drop point
+    [m]: 3 placement sigma, at least 1 mm."""
+    return max(1e-3, 3.0 * float(scene.noise.placement_sigma))
+
+
+def _at_drop_point(r, ships, tol) -> bool:
+    """Whether robot record ``r`` (index 1) sits at its ship's drop point (any scene ship when
+    it names none)."""
+    if not len(ships):
+        return False
+    p = np.asarray(r.position, dtype=float)
+    if r.ship is not None:
+        return r.ship < len(ships) and float(np.linalg.norm(p - ships[r.ship])) <= tol
+    return bool((np.linalg.norm(ships - p, axis=1) <= tol).any())
+
+
+def _roots(placed, positions, radii, ships, obstacles, tol) -> tuple[np.ndarray, str]:
     first = [k for k, r in enumerate(placed) if r.index == 1]
     if first:
-        return np.array(first, dtype=np.int64), "index == 1 (each ship's first robot)"
+        at_ship = [k for k in first if _at_drop_point(placed[k], ships, tol)]
+        return (np.array(at_ship, dtype=np.int64),
+                f"index == 1 at the ship's drop point (within {tol:g} m)")
     roots = set()
     for s in ships:
         d = np.linalg.norm(positions - s, axis=1)
@@ -226,6 +256,91 @@ def _roots(placed, positions, radii, ships, obstacles) -> tuple[np.ndarray, str]
             ok = ~obstacles.blocked(np.broadcast_to(s, (len(near), 3)), positions[near])
             roots.update(int(k) for k in near[ok])
     return np.array(sorted(roots), dtype=np.int64), "within own r_dc of a ship, on a safe segment"
+
+
+def consistency_check(deployment, scene, obstacles, tol: float) -> CheckResult:
+    """The record against itself and the scene (see the module docstring)."""
+    where: list[dict] = []
+    counts = {"edges": 0, "paths": 0, "ships": 0, "times": 0, "references": 0, "roots": 0}
+
+    def bad(kind: str, **info) -> None:
+        counts[kind] += 1
+        where.append({"kind": kind, **info})
+
+    ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
+    by_id = {r.id: r for r in deployment.robots}
+    scale = max(1.0, float(np.max(np.abs(np.array([scene.workspace.min, scene.workspace.max])))))
+    eps = 1e-6 * scale
+    if deployment.ships:
+        if len(deployment.ships) != len(ships):
+            bad("ships", problem=f"the record has {len(deployment.ships)} ships, the scene {len(ships)}")
+        for k, s in enumerate(deployment.ships[:len(ships)]):
+            off = float(np.linalg.norm(np.asarray(s.position, dtype=float) - ships[k]))
+            if off > eps:
+                bad("ships", ship=k, problem=f"ship {k} at {list(s.position)}, the scene's at "
+                    f"{ships[k].tolist()} ({off:.3g} m apart)")
+            if s.dropped > s.robots:
+                bad("ships", ship=k, problem=f"ship {k} dropped {s.dropped} of {s.robots} robots")
+    for r in deployment.robots:
+        if r.ship is not None and r.ship >= len(ships):
+            bad("references", robot=r.id, problem=f"ship {r.ship} does not exist (the scene has {len(ships)})")
+            continue
+        for name in ("host", "replaces"):
+            other = getattr(r, name)
+            if other is not None and other not in by_id:
+                bad("references", robot=r.id, problem=f"{name} {other} is no robot of the record")
+        if r.host is not None and r.host == r.id:
+            bad("references", robot=r.id, problem="its own host")
+        if r.t_drop is not None and r.t_arrive is not None and r.t_arrive < r.t_drop:
+            bad("times", robot=r.id, problem=f"t_arrive {r.t_arrive:g} s before t_drop {r.t_drop:g} s")
+        if r.path and r.ship is not None:
+            off = float(np.linalg.norm(np.asarray(r.path[0], dtype=float) - ships[r.ship]))
+            if off > tol:
+                bad("paths", robot=r.id, problem=f"path starts {off:.3g} m from ship {r.ship}'s drop point")
+        if r.index == 1 and r.status == "placed" and r.position is not None \
+                and not _at_drop_point(r, ships, tol):
+            bad("roots", robot=r.id, problem="a first robot (index 1) away from its ship's drop "
+                "point: not a root")
+    edges = deployment.edges
+    if edges:
+        src, dst, a, b, w = [], [], [], [], []
+        for e in edges:
+            ra, rb = by_id.get(int(e[0])), by_id.get(int(e[1]))
+            if ra is None or rb is None or ra.position is None or rb.position is None \
+                    or ra.status != "placed" or rb.status != "placed" or ra.id == rb.id:
+                bad("edges", edge=[int(e[0]), int(e[1])], problem="an edge from or to a robot "
+                    "that is not placed (or to itself)")
+                continue
+            src.append(ra)
+            dst.append(rb)
+            a.append(ra.position)
+            b.append(rb.position)
+            w.append(float(e[2]))
+        if src:
+            pa, pb = np.array(a, dtype=float), np.array(b, dtype=float)
+            d = np.linalg.norm(pb - pa, axis=1)
+            r_src = np.array([r.r_dc for r in src], dtype=float)
+            blocked = obstacles.blocked(pa, pb) if len(scene.obstacles) else np.zeros(len(d), dtype=bool)
+            # Edges carry the measured (USBL) range: allow its noise, 6 sigma, at least 1 m.
+            slack = max(1.0, 6.0 * float(scene.noise.range_sigma))
+            for k in range(len(d)):
+                pair = [int(src[k].id), int(dst[k].id)]
+                if d[k] > r_src[k] + eps + 6.0 * float(scene.noise.range_sigma):
+                    bad("edges", edge=pair, problem=f"{d[k]:.3f} m apart, beyond the source's "
+                        f"r_dc {r_src[k]:g} m")
+                elif abs(w[k] - d[k]) > slack:
+                    bad("edges", edge=pair, problem=f"weight {w[k]:.3f} m, but the robots are "
+                        f"{d[k]:.3f} m apart")
+                elif blocked[k]:
+                    bad("edges", edge=pair, problem="the segment crosses an obstacle")
+    figures = dict(counts, robots=len(deployment.robots), edges_recorded=len(edges),
+                   drop_tolerance_m=float(tol), problems=len(where))
+    note = (f"{len(edges)} edges, {len(deployment.ships)} ships and {len(deployment.robots)} robots "
+            "agree with the scene and with each other")
+    if where:
+        note = (f"{len(where)} contradictions (" + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+                + f"); first: {where[0].get('problem')}")
+    return CheckResult("consistency", "fail" if where else "pass", figures, where, note=note)
 
 
 def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckResult:

@@ -1,7 +1,9 @@
 """``python -m verify DEPLOYMENT.json|ROBOTS.csv [...]``: prove or refute a deployment.
 
-Exit status: 0 every enforced check passed, 1 a check failed, 2 bad input (one line on
-stderr naming the file, the key and the problem; argparse's own errors also give 2). The
+Exit status: 0 every enforced check passed, 1 a check failed, 2 bad input or an output that
+cannot be written (one line on stderr naming the file, the key and the problem; argparse's
+own errors also give 2), 3 an internal error (one line; the traceback saved to a file), 130
+interrupted. The
 readable summary goes to stdout; progress lines go to stderr, only when stderr is a terminal
 and ``--quiet`` is not given, so pipes and CI logs stay clean.
 """
@@ -17,7 +19,10 @@ from pathlib import Path
 from uwcover.errors import InputError
 from uwcover.scene import load_scene
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: A voxel larger than this fraction of the smallest r_dc cannot tell a covered deployment
+#: from one with holes: refused unless --coarse (or --certify, which decides without voxels).
+COARSE_FRACTION = 0.25
 # --max-memory: the slab's working arrays take about this many bytes a voxel (verify.blocks),
 # and the process itself (Python, numpy, Open3D, the scene) about MIN_MEMORY before any.
 BYTES_PER_BLOCK_VOXEL = 24
@@ -81,6 +86,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", type=_positive, default=1.0, metavar="H", help="voxel edge [m] (default 1)")
     p.add_argument("--certify", type=_positive, default=None, metavar="EPS",
                    help="also certify coverage with an octree down to cells of EPS m")
+    p.add_argument("--coarse", action="store_true",
+                   help="accept voxels larger than a quarter of the smallest r_dc (an "
+                   "inconclusive verdict: holes smaller than a voxel go unseen)")
     p.add_argument("--los", action=argparse.BooleanOptionalAction, default=True,
                    help="line-of-sight coverage check (default on)")
     p.add_argument("--hole-tolerance", type=_nonnegative, default=0.0, metavar="M3",
@@ -106,6 +114,7 @@ def parser() -> argparse.ArgumentParser:
 def load_inputs(args: argparse.Namespace):
     """The deployment and its scene, checked against each other. Raises :class:`InputError`."""
     from uwcover import deployment as dio
+    from uwcover.files import referenced_files_sha256
 
     path: Path = args.deployment
     if path.suffix.lower() == ".csv":
@@ -118,36 +127,108 @@ def load_inputs(args: argparse.Namespace):
     if scene_path is None:
         raise InputError(path, "scene", "the deployment names no scene: give --scene SCENE.toml")
     scene = load_scene(scene_path)
-    mismatch = dep.scene_sha256 is not None and dep.scene_sha256 != scene.sha256
+    mismatch = dep.scene_sha256 is not None and dep.scene_sha256 != "" and dep.scene_sha256 != scene.sha256
     if mismatch and not args.force:
         raise InputError(path, "scene_sha256", f"{dep.scene_sha256[:12]}... does not match {scene_path} "
                          f"({scene.sha256[:12]}...): the scene changed since the run; --force verifies anyway")
+    if dep.files_sha256 is not None:
+        now = referenced_files_sha256(scene)
+        changed = sorted(set(now) ^ set(dep.files_sha256)) + sorted(
+            k for k in now if k in dep.files_sha256 and now[k] != dep.files_sha256[k])
+        if changed and not args.force:
+            raise InputError(path, "files_sha256", f"{changed[0]} (named by {scene_path}) changed since "
+                             "the run" + (f", and {len(changed) - 1} more" if len(changed) > 1 else "")
+                             + "; --force verifies anyway")
+        mismatch = mismatch or bool(changed)
     return dep, scene, mismatch
 
 
-def main(argv: list[str] | None = None) -> int:
+def check_resolution(scene, radii, resolution: float, *, coarse: bool, certify: bool,
+                     flag: str = "--resolution") -> bool:
+    """Refuse a grid too large to judge, or voxels too coarse to judge (above
+    :data:`COARSE_FRACTION` of the smallest r_dc) unless ``coarse`` or ``certify``. Returns
+    whether the grid is coarse. Raises :class:`InputError`."""
+    from verify.grid import make_grid
+
+    ws = scene.workspace
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise InputError(flag, "", f"must be a finite number > 0, got {resolution!r}")
+    try:
+        make_grid(ws.min, ws.max, resolution)
+    except (ValueError, OverflowError, ZeroDivisionError) as err:
+        raise InputError(flag, "", f"{err}; raise {flag}") from None
+    radii = list(radii)
+    if not radii:
+        return False
+    limit = COARSE_FRACTION * min(radii)
+    if resolution > limit:
+        if not (coarse or certify):
+            raise InputError(flag, "", f"{resolution:g} m voxels are coarser than a quarter of the "
+                             f"smallest r_dc ({min(radii):g} m): holes smaller than a voxel would go "
+                             f"unseen. Use {flag} {limit:g} or less, or --coarse to accept an "
+                             "inconclusive verdict")
+        return True
+    return False
+
+
+def refuse_outputs(args: argparse.Namespace, scene, inputs: list[Path]) -> None:
+    """``--json`` and ``--rrd`` must be writable paths that are none of the inputs."""
+    from uwcover.files import check_target, referenced_files, refuse_inputs
+
+    for flag, out in (("--json", args.json), ("--rrd", args.rrd)):
+        if out is None:
+            continue
+        check_target(out, flag)
+        refuse_inputs(out, [*inputs, *referenced_files(scene).values()], flag)
+    if args.json is not None and args.rrd is not None and str(args.json) != "-" \
+            and Path(args.json) == Path(args.rrd):
+        raise InputError("--rrd", "", "is the same file as --json")
+
+
+def main(argv: list[str] | None = None, prog: str = "verify") -> int:
+    """The verifier's command line, under one guard: 2 for bad input, 3 (with the traceback
+    in a file) for an internal error, 130 for Ctrl-C."""
+    from uwcover.files import OutputError, save_traceback
+
+    try:
+        return _main(argv, prog)
+    except KeyboardInterrupt:
+        print(f"\n{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (InputError, OutputError) as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except MemoryError:
+        print(f"{prog}: out of memory: try a coarser --resolution or --max-memory", file=sys.stderr)
+        return EXIT_INPUT
+    except SystemExit:
+        raise
+    except BaseException as err:  # noqa: BLE001 - an internal error: one line, traceback saved
+        where = save_traceback()
+        text = str(err).splitlines()[0][:300] if str(err) else ""
+        print(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def _main(argv: list[str] | None, prog: str) -> int:
     try:
         args = parser().parse_args(argv)
     except SystemExit as exit_:  # argparse: --help (0) or a usage error (2)
         return int(exit_.code or 0) if not isinstance(exit_.code, str) else EXIT_INPUT
-    try:
-        dep, scene, mismatch = load_inputs(args)
-    except InputError as err:
-        print(f"verify: {err}", file=sys.stderr)
-        return EXIT_INPUT
+    dep, scene, mismatch = load_inputs(args)
     if mismatch:
-        print(f"verify: warning: {args.deployment}: scene_sha256 does not match the scene file; "
-              "verifying anyway (--force)", file=sys.stderr)
+        print(f"{prog}: warning: {args.deployment}: the scene or a file it names does not match "
+              "the run; verifying anyway (--force)", file=sys.stderr)
+    inputs = [args.deployment] + ([args.scene] if args.scene else []) + (
+        [Path(dep.scene)] if dep.scene else [])
+    refuse_outputs(args, scene, inputs)
+    coarse = check_resolution(scene, [r.r_dc for r in dep.placed()], args.resolution, coarse=args.coarse,
+                              certify=args.certify is not None)
 
     from verify.blocks import DEFAULT_BLOCK_VOXELS
     from verify.check import check
-    from verify.grid import make_grid
 
-    try:
-        make_grid(scene.workspace.min, scene.workspace.max, args.resolution)
-    except ValueError as err:
-        print(f"verify: --resolution: {err}", file=sys.stderr)
-        return EXIT_INPUT
     block_voxels = args.block_voxels or DEFAULT_BLOCK_VOXELS
     if args.max_memory is not None:
         block_voxels = max(1, (args.max_memory - MIN_MEMORY) // BYTES_PER_BLOCK_VOXEL)
@@ -170,27 +251,35 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise
-        print(f"verify: --certify: {err}", file=sys.stderr)
-        return EXIT_INPUT
+        raise InputError("--certify", "", str(err)) from None
     elapsed = time.perf_counter() - t0
     data = verdict.to_json()
     data["inputs"]["deployment"] = str(args.deployment)
     data["inputs"]["forced_scene_mismatch"] = bool(mismatch)
-    print(verdict.summary())
-    print(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""))
-    try:
-        if args.json is not None:
-            from uwcover.files import write_text_atomic
+    data["inputs"]["coarse"] = bool(coarse)
+    say = sys.stderr if str(args.json) == "-" else sys.stdout  # stdout is the JSON's alone
+    print(verdict.summary(), file=say)
+    if coarse:
+        print(f"{prog}: --coarse: voxels above a quarter of the smallest r_dc; the verdict is "
+              "inconclusive", file=say)
+    print(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""),
+          file=say)
+    from uwcover.files import write_text
 
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(args.json, json.dumps(data, indent=1, allow_nan=False) + "\n")
+    if args.json is not None:
+        write_text(args.json, json.dumps(data, indent=1, allow_nan=False) + "\n")
+        if str(args.json) != "-":
             print(f"wrote {args.json}")
-        if args.rrd is not None:
-            from verify.record import write_recording
+    if args.rrd is not None:
+        from verify.record import write_recording
 
-            write_recording(args.rrd, verdict, scene)
-            print(f"wrote {args.rrd}")
-    except OSError as err:
-        print(f"verify: cannot write output: {err}", file=sys.stderr)
-        return EXIT_INPUT
+        write_verdict_recording(args.rrd, verdict, scene, write_recording)
+        print(f"wrote {args.rrd}", file=say)
     return EXIT_OK if verdict.passed else EXIT_FAILED
+
+
+def write_verdict_recording(path: Path, verdict, scene, write_recording) -> None:
+    """The verdict's Rerun recording, by the output rules of :mod:`uwcover.files`."""
+    from uwcover.files import write_with
+
+    write_with(path, lambda tmp: write_recording(tmp, verdict, scene), suffix=".rrd")

@@ -62,7 +62,7 @@ def test_passing_deployment_exits_0_and_writes_the_verdict(files, tmp_path, caps
     assert err == ""                       # not a terminal: no progress lines
     data = json.loads(out_json.read_text())
     assert data["schema"] == "uwcover.verdict/1" and data["passed"] is True and data["failed"] == []
-    assert set(data["checks"]) == {"coverage", "los_coverage", "reachability", "downlink", "uplink",
+    assert set(data["checks"]) == {"coverage", "los_coverage", "reachability", "downlink", "uplink", "consistency",
                                    "symmetric", "localization", "safe_paths"}
     assert data["inputs"]["grid_shape"] == [20, 20, 20]
     assert data["inputs"]["robots_placed"] == len(dep.robots)

@@ -10,10 +10,12 @@ from verify.geometry import Obstacles
 from verify.links import find_links, hops_from
 
 WS = dict(hi=(50, 40, 40), ships=((10, 20, 0),))
+# The first robot (10, 20, 20) is a root: it sits at its ship's drop point.
+WS_ROOT = dict(hi=(50, 40, 40), ships=((10, 20, 20),))
 
 
 def test_three_in_a_line_with_the_second_segment_blocked():
-    sc = vcases.scene(**WS, obstacles=[vcases.box((31, 18, 18), (34, 22, 22))])
+    sc = vcases.scene(**WS_ROOT, obstacles=[vcases.box((31, 18, 18), (34, 22, 22))])
     dep = vcases.deployment([(10, 20, 20), (25, 20, 20), (40, 20, 20)], [16.0] * 3)
     v = verify.check(dep, sc, resolution=2.0, los=False)
     assert v.links.edges.tolist() == [[0, 1], [1, 0]]
@@ -27,7 +29,7 @@ def test_three_in_a_line_with_the_second_segment_blocked():
 
 
 def test_nothing_blocked_all_three_reached():
-    sc = vcases.scene(**WS)
+    sc = vcases.scene(**WS_ROOT)
     dep = vcases.deployment([(10, 20, 20), (25, 20, 20), (40, 20, 20)], [16.0] * 3)
     v = verify.check(dep, sc, resolution=2.0, los=False)
     assert v.checks["downlink"].status == "pass"
@@ -37,7 +39,7 @@ def test_nothing_blocked_all_three_reached():
 
 def test_heterogeneous_ranges_make_a_one_way_link():
     # 15 m apart: the 20 m robot reaches the 10 m one, which cannot answer.
-    sc = vcases.scene(**WS)
+    sc = vcases.scene(**WS_ROOT)
     dep = vcases.deployment([(10, 20, 20), (25, 20, 20)], [20.0, 10.0])
     v = verify.check(dep, sc, resolution=2.0, los=False)
     assert v.links.edges.tolist() == [[0, 1]]
@@ -78,7 +80,7 @@ def test_csv_like_deployment_roots_are_robots_the_ship_reaches():
 
 
 def test_robot_ids_not_indices_are_reported():
-    sc = vcases.scene(**WS)
+    sc = vcases.scene(**WS_ROOT)
     dep = vcases.deployment([(10, 20, 20), (25, 20, 20), (45, 20, 20)], [16.0] * 3)
     for k, r in enumerate(dep.robots):
         r.id = 100 + k

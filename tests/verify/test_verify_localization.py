@@ -8,7 +8,7 @@ import pytest
 import verify
 import vcases
 
-SC = vcases.scene(hi=(60, 20, 20), ships=((5, 10, 0),))
+SC = vcases.scene(hi=(60, 20, 20), ships=((5, 10, 5),))  # the first robot at its drop point
 POS = [(5, 10, 5), (20, 10, 5), (35, 10, 5)]
 
 

@@ -15,7 +15,7 @@ from verify.record import log_verdict, write_recording
 def verdict():
     # A tube with a gap between two spheres (one hole), a one-way link 0 -> 2, robot 1 out
     # of everyone's reach, and robot 2's path through a rock.
-    sc = vcases.scene(hi=(60, 10, 10), ships=((10, 5, 0),), obstacles=[vcases.box((28, 0.5, 0.5), (29, 2, 2))])
+    sc = vcases.scene(hi=(60, 10, 10), ships=((10, 5, 5),), obstacles=[vcases.box((28, 0.5, 0.5), (29, 2, 2))])
     dep = vcases.deployment([(10, 5, 5), (50, 5, 5), (20, 5, 5)], [22.0, 16.0, 5.0],
                             paths=[[], [], [(10, 5, 0), (28.5, 1.2, 1.2)]])
     return sc, verify.check(dep, sc, resolution=1.0, los=True)
