@@ -1,38 +1,94 @@
-"""The ``uwcover`` command: run, verify, estimate, stats, plot.
+"""The ``uwcover`` command: run, verify, estimate, stats, plot, sweep, report.
 
 Argument parsing and printing only; the work is done by :mod:`uwcover.pipeline` and
 :mod:`uwcover.analysis`. One module per command, each with ``add_parser(sub)``.
 
-Exit status: 0 success (and, for ``verify`` and ``run``, every check passed), 1 a check
-failed, 2 bad input (one line on stderr naming the file, the key and the problem).
+Exit status, every command: 0 success (and, for ``verify`` and ``run``, every check passed),
+1 a check failed, 2 bad input or an output that cannot be written (one line on stderr naming
+the file, the key and the problem), 3 an internal error (one line, and the file in the temp
+folder that holds the traceback), 130 interrupted (Ctrl-C). Never a bare traceback:
+:func:`guard` is the one place that decides.
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
+from pathlib import Path
+from typing import Callable
 
 from uwcover._version import __version__
 from uwcover.errors import InputError
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def guard(work: Callable[[], int], prog: str = "uwcover") -> int:
+    """``work()``'s exit status, with every way out mapped to the exit codes above: bad input
+    (:class:`~uwcover.errors.InputError`, :class:`RecursionError`, :class:`MemoryError`) 2,
+    Ctrl-C 130 (no traceback), an unexpected error 3 with its traceback saved to a file."""
+    from uwcover.files import OutputError, save_traceback
+
+    try:
+        return work()
+    except KeyboardInterrupt:
+        print(f"\n{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (InputError, OutputError) as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except BrokenPipeError:  # the reader left (| head): stop quietly, as other tools do
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return EXIT_FAILED
+    except MemoryError:
+        print(f"{prog}: out of memory: the input is too large for this machine (see the limits in "
+              "scenes/README.md)", file=sys.stderr)
+        return EXIT_INPUT
+    except SystemExit:
+        raise
+    except BaseException as err:  # noqa: BLE001 - the one place that turns a bug into exit 3
+        where = save_traceback()
+        text = str(err).splitlines()[0][:300] if str(err) else ""
+        print(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})",
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "verify":  # the verifier owns its own flags
+    if argv and argv[0] == "verify":  # the verifier owns its own flags (and its own guard)
         from verify.cli import main as verify_main
 
-        return verify_main(argv[1:])
-    args = parser().parse_args(argv)
-    try:
+        return verify_main(argv[1:], prog="uwcover verify")
+
+    def work() -> int:
+        args = parser().parse_args(argv)
         return args.func(args)
-    except InputError as err:
-        print(f"uwcover: {err}", file=sys.stderr)
-        return EXIT_INPUT
-    except BrokenPipeError:  # the reader left (| head): stop quietly, as other tools do
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_FAILED
+
+    return guard(work)
+
+
+def scene_path(arg: str | Path) -> Path:
+    """A scene argument as a path: the file when it exists, else the bundled scene of that
+    name (``uwcover scenes`` lists them). Raises :class:`InputError` when it is neither."""
+    path = Path(arg)
+    text = str(arg)
+    if path.exists() or "/" in text or os.sep in text:
+        return path
+    if importlib.util.find_spec("uwcover.bundled") is None:
+        return path
+    from uwcover import bundled
+
+    try:
+        return Path(bundled.resolve(text))
+    except LookupError as err:
+        raise InputError(text, "", f"no such file, and {err}") from None
+    except OSError:
+        return path
 
 
 def parser() -> argparse.ArgumentParser:
@@ -46,4 +102,8 @@ def parser() -> argparse.ArgumentParser:
     analysis.add_parsers(sub)
     plot.add_parser(sub)
     sweep.add_parser(sub)
+    if importlib.util.find_spec("uwcover.cli.scenes") is not None:
+        from uwcover.cli import scenes
+
+        scenes.add_parser(sub)
     return p

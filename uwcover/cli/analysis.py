@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from uwcover.cli.sweep import add_cluster_flags, guarded, refuse_overwriting_inputs, where
@@ -36,7 +35,7 @@ def add_parsers(sub) -> None:
 
 
 def _study_flags(p) -> None:
-    p.add_argument("scene", type=Path)
+    p.add_argument("scene", type=Path, help="scene TOML file, or the name of a bundled scene")
     p.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
     p.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
     p.add_argument("--json", metavar="FILE", help="the figures and per-seed values as JSON ('-': stdout)")
@@ -55,13 +54,20 @@ def _run_study(args: argparse.Namespace, mode: str, label: str):
     from uwcover.sweep.execute import Progress
     from uwcover.sweep.studies import study
 
-    scene = load(args.scene)
+    from uwcover.cli import scene_path
+    from uwcover.files import check_target, referenced_files, refuse_inputs
+
+    scene = load(scene_path(args.scene))
     policies = _policies(args, scene)
+    inputs = [scene.path, *referenced_files(scene).values()]
+    for flag, out in (("--json", args.json), ("--out", args.out)):
+        if out is not None:
+            check_target(out, flag)
+            refuse_inputs(out, inputs, flag)
     store = None
     if args.out is not None:
         from uwcover.sweep.store import ResultStore
 
-        refuse_overwriting_inputs(args.out, args.scene)
         store = ResultStore(args.out)
     executor = where(args, default_local=False)
     try:
@@ -76,13 +82,9 @@ def _run_study(args: argparse.Namespace, mode: str, label: str):
 
 
 def _emit_json(args, doc: dict) -> None:
-    text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
-    if args.json == "-":
-        sys.stdout.write(text)
-    else:
-        from uwcover.files import write_text_atomic
+    from uwcover.files import write_text
 
-        write_text_atomic(Path(args.json), text)
+    write_text(args.json, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
 def _estimate(args: argparse.Namespace) -> int:

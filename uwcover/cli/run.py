@@ -13,7 +13,8 @@ def add_parser(sub) -> None:
                          description="Deploy robots on a scene (Algorithm 1), verify the result, "
                          "optionally repair its holes, and write deployment, verdict, recording "
                          "and figure into one folder.")
-    run.add_argument("scene", type=Path, help="scene TOML file")
+    run.add_argument("scene", type=Path, help="scene TOML file, or the name of a bundled scene "
+                     "(uwcover scenes)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<scene name>)")
     run.add_argument("--seed", type=int, help="overrides the scene's seed")
     run.add_argument("--policy", choices=POLICIES, help="overrides policy.frontier")
@@ -32,6 +33,9 @@ def add_parser(sub) -> None:
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
     run.add_argument("--resolution", type=float, default=1.0, help="verifier voxel size [m] (default 1)")
+    run.add_argument("--coarse", action="store_true",
+                     help="accept verifier voxels above a quarter of the smallest r_dc (an "
+                     "inconclusive verdict)")
     run.add_argument("--literal", action="store_true",
                      help="the paper's Algorithm 1 alone: no wall probes, no arrival correction, "
                      "no re-linking after failures, no repair; reports its holes")
@@ -64,33 +68,119 @@ def apply_overrides(scene: Scene, args: argparse.Namespace) -> Scene:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uwcover import pipeline
-    from uwcover.cli import EXIT_FAILED, EXIT_OK
+    """Every check of the flags and the outputs comes before the engine starts: a bad flag,
+    an output folder that cannot be written or one that another run holds is exit 2 at once.
+    The outputs are written into a staging folder and published together at the end
+    (:func:`uwcover.files.publish`)."""
+    import math
 
-    scene = apply_overrides(pipeline.load(args.scene), args)
-    if not args.resolution > 0:
-        raise InputError("--resolution", "", f"must be > 0, got {args.resolution}")
+    from uwcover import deployment as deployment_io
+    from uwcover import pipeline
+    from uwcover.cli import EXIT_FAILED, EXIT_OK, scene_path
+    from uwcover.files import (RUN_OUTPUTS, OutputError, Publication, check_target, is_special,
+                               publish, referenced_files, referenced_files_sha256, refuse_inputs,
+                               write_text)
+
+    scene = apply_overrides(pipeline.load(scene_path(args.scene)), args)
+    if not (math.isfinite(args.resolution) and args.resolution > 0):
+        raise InputError("--resolution", "", f"must be a finite number > 0, got {args.resolution}")
     if args.repair and (args.no_verify or args.no_repair or args.literal):
         raise InputError("--repair", "", "cannot go with --no-verify, --no-repair or --literal")
     if args.repair_rounds is not None and args.repair_rounds < 1:
         raise InputError("--repair-rounds", "", f"must be >= 1, got {args.repair_rounds}")
-    out = args.out or Path("runs") / scene.name
-    out.mkdir(parents=True, exist_ok=True)
-    recorder = rrd = None
-    if not args.no_record:
-        from uwcover.sinks.recording import Recorder
+    if not args.no_verify:
+        from verify.cli import check_resolution
 
-        live = args.spawn or args.connect is not None
-        rrd = args.rrd if live else (args.rrd or out / "recording.rrd")
-        recorder = Recorder(scene, rrd=rrd, spawn=args.spawn, connect=args.connect,
-                            sonar_rays=args.sonar_rays)
-    result = pipeline.deploy(scene, verify=not args.no_verify,
-                             repair=not (args.no_verify or args.no_repair), literal=args.literal,
-                             repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
-                             resolution=args.resolution, record=recorder, log=print)
-    written = pipeline.write_outputs(result, out, plot=not args.no_plot)
+        check_resolution(scene, [spec.r_dc for ship in scene.ships for spec in ship.robots],
+                         args.resolution, coarse=args.coarse, certify=False)
+    out = args.out or Path("runs") / scene.name
+    inputs = [p for p in [scene.path, *referenced_files(scene).values()] if p is not None]
+    refuse_inputs(out, inputs, "--out")
+    live = args.spawn or args.connect is not None
+    if args.rrd is not None:
+        check_target(args.rrd, "--rrd")
+        refuse_inputs(args.rrd, inputs, "--rrd")
+        if any(files_equal(args.rrd, Path(out) / n) for n in RUN_OUTPUTS if n != "recording.rrd"):
+            raise OutputError(f"--rrd {args.rrd}", "", "would overwrite another output of the run")
+    pub = Publication(out, RUN_OUTPUTS)  # the lock, and a fresh staging folder
+    with pub:
+        recorder = rrd = staged_rrd = None
+        if not args.no_record and (args.rrd is not None or not live):
+            rrd = args.rrd or out / "recording.rrd"
+            in_out = files_equal(rrd, Path(out) / "recording.rrd")
+            staged_rrd = pub.path("recording.rrd") if in_out else pub.path(rrd)
+        if not args.no_record and (live or rrd is not None):
+            from uwcover.sinks.recording import Recorder
+
+            recorder = _recording(lambda: Recorder(scene, rrd=staged_rrd, spawn=args.spawn,
+                                                   connect=args.connect, sonar_rays=args.sonar_rays),
+                                  rrd)
+        result = _recording(lambda: pipeline.deploy(
+            scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
+            literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
+            resolution=args.resolution, record=recorder, log=print), rrd)
+        if staged_rrd is not None and not is_special(staged_rrd):
+            check_recording(staged_rrd, rrd)
+        if result.deployment.files_sha256 is None:
+            result.deployment.files_sha256 = referenced_files_sha256(scene) or None
+        writers = {"deployment.json": lambda p: deployment_io.write(result.deployment, p, relative_to=out)}
+        if result.verdict is not None:
+            import json
+
+            verdict = result.verdict.to_json()
+            if args.coarse:
+                verdict["inputs"]["coarse"] = True
+            writers["verdict.json"] = lambda p: write_text(p, json.dumps(verdict, indent=1, allow_nan=False) + "\n")
+        if not args.no_plot:
+            from uwcover.sinks.figure import plot_deployment
+
+            writers["figure.png"] = lambda p: plot_deployment(result.deployment, result.scene, p,
+                                                              verdict=result.verdict)
+        written = publish(out, writers, publication=pub)
     if result.verdict is not None:
         print(result.verdict.summary())
-    for path in written[:2] + ([rrd] if rrd is not None else []) + written[2:]:
+    names = [p.name for p in written]
+    shown = [p for p in written if p.parent == Path(out) and p.name != "recording.rrd"]
+    order = shown[:2] + ([rrd] if rrd is not None and (Path(rrd).name in names or is_special(rrd)) else []) + shown[2:]
+    for path in order:
         print(f"wrote {path}")
     return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
+
+
+def files_equal(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` are one path (whether or not the file exists yet)."""
+    import os
+
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _recording(work, rrd):
+    """``work()``, with Rerun's write errors (a full disk, an unwritable device) as
+    :class:`~uwcover.files.OutputError` naming the recording."""
+    from uwcover.files import OutputError
+
+    try:
+        return work()
+    except RuntimeError as err:
+        text = str(err)
+        if rrd is not None and ("os error" in text or "Failed to write" in text or "No space" in text):
+            raise OutputError(rrd, "", f"cannot write the recording: {text.splitlines()[0][:200]}") from None
+        raise
+
+
+def check_recording(staged: Path, rrd: Path) -> None:
+    """The recording at ``staged`` must be a whole ``.rrd`` (Rerun writes its footer last; a
+    full disk truncates it without an error). Raises :class:`~uwcover.files.OutputError`."""
+    import warnings
+
+    from uwcover.files import OutputError
+
+    import rerun as rr
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            rr.chunk.RrdReader(str(staged))
+    except Exception as err:  # noqa: BLE001 - a warning (no footer) or a decode error alike
+        raise OutputError(rrd, "", f"the recording was not written whole (disk full?): "
+                          f"{str(err).splitlines()[0][:200]}") from None

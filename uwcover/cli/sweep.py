@@ -9,8 +9,6 @@ from __future__ import annotations
 import argparse
 import functools
 import sys
-import tempfile
-import traceback
 from pathlib import Path
 
 from uwcover.errors import InputError
@@ -46,24 +44,14 @@ def where(args: argparse.Namespace, *, default_local: bool):
 
 
 def guarded(command):
-    """``command(args)`` with Ctrl-C as exit 130 and an unexpected error as exit 3."""
+    """``command(args)`` under the one guard of every command (:func:`uwcover.cli.guard`):
+    Ctrl-C as exit 130, bad input as 2, an unexpected error as 3."""
 
     @functools.wraps(command)
     def run(args: argparse.Namespace) -> int:
-        try:
-            return command(args)
-        except KeyboardInterrupt:
-            print("\nuwcover: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except (InputError, BrokenPipeError):
-            raise
-        except Exception as err:  # noqa: BLE001 - the one place that turns a bug into exit 3
-            with tempfile.NamedTemporaryFile("w", prefix="uwcover-traceback-", suffix=".txt",
-                                             delete=False) as fh:
-                traceback.print_exc(file=fh)
-            print(f"uwcover: internal error: {type(err).__name__}: {err} (traceback in {fh.name})",
-                  file=sys.stderr)
-            return EXIT_INTERNAL
+        from uwcover.cli import guard
+
+        return guard(lambda: command(args))
 
     return run
 
