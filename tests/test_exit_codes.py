@@ -1,0 +1,97 @@
+"""Exit status of every command, through a subprocess: 0 pass, 1 a check failed, 2 bad input
+or an output that cannot be written, 3 an internal error (one line, the traceback saved to a
+file), 130 Ctrl-C; never a bare traceback."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = """name = "tiny"
+seed = 1
+[workspace]
+min = [0.0, 0.0, 0.0]
+max = [60.0, 60.0, 60.0]
+[[ships]]
+name = "p1"
+position = [30.0, 30.0, 0.0]
+robots = 6
+manifest = "paper"
+[sensing]
+steps = 12
+"""
+ENV = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
+
+
+def uwcover(*args, prelude: str = "", timeout: float = 120) -> subprocess.CompletedProcess:
+    code = f"import sys\n{prelude}\nfrom uwcover.cli import main\nsys.exit(main())"
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=ENV, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("scene") / "tiny.toml"
+    p.write_text(TINY)
+    return p
+
+
+def no_traceback(res) -> None:
+    assert "Traceback" not in res.stderr and "Traceback" not in res.stdout
+
+
+def test_pass_is_0_and_fail_is_1(tiny, tmp_path):
+    ok = uwcover("run", tiny, "--out", tmp_path / "a", "--resolution", "4", "--no-plot", "--no-record")
+    assert ok.returncode == 0, ok.stderr
+    csv = tmp_path / "one.csv"
+    csv.write_text("x,y,z,r_dc\n30,30,0,50\n")  # one robot: holes in the far corners
+    failed = uwcover("verify", csv, "--scene", tiny, "--resolution", "4", "--no-los")
+    no_traceback(failed)
+    assert failed.returncode == 1, failed.stdout[-400:]
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "{tiny}", "--resolution", "0.001", "--out", "{tmp}/o"],
+    ["run", "{tiny}", "--rrd", "/dev/full", "--out", "{tmp}/o", "--no-plot", "--resolution", "4"],
+])
+def test_bad_input_and_unwritable_outputs_are_2_with_one_line(tiny, tmp_path, args):
+    res = uwcover(*[a.format(tiny=tiny, tmp=tmp_path) for a in args])
+    no_traceback(res)
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and res.stderr.startswith("uwcover: ")
+
+
+def test_a_bug_is_3_with_one_line_and_the_traceback_in_a_file(tiny, tmp_path):
+    prelude = ("import uwcover.pipeline\n"
+               "def bug(*a, **k):\n    raise ZeroDivisionError('planted bug')\n"
+               "uwcover.pipeline.load = bug")
+    res = uwcover("run", tiny, "--out", tmp_path / "o", prelude=prelude)
+    no_traceback(res)
+    assert res.returncode == 3
+    line = res.stderr.strip()
+    m = re.fullmatch(r"uwcover: internal error: ZeroDivisionError: planted bug \(traceback in (\S+)\)", line)
+    assert m, line
+    saved = Path(m.group(1)).read_text()
+    assert "Traceback" in saved and "planted bug" in saved
+    Path(m.group(1)).unlink()
+
+
+def test_ctrl_c_is_130_without_a_traceback(tiny, tmp_path):
+    # A run long enough to interrupt: a bigger scene at 1 m voxels.
+    proc = subprocess.Popen([sys.executable, "-m", "uwcover", "run", str(ROOT / "scenes" / "paper.toml"),
+                             "--out", str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=ENV, cwd=ROOT)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err
+    assert proc.returncode == 130, err[-500:]
+    assert err.strip().endswith("interrupted")
+    assert not list((tmp_path / "o").glob(".staging-*"))  # nothing half-written is left
