@@ -81,3 +81,29 @@ def test_wall_probes_lie_on_the_walls_of_the_box_and_on_the_sphere():
     for corner in ([0, 0, np.sqrt(50**2 - 2 * 30**2)], [0, 70, 0], [70, 0, 0]):
         assert np.min(np.linalg.norm(p - corner, axis=1)) < 1e-6
     assert wall_directions(np.array([100.0, 100, 100]), 50.0, np.zeros(3), np.full(3, 200.0), 10.0).shape == (0, 3)
+
+
+def test_a_site_at_utm_coordinates_runs_and_verifies_as_at_the_origin():
+    """The paper scene shifted to (569,900, 7,034,900, 0), a UTM frame: the engine places the
+    same robots (shifted, to float64 rounding) and the verifier gives the same verdict, because
+    both subtract a float64 origin before Open3D's float32."""
+    import copy
+
+    base = load(ROOT / "scenes" / "paper.toml")
+    shift = np.array([569_900.0, 7_034_900.0, 0.0])
+    doc = copy.deepcopy(base.source)
+    doc["workspace"] = {k: list(np.add(v, shift)) for k, v in doc["workspace"].items()}
+    for ship in doc["ships"]:
+        ship["position"] = list(np.add(ship["position"], shift))
+    for o in doc["obstacles"]:
+        o["center"] = list(np.add(o["center"], shift))
+    moved = parse_scene(doc, path=base.path)
+    a, b = run(base), run(moved)
+    assert [r.status for r in a.robots] == [r.status for r in b.robots]
+    np.testing.assert_allclose(b.positions() - shift, a.positions(), atol=1e-6)
+    va = verify.check(a, base, resolution=2.0)
+    vb = verify.check(b, moved, resolution=2.0)
+    for name in ("coverage", "los_coverage"):
+        fa, fb = va.checks[name].figures, vb.checks[name].figures
+        assert (fa["hole_components"], fa["hole_volume_m3"]) == (fb["hole_components"], fb["hole_volume_m3"])
+    assert va.passed == vb.passed
