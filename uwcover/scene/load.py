@@ -28,6 +28,7 @@ from uwcover.scene.model import (
     Faults,
     GridCrop,
     Heightfield,
+    MESH_CLOSE_MODES,
     MeshFile,
     Noise,
     Obstacle,
@@ -74,7 +75,7 @@ OBSTACLE_KEYS = {
     "sphere": {"type", "center", "radius"},
     "box": {"type", "min", "max"},
     "cylinder": {"type", "center", "radius", "height", "axis"},
-    "mesh": {"type", "file", "scale", "translate"},
+    "mesh": {"type", "file", "scale", "translate", "close", "pitch", "thickness"},
     "heightfield": {"type", "file", "cell", "origin", "key", "values", "variable", "crop",
                     "resample", "projection", "crs"},
 }
@@ -406,9 +407,7 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
                                 height=r.number(o, "height", key, positive=True),
                                 axis=tuple(a / norm for a in axis)))
         elif kind == "mesh":
-            out.append(MeshFile(path=_mesh_file(r, o, key),
-                                scale=r.number(o, "scale", key, default=1.0, positive=True),
-                                translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0))))
+            out.append(_mesh_obstacle(r, o, key))
         elif isinstance(o.get("file"), str) and Path(o["file"]).suffix.lower() in RASTER_SUFFIXES:
             out.append(_raster_heightfield(r, o, key))
         else:
@@ -587,6 +586,24 @@ def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
         raise r.fail(key, f"a robot at {slowest:g} m/s crossing the workspace ({diagonal:,.0f} m) "
                      f"takes {move:.3g} steps of dt = {scene.dt:g} s, more than the limit of "
                      f"{MAX_MOVE_STEPS:,}: raise the speed or dt")
+
+
+def _mesh_obstacle(r: _Reader, o: dict, key: str) -> MeshFile:
+    """A mesh obstacle: its file, scale, translation and how an open mesh is closed (``pitch``
+    only with ``close = "voxel"``, ``thickness`` only with ``"surface"``, each required there)."""
+    path = _mesh_file(r, o, key)
+    close = r.string(o, "close", key, default="none", choices=MESH_CLOSE_MODES)
+    needs = {"pitch": "voxel", "thickness": "surface"}
+    sizes = {}
+    for name, mode in needs.items():
+        if close == mode:
+            sizes[name] = r.number(o, name, key, positive=True)
+        elif name in o:
+            raise r.fail(f"{key}.{name}", f'applies only to close = "{mode}" (this mesh has '
+                         f'close = "{close}")')
+    return MeshFile(path=path, scale=r.number(o, "scale", key, default=1.0, positive=True),
+                    translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0)),
+                    close=close, pitch=sizes.get("pitch"), thickness=sizes.get("thickness"))
 
 
 def _mesh_file(r: _Reader, o: dict, key: str) -> Path:

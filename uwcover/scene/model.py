@@ -77,12 +77,24 @@ class Cylinder:
 
 @dataclass(frozen=True)
 class MeshFile:
-    """A closed triangle mesh from a file (STL/OBJ/PLY/GLB), scaled then translated."""
+    """A triangle mesh from a file (STL/OBJ/PLY/OFF/GLB/DAE), scaled, closed, then translated.
+
+    ``close`` says what to do with a mesh that is not a closed solid: ``"none"`` (refuse it),
+    ``"voxel"`` (remesh the filled voxels at ``pitch`` [m]), ``"hull"`` (its convex hull) or
+    ``"surface"`` (keep the sheet as a closed shell ``thickness`` [m] thick). ``pitch`` and
+    ``thickness`` are in scene metres (after ``scale``)."""
 
     path: Path
     scale: float = 1.0
     translate: Vec3 = (0.0, 0.0, 0.0)
+    close: str = "none"
+    pitch: float | None = None
+    thickness: float | None = None
     kind: str = field(default="mesh", init=False)
+
+
+#: The ``close`` modes of a mesh obstacle (scenes/README.md).
+MESH_CLOSE_MODES = ("none", "voxel", "hull", "surface")
 
 
 #: Grid files a heightfield reads: georeferenced rasters that give their own grid (GeoTIFF,
