@@ -11,6 +11,15 @@ arch.obj  (OBJ) a rock arch in metres: a 60 m wide, 30 m high block with a semic
           z = -30 (the scene frame: depth grows with z, so "up" is -z). The tunnel runs along
           y and is open at the bottom: the seabed under the feet closes it, and a robot can
           swim through it.
+hull.obj  (OBJ) an open ship's hull in metres, as a wreck leaves it: the hull plating alone, no
+          deck and an open transom, 40 m long (x), 10 m beam (y), the keel 6 m below the deck
+          edge (z = 0 at the deck edge, the keel at z = +6: depth grows with z). An open
+          surface: a scene closes it with ``close = "surface"`` (a plated shell) or ``"voxel"``.
+cave.stl  (binary STL) a rock block in metres with a sealed pocket: 40 x 40 x 20 m (corner at the
+          origin), and inside it a 12 x 12 x 8 m void (corner at (14, 14, 6)) whose faces point
+          into the void. The pocket is water no robot can reach.
+shallow.npy  (NumPy) a shallow seabed, depth [m] on a 41 x 31 grid (cell 15 m: 600 x 450 m):
+          a gentle bank from 1 m deep in one corner to 6 m in the other, with seeded ripples.
 """
 from __future__ import annotations
 
@@ -27,6 +36,12 @@ ARCH_HEIGHT = 30.0       # [m]
 ARCH_TUNNEL_RADIUS = 18.0  # [m]
 ARCH_THICKNESS = 20.0    # [m] along y
 ARCH_ARC_SECTIONS = 32
+HULL_LENGTH = 40.0       # [m] along x
+HULL_BEAM = 10.0         # [m] along y
+HULL_DEPTH = 6.0         # [m] deck edge to keel
+HULL_SECTIONS = (41, 17)  # grid nodes along the length and across the hull
+SHALLOW_SEED = 20240601
+SHALLOW_SHAPE = (41, 31)
 
 
 def rock() -> trimesh.Trimesh:
@@ -77,6 +92,42 @@ def arch() -> trimesh.Trimesh:
     return _checked(trimesh.Trimesh(verts, faces, process=True))
 
 
+def hull() -> trimesh.Trimesh:
+    """The open hull: a grid (u along the length, v across) bent into a keel. Sections narrow
+    and shoal towards the bow (u = 1) and stay full at the stern (an open transom at u = 0)."""
+    nu, nv = HULL_SECTIONS
+    u, v = np.meshgrid(np.linspace(0.0, 1.0, nu), np.linspace(-1.0, 1.0, nv), indexing="ij")
+    taper = 1.0 - 0.8 * u**2  # bow: 20 % of the beam and depth
+    x = HULL_LENGTH * (u - 0.5)
+    y = HULL_BEAM / 2 * v * taper
+    z = HULL_DEPTH * (1.0 - v**2) * taper
+    verts = np.column_stack([x.ravel(), y.ravel(), z.ravel()]) + 0.0
+    idx = np.arange(nu * nv).reshape(nu, nv)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    faces = np.vstack([np.column_stack([a.ravel(), b.ravel(), c.ravel()]),
+                       np.column_stack([a.ravel(), c.ravel(), d.ravel()])])
+    mesh = trimesh.Trimesh(verts, faces, process=False)
+    assert not mesh.is_watertight and mesh.is_winding_consistent
+    return mesh
+
+
+def cave() -> trimesh.Trimesh:
+    """The block with its sealed pocket: the outer box and the pocket's box turned inward."""
+    outer = trimesh.creation.box(bounds=[[0.0, 0.0, 0.0], [40.0, 40.0, 20.0]])
+    pocket = trimesh.creation.box(bounds=[[14.0, 14.0, 6.0], [26.0, 26.0, 14.0]])
+    pocket.invert()
+    return _checked(trimesh.util.concatenate([outer, pocket]))
+
+
+def shallow() -> np.ndarray:
+    """Depth [m] of the shallow site: a plane from 1 m to 6 m plus ripples, clipped to 0.5..6."""
+    rng = np.random.default_rng(SHALLOW_SEED)
+    nx, ny = SHALLOW_SHAPE
+    i, j = np.meshgrid(np.linspace(0, 1, nx), np.linspace(0, 1, ny), indexing="ij")
+    depth = 1.0 + 5.0 * (0.6 * i + 0.4 * j) + 0.3 * rng.standard_normal((nx, ny))
+    return np.round(np.clip(depth, 0.5, 6.0), 3)
+
+
 def _checked(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     if mesh.volume < 0:
         mesh.invert()
@@ -87,6 +138,10 @@ def _checked(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 def main() -> None:
     rock().export(HERE / "rock.stl", file_type="stl")
     (HERE / "arch.obj").write_text(arch().export(file_type="obj", include_normals=False,
+                                                 include_texture=False, header=None))
+    cave().export(HERE / "cave.stl", file_type="stl")
+    np.save(HERE / "shallow.npy", shallow())
+    (HERE / "hull.obj").write_text(hull().export(file_type="obj", include_normals=False,
                                                  include_texture=False, header=None))
 
 
