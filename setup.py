@@ -19,6 +19,7 @@ HERE = Path(__file__).resolve().parent
 #: What a bundled scene may need: scene and sweep files, their meshes and grids, the key docs.
 #: The scripts that made the meshes and grids stay in the repository.
 SCENE_FILES = ("*.toml", "README.md", "meshes/*.stl", "meshes/*.obj", "meshes/*.ply", "meshes/*.glb",
+               "meshes/*.dae", "meshes/*.npy", "meshes/*.npz", "grids/*.npy",
                "meshes/README.md", "grids/*.npz", "grids/*.tif", "grids/*.nc", "grids/*.xyz")
 
 
