@@ -109,16 +109,23 @@ def _run(args: argparse.Namespace) -> int:
             rrd = args.rrd or out / "recording.rrd"
             in_out = files_equal(rrd, Path(out) / "recording.rrd")
             staged_rrd = pub.path("recording.rrd") if in_out else pub.path(rrd)
-        if not args.no_record and (live or rrd is not None):
-            from uwcover.sinks.recording import Recorder
+        drain = Drain(pub.stage / "recording.fifo", staged_rrd, rrd) if staged_rrd is not None else None
+        try:
+            if not args.no_record and (live or rrd is not None):
+                from uwcover.sinks.recording import Recorder
 
-            recorder = _recording(lambda: Recorder(scene, rrd=staged_rrd, spawn=args.spawn,
-                                                   connect=args.connect, sonar_rays=args.sonar_rays),
-                                  rrd)
-        result = _recording(lambda: pipeline.deploy(
-            scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
-            literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
-            resolution=args.resolution, record=recorder, log=print), rrd)
+                recorder = _recording(lambda: Recorder(
+                    scene, rrd=drain.fifo if drain else None, spawn=args.spawn, connect=args.connect,
+                    sonar_rays=args.sonar_rays), rrd)
+            result = _recording(lambda: pipeline.deploy(
+                scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
+                literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
+                resolution=args.resolution, record=recorder, log=print), rrd)
+        finally:
+            if drain is not None:
+                drain.close()
+        if drain is not None:
+            drain.raise_error()
         if staged_rrd is not None and not is_special(staged_rrd):
             check_recording(staged_rrd, rrd)
         if result.deployment.files_sha256 is None:
@@ -145,6 +152,66 @@ def _run(args: argparse.Namespace) -> int:
     for path in order:
         print(f"wrote {path}")
     return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
+
+
+class Drain:
+    """The recording's bytes pass through a FIFO that this process reads and writes to
+    ``target``: Rerun never writes to the disk itself, so a full disk or a failing device
+    is an error here (exit 2 naming the file) instead of a recorder that waits forever."""
+
+    def __init__(self, fifo: Path, target: Path, shown: Path):
+        import os
+        import threading
+
+        self.fifo, self.target, self.shown = Path(fifo), Path(target), shown
+        self.error: OSError | None = None
+        os.mkfifo(self.fifo)
+        self._thread = threading.Thread(target=self._run, name="rrd-drain", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            with open(self.fifo, "rb") as src:
+                try:
+                    dst = open(self.target, "wb")
+                except OSError as err:
+                    self.error, dst = err, None
+                for block in iter(lambda: src.read(1 << 20), b""):
+                    if dst is not None and self.error is None:
+                        try:
+                            dst.write(block)
+                        except OSError as err:
+                            self.error = err
+                if dst is not None:
+                    try:
+                        dst.close()
+                    except OSError as err:
+                        self.error = self.error or err
+        except OSError as err:
+            self.error = self.error or err
+
+    def close(self) -> None:
+        """Wait for the writer's end of the FIFO to close (the recorder is closed by now);
+        if it never opened, open it here so the reader ends."""
+        import os
+
+        if self._thread.is_alive():
+            try:
+                fd = os.open(self.fifo, os.O_WRONLY | os.O_NONBLOCK)
+                os.close(fd)
+            except OSError:
+                pass
+        self._thread.join(timeout=60)
+        self.fifo.unlink(missing_ok=True)
+
+    def raise_error(self) -> None:
+        from uwcover.files import OutputError
+
+        if self.error is not None:
+            raise OutputError(self.shown, "", f"cannot write the recording: "
+                              f"{self.error.strerror or self.error}")
+        if self._thread.is_alive():
+            raise OutputError(self.shown, "", "the recording did not finish writing")
 
 
 def files_equal(a: Path, b: Path) -> bool:
