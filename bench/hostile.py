@@ -161,7 +161,7 @@ def build(tmp: Path) -> list[Case]:
             # Some are valid: 1e-320 as a sigma is a (tiny) legal value; the run then passes or fails.
             # 1e-320 is a legal (tiny) value of these keys: the run then passes or fails.
             ok_ish = v == 1e-320 and (key.split(".")[0] in ("noise", "policy", "delays", "time_limit_s")
-                                      or key.startswith("ships[0].position") or key.startswith("workspace.min"))
+                                      or key.startswith("ships[0].position"))
             scene_case("scene values", f"{key} = {str(v)[:12]}", d, expect=(0, 1) if ok_ish else (2,))
     for key in ["dt", "workspace.max[1]", "noise.range_sigma"]:
         for v in (float("nan"), float("inf")):

@@ -380,6 +380,8 @@ def read_robots_csv(path: str | Path) -> Deployment:
     except UnicodeDecodeError:
         raise InputError(path, "", "not a UTF-8 text file") from None
     robots = []
+    if len(lines) > MAX_ROBOTS + 1:
+        raise InputError(path, "", f"{len(lines):,} lines; the limit is {MAX_ROBOTS:,} robots")
     for lineno, row in enumerate(csv.reader(lines), start=1):
         if not row or all(not c.strip() for c in row):
             continue
@@ -395,6 +397,8 @@ def read_robots_csv(path: str | Path) -> Deployment:
             raise InputError(path, f"line {lineno}", f"not numbers: {','.join(row)}") from None
         if not all(math.isfinite(v) for v in (x, y, z, r)):
             raise InputError(path, f"line {lineno}", "values must be finite")
+        if not all(abs(v) <= MAX_COORDINATE for v in (x, y, z, r)):
+            raise InputError(path, f"line {lineno}", f"values must be within {MAX_COORDINATE:g} m in magnitude")
         if r <= 0:
             raise InputError(path, f"line {lineno}", f"r_dc must be > 0, got {r:g}")
         robots.append(RobotRecord(id=len(robots), r_dc=r, position=[x, y, z]))

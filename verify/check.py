@@ -335,8 +335,11 @@ def consistency_check(deployment, scene, obstacles, tol: float) -> CheckResult:
                     bad("edges", edge=pair, problem="the segment crosses an obstacle")
     figures = dict(counts, robots=len(deployment.robots), edges_recorded=len(edges),
                    drop_tolerance_m=float(tol), problems=len(where))
-    note = (f"{len(edges)} edges, {len(deployment.ships)} ships and {len(deployment.robots)} robots "
-            "agree with the scene and with each other")
+    def n(count: int, word: str) -> str:
+        return f"{count} {word}{'' if count == 1 else 's'}"
+
+    note = (f"{n(len(edges), 'edge')}, {n(len(deployment.ships), 'ship')} and "
+            f"{n(len(deployment.robots), 'robot')} agree with the scene and with each other")
     if where:
         note = (f"{len(where)} contradictions (" + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
                 + f"); first: {where[0].get('problem')}")
