@@ -239,13 +239,16 @@ def write_with(path: str | Path, produce: Callable[[Path], object], suffix: str 
 
 
 def publish(folder: str | Path, writers: dict[str, Callable[[Path], object]], *,
-            publication: "Publication | None" = None) -> list[Path]:
+            publication: "Publication | None" = None, names: Iterable[str] | None = None) -> list[Path]:
     """Write a run's outputs into ``folder`` together: ``writers`` maps each output name (of
     :data:`RUN_OUTPUTS`) to a function that writes it at the path it is given (a staging
     path). ``publication``: one opened before the run (it holds the lock and what the run
-    staged already, such as its recording). Returns the published paths; on any error
-    nothing is published and the previous run's files stay (:class:`OutputError`)."""
-    pub = publication if publication is not None else Publication(folder, RUN_OUTPUTS)
+    staged already, such as its recording). ``names``: the set published together (default
+    :data:`RUN_OUTPUTS`; an old file of the set this call does not write is removed, so pass
+    ``names=tuple(writers)`` to leave the others, such as a recording made apart). Returns
+    the published paths; on any error nothing is published and the previous run's files stay
+    (:class:`OutputError`)."""
+    pub = publication if publication is not None else Publication(folder, tuple(names or RUN_OUTPUTS))
     with pub:
         for name, write in writers.items():
             try:
