@@ -254,6 +254,13 @@ def build(tmp: Path) -> list[Case]:
         for m in (full, ro):
             m.mkdir(exist_ok=True)
         if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", full]).returncode == 0:
+            try:  # full to the last block
+                with open(full / "filler", "wb") as f:
+                    while True:
+                        f.write(b"\0" * 4096)
+                        f.flush()
+            except OSError:
+                pass
             cases.append(Case("outputs", "run --out on a full disk",
                               uw("run", tiny, "--resolution", "4", "--out", full / "o"), (2,)))
             cases.append(Case("outputs", "run --rrd on a full disk",
