@@ -21,7 +21,7 @@ import numpy as np
 
 from uwcover import deployment as deployment_io
 from uwcover.deployment import Deployment
-from uwcover.files import write_text_atomic
+from uwcover.files import publish, referenced_files_sha256, write_text
 from uwcover.geometry.validate import check_scene
 from uwcover.geometry.world import World
 from uwcover.scene import Scene, load_scene
@@ -234,20 +234,19 @@ def summary(dep: Deployment, wall_s: float) -> str:
 
 
 def write_outputs(result: RunResult, out: Path, *, plot: bool = True) -> list[Path]:
-    """Write ``out/deployment.json``, ``out/verdict.json`` (when verified) and
-    ``out/figure.png`` (with ``plot``); return the paths written, in that order."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    deployment_io.write(result.deployment, out / "deployment.json")
-    written.append(out / "deployment.json")
+    """Publish ``out/deployment.json``, ``out/verdict.json`` (when verified) and
+    ``out/figure.png`` (with ``plot``) together (:func:`uwcover.files.publish`: staged, then
+    renamed into place, so an interrupted call leaves the previous files as they were); a
+    recording already in ``out`` is left alone. Returns the paths written, in that order."""
+    if result.deployment.files_sha256 is None:
+        result.deployment.files_sha256 = referenced_files_sha256(result.scene) or None
+    writers = {"deployment.json": lambda p: deployment_io.write(result.deployment, p, relative_to=out)}
     if result.verdict is not None:
-        write_text_atomic(out / "verdict.json",
-                          json.dumps(result.verdict.to_json(), indent=1, allow_nan=False) + "\n")
-        written.append(out / "verdict.json")
+        writers["verdict.json"] = lambda p: write_text(
+            p, json.dumps(result.verdict.to_json(), indent=1, allow_nan=False) + "\n")
     if plot:
         from uwcover.sinks.figure import plot_deployment
 
-        plot_deployment(result.deployment, result.scene, out / "figure.png", verdict=result.verdict)
-        written.append(out / "figure.png")
-    return written
+        writers["figure.png"] = lambda p: plot_deployment(result.deployment, result.scene, p,
+                                                          verdict=result.verdict)
+    return publish(out, writers, names=tuple(writers))
