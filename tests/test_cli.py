@@ -119,3 +119,24 @@ def test_run_by_default_repairs_until_verified(tmp_path, capsys):
     assert main(["run", str(PAPER), "--out", str(tmp_path / "b"), "--resolution", "2", "--literal",
                  "--no-record", "--no-plot"]) == 1
     assert "run               literal Algorithm 1: stopped because not repaired" in capsys.readouterr().out
+
+
+def test_quiet_run_prints_nothing_and_its_status_is_the_verdict(tmp_path, capsys):
+    assert main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "4", "--coarse", "-q",
+                 "--no-record", "--no-plot"]) in (0, 1)
+    out, err = capsys.readouterr()
+    assert out == "" and err == ""
+    assert (tmp_path / "deployment.json").exists() and (tmp_path / "verdict.json").exists()
+
+
+def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path):
+    for args in (["--version"], ["verify", "--version"]):
+        res = _cli(*args)
+        assert res.returncode == 0 and res.stdout.startswith("uwcover")
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER), "--out", str(out), "--resolution", "4", "--coarse", "--literal",
+                 "--no-record", "--no-plot"]) == 1
+    res = _cli("plot", out / "deployment.json", "-o", tmp_path / "f.png", "--verdict", out / "verdict.json")
+    assert res.returncode == 0 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+    res = _cli("plot", out / "deployment.json", "-o", tmp_path / "g.png", "--verdict", out / "deployment.json")
+    assert res.returncode == 2 and "not a verdict file" in res.stderr and not (tmp_path / "g.png").exists()

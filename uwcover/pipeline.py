@@ -87,7 +87,7 @@ class RunResult:
 def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
            repair_rounds: int = DEFAULT_REPAIR_ROUNDS, resolution: float = 1.0,
            record: str | Path | object | None = None, literal: bool = False,
-           log: Log | None = None) -> RunResult:
+           log: Log | None = None, progress=None) -> RunResult:
     """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
     ``repair`` (the default), send robots to the reachable holes (geometric first, then line
     of sight) and verify again, until the verdict passes, the fleet is spent, no robot can be
@@ -96,7 +96,8 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
     run ended.
 
     ``record``: a ``.rrd`` path, or a :class:`~uwcover.sinks.recording.Recorder` (live
-    viewers), or ``None``. ``log(line)`` receives the run's progress as text lines.
+    viewers), or ``None``. ``log(line)`` receives the run's progress as text lines;
+    ``progress(stage, fraction)`` the verifier's, during each verification.
     """
     say = log or (lambda line: None)
     if literal:
@@ -113,7 +114,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
-            result.verdict = _verify(result, say, resolution)
+            result.verdict = _verify(result, say, resolution, progress)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             while repair and not result.verdict.passed:
                 if len(result.rounds) >= repair_rounds:
@@ -139,7 +140,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                 if sent == 0:
                     result.stopped = "no robot can reach the holes left"
                     break
-                result.verdict = _verify(result, say, resolution)
+                result.verdict = _verify(result, say, resolution, progress)
                 result.stopped = "verified" if result.verdict.passed else result.stopped
             if result.rounds:
                 n = len(result.rounds)
@@ -170,11 +171,11 @@ def _dropped(dep: Deployment) -> int:
     return sum(s.dropped for s in dep.ships)
 
 
-def _verify(result: RunResult, say: Log, resolution: float):
+def _verify(result: RunResult, say: Log, resolution: float, progress=None):
     import verify
 
     t0 = time.perf_counter()
-    verdict = verify.check(result.deployment, result.scene, resolution=resolution)
+    verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress)
     wall = time.perf_counter() - t0
     result.verify_s += wall
     say(f"verified in {wall:.2f} s: {'pass' if verdict.passed else 'FAIL'}"

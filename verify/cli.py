@@ -76,11 +76,14 @@ def _number(text: str) -> float:
     return value
 
 
-def parser() -> argparse.ArgumentParser:
+def parser(prog: str = "verify") -> argparse.ArgumentParser:
+    from uwcover._version import __version__
+
     p = argparse.ArgumentParser(
-        prog="verify", description="Independently verify an underwater sensor-network deployment: "
+        prog=prog, description="Independently verify an underwater sensor-network deployment: "
         "geometric and line-of-sight coverage, reachable free space, connectivity, localization, "
         "safe paths. Exit 0 all pass, 1 a check failed, 2 bad input.")
+    p.add_argument("--version", action="version", version=f"{prog} (uwcover {__version__})")
     p.add_argument("deployment", type=Path, help="deployment.json (uwcover.deployment/1) or a CSV of x,y,z,r_dc")
     p.add_argument("--scene", type=Path, help="scene TOML (required for a CSV; overrides the one the JSON names)")
     p.add_argument("--resolution", type=_positive, default=1.0, metavar="H", help="voxel edge [m] (default 1)")
@@ -213,7 +216,7 @@ def main(argv: list[str] | None = None, prog: str = "verify") -> int:
 
 def _main(argv: list[str] | None, prog: str) -> int:
     try:
-        args = parser().parse_args(argv)
+        args = parser(prog).parse_args(argv)
     except SystemExit as exit_:  # argparse: --help (0) or a usage error (2)
         return int(exit_.code or 0) if not isinstance(exit_.code, str) else EXIT_INPUT
     dep, scene, mismatch = load_inputs(args)

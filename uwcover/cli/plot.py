@@ -13,6 +13,8 @@ def add_parser(sub) -> None:
     plot.add_argument("deployment", type=Path)
     plot.add_argument("-o", "--output", type=Path, required=True, help="PNG file ('-': stdout)")
     plot.add_argument("--scene", type=Path, help="overrides the scene the deployment names")
+    plot.add_argument("--verdict", type=Path, help="a verdict.json of this deployment: draw its holes, "
+                      "line-of-sight holes, verified coverage and checks")
     plot.set_defaults(func=_plot)
 
 
@@ -28,8 +30,25 @@ def _plot(args: argparse.Namespace) -> int:
     if scene_path is None:
         raise InputError(args.deployment, "scene", "the deployment names no scene; pass --scene")
     scene = load(scene_path)
-    refuse_inputs(args.output, [args.deployment, scene_path, *referenced_files(scene).values()], "-o")
-    write_with(args.output, lambda tmp: plot_deployment(dep, scene, tmp), suffix=".png")
+    verdict = _read_verdict(args.verdict) if args.verdict is not None else None
+    inputs = [args.deployment, scene_path, *referenced_files(scene).values()]
+    refuse_inputs(args.output, inputs + ([args.verdict] if args.verdict else []), "-o")
+    write_with(args.output, lambda tmp: plot_deployment(dep, scene, tmp, verdict=verdict), suffix=".png")
     if str(args.output) != STDOUT:
         print(f"wrote {args.output}")
     return 0
+
+
+def _read_verdict(path: Path) -> dict:
+    """A verdict file (``uwcover.verdict/1``) as its JSON; :class:`InputError` when it is not one."""
+    import json
+
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as err:
+        raise InputError(path, "", f"cannot read verdict file: {err.strerror or err}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        raise InputError(path, "", f"not valid JSON: {err}") from None
+    if not isinstance(data, dict) or data.get("schema") != "uwcover.verdict/1" or not isinstance(data.get("checks"), dict):
+        raise InputError(path, "schema", "not a verdict file (schema uwcover.verdict/1 with checks)")
+    return data

@@ -29,6 +29,8 @@ def add_parser(sub) -> None:
                       help="stream to a running Rerun viewer: rerun+http://HOST:PORT/proxy, HOST:PORT or PORT")
     run.add_argument("--sonar-rays", action="store_true",
                      help="record the newest robot's sonar rays that found free space (world/sonar)")
+    run.add_argument("-q", "--quiet", action="store_true",
+                     help="print nothing but errors (the exit status is the verdict)")
     run.add_argument("--no-record", action="store_true", help="write no recording")
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
@@ -120,7 +122,8 @@ def _run(args: argparse.Namespace) -> int:
             result = _recording(lambda: pipeline.deploy(
                 scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
                 literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
-                resolution=args.resolution, record=recorder, log=print), rrd)
+                resolution=args.resolution, record=recorder, log=None if args.quiet else print,
+                progress=None if args.quiet else verify_progress()), rrd)
         finally:
             if drain is not None:
                 drain.close()
@@ -144,6 +147,8 @@ def _run(args: argparse.Namespace) -> int:
             writers["figure.png"] = lambda p: plot_deployment(result.deployment, result.scene, p,
                                                               verdict=result.verdict)
         written = publish(out, writers, publication=pub)
+    if args.quiet:
+        return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
     if result.verdict is not None:
         print(result.verdict.summary())
     names = [p.name for p in written]
@@ -152,6 +157,24 @@ def _run(args: argparse.Namespace) -> int:
     for path in order:
         print(f"wrote {path}")
     return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
+
+
+def verify_progress():
+    """The verifier's stages on one stderr line that rewrites itself, with the time spent,
+    when stderr is a terminal; ``None`` otherwise (piped output stays clean)."""
+    import sys
+    import time
+
+    if not sys.stderr.isatty():
+        return None
+    start = time.perf_counter()
+
+    def show(stage: str, fraction: float) -> None:
+        end = "\r" if stage != "done" else "\r" + " " * 60 + "\r"
+        print(f"verifying: {stage} {100 * fraction:3.0f} % ({time.perf_counter() - start:.1f} s)",
+              end=end, file=sys.stderr, flush=True)
+
+    return show
 
 
 class Drain:
