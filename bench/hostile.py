@@ -25,22 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tests.scene_files import tiny_doc, to_toml  # noqa: E402  (the tests' scene builder)
+
 PY = sys.executable
 TIMEOUT = 60.0
 
-TINY = """name = "tiny"
-seed = 1
-[workspace]
-min = [0.0, 0.0, 0.0]
-max = [60.0, 60.0, 60.0]
-[[ships]]
-name = "p1"
-position = [30.0, 30.0, 0.0]
-robots = 6
-manifest = "paper"
-[sensing]
-steps = 12
-"""
+TINY = to_toml(tiny_doc())
 
 
 @dataclass

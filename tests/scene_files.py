@@ -52,6 +52,16 @@ def to_toml(doc: dict) -> str:
     return "\n".join(lines + tables) + "\n"
 
 
+def tiny_doc(name: str = "tiny", robots: int = 6, **extra) -> dict:
+    """A 60 m cube with one ship at (30, 30, 0) carrying the paper's robots and a coarse
+    sonar (12 rotation steps): the smallest scene that runs the whole pipeline in a blink.
+    ``extra`` adds top-level keys (e.g. ``obstacles``)."""
+    return {"name": name, "seed": 1,
+            "workspace": {"min": [0.0, 0.0, 0.0], "max": [60.0, 60.0, 60.0]},
+            "ships": [{"name": "p1", "position": [30.0, 30.0, 0.0], "robots": robots, "manifest": "paper"}],
+            "sensing": {"steps": 12}, **extra}
+
+
 def base_doc() -> dict:
     return {
         "name": "t",

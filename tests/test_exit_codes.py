@@ -13,20 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from tests.scene_files import tiny_doc, to_toml
+
 ROOT = Path(__file__).resolve().parents[1]
-TINY = """name = "tiny"
-seed = 1
-[workspace]
-min = [0.0, 0.0, 0.0]
-max = [60.0, 60.0, 60.0]
-[[ships]]
-name = "p1"
-position = [30.0, 30.0, 0.0]
-robots = 6
-manifest = "paper"
-[sensing]
-steps = 12
-"""
+TINY = to_toml(tiny_doc())
 ENV = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
 
 

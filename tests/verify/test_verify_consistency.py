@@ -13,27 +13,12 @@ import pytest
 
 import verify
 from uwcover import deployment as dio
+from tests.scene_files import tiny_doc, to_toml
 from uwcover.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENE = """name = "rocky"
-seed = 1
-[workspace]
-min = [0.0, 0.0, 0.0]
-max = [60.0, 60.0, 60.0]
-[[ships]]
-name = "p1"
-position = [30.0, 30.0, 0.0]
-robots = 8
-manifest = "paper"
-[sensing]
-steps = 12
-[[obstacles]]
-type = "mesh"
-file = "rock.stl"
-scale = 0.3
-translate = [45.0, 45.0, 45.0]
-"""
+SCENE = to_toml(tiny_doc("rocky", robots=8, obstacles=[
+    {"type": "mesh", "file": "rock.stl", "scale": 0.3, "translate": [45.0, 45.0, 45.0]}]))
 
 
 @pytest.fixture(scope="module")
