@@ -17,7 +17,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from verify.certify import certify, power_certificate
+from uwcover_verify.certify import certify, power_certificate
 
 
 def median_time(fn, repeat: int = 5) -> float:

@@ -43,7 +43,7 @@ def tasks(n: int, resolution: float) -> list[dict]:
 
 def _warm() -> None:
     import uwcover.pipeline  # noqa: F401
-    import verify  # noqa: F401
+    import uwcover_verify  # noqa: F401
 
 
 def sweep(todo: list[dict], workers: int) -> tuple[float, float, list[dict]]:

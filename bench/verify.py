@@ -145,8 +145,8 @@ def peak_rss_mb() -> float:
 
 def site_child(resolution: float, runs: int) -> int:
     """Verify the big site ``runs`` times at ``resolution``; print one JSON line."""
-    import verify
-    import verify.geometry  # noqa: F401  (loads Open3D: the baseline below includes it)
+    import uwcover_verify as verify
+    import uwcover_verify.geometry  # noqa: F401  (loads Open3D: the baseline below includes it)
 
     scene, dep = site()
     rss0 = peak_rss_mb()
@@ -208,12 +208,12 @@ def big_site(args) -> None:
 
 def paper(args) -> None:
 
-    import verify
+    import uwcover_verify as verify
     from uwcover.scene import load_scene
-    from verify.cover import covered_mask
-    from verify.geometry import Obstacles
-    from verify.grid import make_grid
-    from verify.sight import SIGHT_TFAR, seen_mask
+    from uwcover_verify.cover import covered_mask
+    from uwcover_verify.geometry import Obstacles
+    from uwcover_verify.grid import make_grid
+    from uwcover_verify.sight import SIGHT_TFAR, seen_mask
 
     scene = load_scene(ROOT / "scenes" / "paper.toml")
     dep, source = paper_deployment(scene)

@@ -27,7 +27,7 @@ def _covers(names: set[str], module: str) -> bool:
 
 
 def _forbidden() -> set[str]:
-    (contract,) = [c for c in _contracts() if c.get("source_modules") == ["verify"]]
+    (contract,) = [c for c in _contracts() if c.get("source_modules") == ["uwcover_verify"]]
     return set(contract["forbidden_modules"])
 
 

@@ -300,7 +300,7 @@ def test_relinking_restores_downlink_after_failures(paper_scene, breaks):
     """paper --break K, seeds 0-3: every placed robot is reached from a first robot again
     (Theorem 3); without re-linking some robots are cut off (their in-links came from broken
     robots)."""
-    import verify
+    import uwcover_verify as verify
 
     def downlink(seed, relink):
         sc = paper_scene.with_(seed=seed, breaks=breaks, **{"faults.relink": relink})

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import verify
+import uwcover_verify as verify
 from tests.conftest import ROOT
 from uwcover.algorithm.directions import wall_directions
 from uwcover.pipeline import load

@@ -202,7 +202,7 @@ def test_deep_nesting_and_huge_files_are_refused_in_one_line(tmp_path):
                                                                   HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_the_verifier_never_passes_an_invalid_file_nor_crashes(good, tmp_path_factory, data, capsys):
-    from verify.cli import main
+    from uwcover_verify.cli import main
 
     folder, doc = good
     path, value, action = data.draw(mutations(doc))
@@ -220,15 +220,15 @@ def test_the_verifier_never_passes_an_invalid_file_nor_crashes(good, tmp_path_fa
 
 
 def test_verify_internal_errors_are_3_with_the_traceback_saved(good, monkeypatch, capsys):
-    import verify.cli
+    import uwcover_verify.cli as verify_cli
 
     folder, _ = good
 
     def bug(args):
         raise ZeroDivisionError("planted")
 
-    monkeypatch.setattr(verify.cli, "load_inputs", bug)
-    assert verify.cli.main([str(folder / "deployment.json")]) == 3
+    monkeypatch.setattr(verify_cli, "load_inputs", bug)
+    assert verify_cli.main([str(folder / "deployment.json")]) == 3
     err = capsys.readouterr().err.strip()
     assert err.startswith("verify: internal error: ZeroDivisionError: planted (traceback in ")
     saved = Path(err.rsplit("traceback in ", 1)[1].rstrip(")"))
@@ -240,7 +240,7 @@ def test_verify_internal_errors_are_3_with_the_traceback_saved(good, monkeypatch
                                    ["--resolution", "0.0001"], ["--json", "{dep}"], ["--rrd", "{dep}"],
                                    ["--json", "/dev/full"]])
 def test_verify_refuses_coarse_grids_huge_grids_and_outputs_that_destroy_inputs(good, flags, capsys):
-    from verify.cli import main
+    from uwcover_verify.cli import main
 
     folder, _ = good
     dep = folder / "deployment.json"
@@ -253,7 +253,7 @@ def test_verify_refuses_coarse_grids_huge_grids_and_outputs_that_destroy_inputs(
 
 
 def test_coarse_is_accepted_when_asked_and_said_so(good, capsys):
-    from verify.cli import main
+    from uwcover_verify.cli import main
 
     folder, _ = good
     rc = main([str(folder / "deployment.json"), "--resolution", "1000", "--coarse", "--quiet",

@@ -72,7 +72,8 @@ def test_the_sdist_has_what_rebuilds_and_tests_it(dist):
     for need in ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "tests/conftest.py",
                  "tests/verify/conftest.py", "tests/verify/vcases.py", "scenes/paper.toml",
                  "scenes/meshes/rock.stl", "scenes/grids/georgia.npz", "uwcover/_version.py",
-                 "uwcover_verify_plugin.py", "verify/schemas/verdict-1.schema.json"):
+                 "uwcover_verify_plugin.py", "uwcover_verify/schemas/verdict-1.schema.json",
+                 "verify/__init__.py"):
         assert need in names, need
     assert {n for n in names if n.startswith("tests/verify/test_")}, "tests/verify/ is missing"
     assert not [n for n in names if "__pycache__" in n or n.endswith((".pyc", ".rrd"))]
@@ -89,7 +90,8 @@ def test_the_wheel_carries_the_scenes_and_one_plugin(dist):
               if p.is_file() and p.suffix != ".py" and "__pycache__" not in p.parts}
     assert {f"uwcover/scenes/{s}" for s in scenes} <= names
     assert not [n for n in names if n.startswith("uwcover/scenes/") and n.endswith(".py")]
-    assert "uwcover/schemas/deployment-1.schema.json" in names and "verify/schemas/verdict-1.schema.json" in names
+    assert "uwcover/schemas/deployment-1.schema.json" in names and "uwcover_verify/schemas/verdict-1.schema.json" in names
+    assert {"verify/__init__.py", "verify/__main__.py", "uwcover_verify/check.py"} <= names
     assert "[pytest11]\nuwcover_verify = uwcover_verify_plugin" in entry_points
     version = {}
     exec((ROOT / "uwcover" / "_version.py").read_text(), version)
@@ -112,8 +114,9 @@ def test_pyproject_pins_and_extras():
 
 
 def test_the_installed_wheel_runs_a_bundled_scene_from_another_folder(venv, tmp_path):
-    where = run_in(venv, ["-c", "import json, uwcover, verify, uwcover.bundled as b; print(json.dumps("
-                                "{'uwcover': uwcover.__file__, 'verify': verify.__file__, 'names': b.names(), "
+    where = run_in(venv, ["-c", "import json, uwcover, verify, verify.check, uwcover.bundled as b; print(json.dumps("
+                                "{'uwcover': uwcover.__file__, 'verify': verify.check.__file__, "
+                                "'names': b.names(), "
                                 "'scene': str(b.resolve('paper-open'))}))"], cwd=tmp_path)
     assert where.returncode == 0, where.stderr
     got = json.loads(where.stdout)
@@ -139,7 +142,8 @@ def test_the_installed_wheel_runs_a_bundled_scene_from_another_folder(venv, tmp_
 
 def test_a_local_verify_module_does_not_break_an_unrelated_suite(venv, tmp_path):
     """pytest imports uwcover's plugin in every run of the environment: a project with its own
-    verify.py keeps working; only a test that asks for assert_no_holes fails, saying why."""
+    verify.py keeps working, and the assert_no_holes fixture still finds uwcover's verifier
+    (the package uwcover_verify, which the local module cannot hide)."""
     (tmp_path / "verify.py").write_text("def check(x):\n    return x == 1\n")
     (tmp_path / "test_mine.py").write_text(textwrap.dedent("""
         import verify
@@ -150,7 +154,21 @@ def test_a_local_verify_module_does_not_break_an_unrelated_suite(venv, tmp_path)
     done = run_in(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=tmp_path)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "1 passed" in done.stdout
-    (tmp_path / "test_fixture.py").write_text("def test_holes(assert_no_holes):\n    pass\n")
+    (tmp_path / "test_fixture.py").write_text(textwrap.dedent("""
+        import pytest
+        from uwcover.deployment import Deployment, RobotRecord
+        from uwcover.scene import parse_scene
+
+        SCENE = parse_scene({"name": "box", "workspace": {"min": [0, 0, 0], "max": [20, 20, 20]},
+                             "ships": [{"position": [10, 10, 0], "robots": 1,
+                                        "manifest": [{"r_dc": 5.0, "speed": 1.0}]}]})
+
+        def test_holes(assert_no_holes):
+            assert_no_holes(Deployment(robots=[RobotRecord(id=0, r_dc=18.0, position=[10, 10, 10])]),
+                            SCENE, resolution=2.0)
+            with pytest.raises(AssertionError, match="1 holes"):
+                assert_no_holes(Deployment(robots=[RobotRecord(id=0, r_dc=8.0, position=[10, 10, 10])]),
+                                SCENE, resolution=2.0)
+    """))
     done = run_in(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=tmp_path)
-    assert done.returncode == 1 and "1 passed" in done.stdout and "1 error" in done.stdout, done.stdout
-    assert "shadow" in done.stdout or "rename that module" in done.stdout
+    assert done.returncode == 0 and "2 passed" in done.stdout, done.stdout[-3000:] + done.stderr[-3000:]

@@ -147,7 +147,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                 say(f"after {n} repair round{'s' if n > 1 else ''}:")
                 say(summary(result.deployment, result.engine_s))
             if recorder is not None:
-                from verify.record import log_verdict
+                from uwcover_verify.record import log_verdict
 
                 log_verdict(recorder.stream, result.verdict, prefix="world/verify")  # in the 3D view
         say(outcome(result))
@@ -172,7 +172,7 @@ def _dropped(dep: Deployment) -> int:
 
 
 def _verify(result: RunResult, say: Log, resolution: float, progress=None):
-    import verify
+    import uwcover_verify as verify
 
     t0 = time.perf_counter()
     verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress)

@@ -1,6 +1,6 @@
-"""``python -m verify``: the verifier's command line (see :mod:`verify.cli`)."""
+"""``python -m verify``: the verifier's command line (see :mod:`uwcover_verify.cli`)."""
 import sys
 
-from verify.cli import main
+from uwcover_verify.cli import main
 
 sys.exit(main())

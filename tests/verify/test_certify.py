@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from verify.certify import all_free, certify, power_certificate
+from uwcover_verify.certify import all_free, certify, power_certificate
 
 LO = np.zeros(3)
 HI = np.ones(3)

@@ -7,12 +7,12 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-import verify
+import uwcover_verify as verify
 from uwcover.sim.engine import run
 from uwcover.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
-SCHEMA = json.loads((ROOT / "verify/schemas/verdict-1.schema.json").read_text())
+SCHEMA = json.loads((ROOT / "uwcover_verify/schemas/verdict-1.schema.json").read_text())
 
 
 @pytest.fixture(scope="module")

@@ -9,15 +9,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import verify
+import uwcover_verify as verify
 import vcases
-from verify.blocks import DEFAULT_BLOCK_VOXELS, slabs
-from verify.cover import covered_mask
-from verify.geometry import Obstacles
-from verify.grid import make_grid
-from verify.holes import find_holes, label
-from verify.reach import reachable_space, seed_cells
-from verify.sight import seen_mask
+from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, slabs
+from uwcover_verify.cover import covered_mask
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.holes import find_holes, label
+from uwcover_verify.reach import reachable_space, seed_cells
+from uwcover_verify.sight import seen_mask
 
 
 def same_verdict(a, b) -> None:

@@ -8,10 +8,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.geometry.world import solids_contain
-from verify.geometry import Obstacles
+from uwcover_verify.geometry import Obstacles
 
 ROCK = ((10.0, 10.0, 10.0), (20.0, 20.0, 20.0))
 

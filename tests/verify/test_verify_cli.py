@@ -11,7 +11,7 @@ import pytest
 import vcases
 from uwcover import deployment as dio
 from uwcover.scene import load_scene
-from verify.cli import main
+from uwcover_verify.cli import main
 
 SCENE = """\
 name = "lattice"

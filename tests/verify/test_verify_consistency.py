@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-import verify
+import uwcover_verify as verify
 from uwcover import deployment as dio
 from tests.scene_files import tiny_doc, to_toml
 from uwcover.scene import load_scene
@@ -86,7 +86,7 @@ def test_index_one_does_not_make_a_stray_robot_a_root(case):
 
 
 def test_a_changed_mesh_is_caught_unless_forced_and_old_files_still_read(case, tmp_path, capsys):
-    from verify.cli import main
+    from uwcover_verify.cli import main
 
     folder, _, _ = case
     work = tmp_path / "w"

@@ -10,13 +10,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.geometry.world import solids_contain
-from verify.cover import covered_mask
-from verify.geometry import Obstacles
-from verify.grid import make_grid
-from verify.holes import find_holes
+from uwcover_verify.cover import covered_mask
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.holes import find_holes
 
 
 def ball(r: float) -> float:

@@ -7,13 +7,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.scene import load_scene
-from verify.cover import covered_mask
-from verify.geometry import Obstacles
-from verify.grid import make_grid
-from verify.sight import seen_mask
+from uwcover_verify.cover import covered_mask
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.sight import seen_mask
 
 
 def both(sc, centers, radii, h):

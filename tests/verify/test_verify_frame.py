@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.geometry.shapes import obstacle_meshes
-from verify.geometry import Obstacles
-from verify.grid import make_grid
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
 
 SHIFT = np.array([569900.0, 7034900.0, 0.0])
 ROCK = ((22.5, 45.0, 30.0), 6.0)

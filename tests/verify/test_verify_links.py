@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
-from verify.geometry import Obstacles
-from verify.links import find_links, hops_from
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.links import find_links, hops_from
 
 WS = dict(hi=(50, 40, 40), ships=((10, 20, 0),))
 # The first robot (10, 20, 20) is a root: it sits at its ship's drop point.

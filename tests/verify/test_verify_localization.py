@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
 
 SC = vcases.scene(hi=(60, 20, 20), ships=((5, 10, 5),))  # the first robot at its drop point

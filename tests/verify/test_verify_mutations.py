@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.sim.engine import run
 from uwcover.scene import load_scene

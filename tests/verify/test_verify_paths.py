@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-import verify
+import uwcover_verify as verify
 import vcases
-from verify.geometry import Obstacles
-from verify.paths import path_failures
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.paths import path_failures
 
 ROCK = vcases.box((20, 20, 20), (30, 30, 30))
 

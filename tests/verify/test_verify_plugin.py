@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
 
 CASE = """
@@ -43,22 +43,41 @@ def test_helper_lists_the_holes():
 
 def test_a_project_with_its_own_verify_module_still_runs(pytester):
     """pytest loads the installed plugin in every run; a local verify.py (first on sys.path
-    under ``python -m pytest``) must not break collection. Only the fixture needs the verifier."""
+    under ``python -m pytest``) hides the ``verify`` alias but neither breaks collection nor the
+    fixture, which takes the verifier by its own name ``uwcover_verify``."""
     pytester.makepyfile(verify="def check(x):\n    return x == 1\n",
                         test_mine="import verify\n\ndef test_mine():\n    assert verify.check(1)\n",
-                        test_fixture="def test_holes(assert_no_holes):\n    pass\n")
+                        test_case=CASE)
     result = pytester.runpytest_subprocess("-p", "no:cacheprovider")
-    result.assert_outcomes(passed=1, errors=1)
-    result.stdout.fnmatch_lines(["*assert_no_holes needs uwcover's verifier*rename that module*"])
+    result.assert_outcomes(passed=2, failed=1)   # test_mine, test_covered pass; test_holed fails
+    result.stdout.fnmatch_lines(["*AssertionError: 1 holes at resolution 2 m:*"])
+
+
+def test_verify_is_an_alias_of_uwcover_verify():
+    """``verify`` and ``uwcover_verify`` are the same modules, not copies: a class imported
+    through one is the class of the other, and submodules resolve to the same objects."""
+    import importlib
+
+    import verify as alias
+    import uwcover_verify
+
+    assert alias.check is uwcover_verify.check and alias.Verdict is uwcover_verify.Verdict
+    for name in ("holes", "verdict", "cli", "geometry"):
+        assert importlib.import_module(f"verify.{name}") is importlib.import_module(f"uwcover_verify.{name}")
+    from verify.holes import HoleSet
+    from uwcover_verify.holes import HoleSet as real
+
+    assert HoleSet is real
 
 
 def test_the_plugin_imports_no_verifier_until_asked():
     import subprocess
     import sys
 
-    code = "import sys, uwcover_verify_plugin; print('verify' in sys.modules, 'uwcover' in sys.modules)"
+    code = ("import sys, uwcover_verify_plugin; "
+            "print('uwcover_verify' in sys.modules, 'verify' in sys.modules, 'uwcover' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["False", "False"]
+    assert out.split() == ["False", "False", "False"]
 
 
 def test_more_than_fifty_holes_are_counted_not_cut():

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import verify
+import uwcover_verify as verify
 import vcases
 
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import rerun as rr
 
-import verify
+import uwcover_verify as verify
 import vcases
 from tests.rrd import chunks_by_entity, column
-from verify.record import log_verdict, write_recording
+from uwcover_verify.record import log_verdict, write_recording
 
 
 @pytest.fixture

@@ -8,14 +8,14 @@ import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import verify
+import uwcover_verify as verify
 import vcases
 from uwcover.geometry._open3d import o3d
 from uwcover.geometry.shapes import obstacle_meshes
-from verify.cover import covered_mask
-from verify.geometry import Obstacles
-from verify.grid import make_grid
-from verify.sight import SIGHT_TFAR, seen_mask
+from uwcover_verify.cover import covered_mask
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.sight import SIGHT_TFAR, seen_mask
 
 C = np.array([20.37, 19.71, 20.13])  # off the grid's symmetry: no ray grazes a plate edge
 PLATE = ((28, 10, 10), (30, 30, 30))

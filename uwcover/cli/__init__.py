@@ -61,7 +61,7 @@ def guard(work: Callable[[], int], prog: str = "uwcover") -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "verify":  # the verifier owns its own flags (and its own guard)
-        from verify.cli import main as verify_main
+        from uwcover_verify.cli import main as verify_main
 
         return verify_main(argv[1:], prog="uwcover verify")
 

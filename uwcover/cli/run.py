@@ -91,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.repair_rounds is not None and args.repair_rounds < 1:
         raise InputError("--repair-rounds", "", f"must be >= 1, got {args.repair_rounds}")
     if not args.no_verify:
-        from verify.cli import check_resolution
+        from uwcover_verify.cli import check_resolution
 
         check_resolution(scene, [spec.r_dc for ship in scene.ships for spec in ship.robots],
                          args.resolution, coarse=args.coarse, certify=False)

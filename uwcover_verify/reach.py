@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from verify.grid import Grid
-from verify.holes import label
+from uwcover_verify.grid import Grid
+from uwcover_verify.holes import label
 
 
 def seed_cells(grid: Grid, free: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from verify.geometry import Obstacles
-from verify.verdict import MAX_WHERE, CheckResult
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.verdict import MAX_WHERE, CheckResult
 
 
 def certified_check(centers: np.ndarray, radii: np.ndarray, lo, hi, eps: float,
@@ -19,7 +19,7 @@ def certified_check(centers: np.ndarray, radii: np.ndarray, lo, hi, eps: float,
     """Run the certificates on spheres ``centers (n, 3)``, ``radii (n,)`` [m] in the box
     ``lo``..``hi`` [m] at finest edge ``eps`` [m]. Raises ``ValueError`` when the octree
     would be too large for ``eps``."""
-    from verify.certify import certify, power_certificate
+    from uwcover_verify.certify import certify, power_certificate
 
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     cert = certify(centers, radii, lo, hi, eps, obstacles.classify)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.grid import Grid, Window
+from uwcover_verify.grid import Grid, Window
 
 # Column intervals buffered before they are written into the marks (16 B each).
 MARKS_PER_FLUSH = 4_000_000

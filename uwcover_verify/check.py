@@ -48,13 +48,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
-from verify.geometry import Obstacles
-from verify.grid import make_grid
-from verify.links import find_links, hops_from
-from verify.localization import error_figures
-from verify.paths import path_failures
-from verify.verdict import MAX_WHERE, CheckResult, Verdict
+from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.links import find_links, hops_from
+from uwcover_verify.localization import error_figures
+from uwcover_verify.paths import path_failures
+from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
 
 Progress = Callable[[str, float], None]
 
@@ -157,7 +157,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     lap("paths_s")
 
     if certify_eps is not None:
-        from verify.certified import certified_check
+        from uwcover_verify.certified import certified_check
 
         say("certified", 0.0)
         checks["certified"] = certified_check(positions, radii, ws.min, ws.max, certify_eps,

@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verify.grid import Grid
-from verify.holes import HoleSet
-from verify.links import Links
+from uwcover_verify.grid import Grid
+from uwcover_verify.holes import HoleSet
+from uwcover_verify.links import Links
 
 SCHEMA = "uwcover.verdict/1"
 STATUSES = ("pass", "fail", "not_applicable")

@@ -14,7 +14,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
-from verify.geometry import Obstacles
+from uwcover_verify.geometry import Obstacles
 
 
 @dataclass

@@ -151,7 +151,7 @@ def check_resolution(scene, radii, resolution: float, *, coarse: bool, certify: 
     """Refuse a grid too large to judge, or voxels too coarse to judge (above
     :data:`COARSE_FRACTION` of the smallest r_dc) unless ``coarse`` or ``certify``. Returns
     whether the grid is coarse. Raises :class:`InputError`."""
-    from verify.grid import make_grid
+    from uwcover_verify.grid import make_grid
 
     ws = scene.workspace
     if not (math.isfinite(resolution) and resolution > 0):
@@ -229,8 +229,8 @@ def _main(argv: list[str] | None, prog: str) -> int:
     coarse = check_resolution(scene, [r.r_dc for r in dep.placed()], args.resolution, coarse=args.coarse,
                               certify=args.certify is not None)
 
-    from verify.blocks import DEFAULT_BLOCK_VOXELS
-    from verify.check import check
+    from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS
+    from uwcover_verify.check import check
 
     block_voxels = args.block_voxels or DEFAULT_BLOCK_VOXELS
     if args.max_memory is not None:
@@ -274,7 +274,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
         if str(args.json) != "-":
             print(f"wrote {args.json}")
     if args.rrd is not None:
-        from verify.record import write_recording
+        from uwcover_verify.record import write_recording
 
         write_verdict_recording(args.rrd, verdict, scene, write_recording)
         print(f"wrote {args.rrd}", file=say)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.geometry import Obstacles
+from uwcover_verify.geometry import Obstacles
 
 # Points this close outside the workspace box still count as in it [m]: ships sit on z = 0.
 WORKSPACE_SLACK = 1e-6

@@ -9,7 +9,7 @@ def assert_no_holes(deployment, scene, resolution: float = 1.0, los: bool = Fals
     """Raise ``AssertionError`` listing the holes (volume, centroid) when the deployment leaves
     a reachable hole larger than ``hole_tolerance`` [m^3] at ``resolution`` [m]; with ``los``,
     line-of-sight holes count too. Holes in pockets no ship can reach do not count."""
-    from verify.check import check
+    from uwcover_verify.check import check
 
     verdict = check(deployment, scene, resolution=resolution, los=los, hole_tolerance=hole_tolerance)
     lines = []

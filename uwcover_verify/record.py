@@ -91,7 +91,7 @@ def log_verdict(rec: rr.RecordingStream, verdict, prefix: str = "verify") -> Non
 def write_recording(path: str | Path, verdict, scene) -> None:
     """A recording of its own at ``path``: the workspace box and obstacles (static), the placed
     robots, then :func:`log_verdict`."""
-    from verify.geometry import Obstacles
+    from uwcover_verify.geometry import Obstacles
 
     rec = rr.RecordingStream("uwcover-verify")
     rec.set_log_time_enabled(False)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from verify.grid import Grid
+from uwcover_verify.grid import Grid
 
 STRUCTURE = np.ones((3, 3, 3), dtype=bool)
 

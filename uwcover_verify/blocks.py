@@ -37,12 +37,12 @@ import numpy as np
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
-from verify.cover import covered_mask, sphere_columns
-from verify.geometry import Obstacles
-from verify.grid import Grid
-from verify.holes import HoleSet, label, make_holes
-from verify.reach import seed_cells_near
-from verify.sight import SightStats, robots_touching, seen_mask
+from uwcover_verify.cover import covered_mask, sphere_columns
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import Grid
+from uwcover_verify.holes import HoleSet, label, make_holes
+from uwcover_verify.reach import seed_cells_near
+from uwcover_verify.sight import SightStats, robots_touching, seen_mask
 
 # 2^24 cells (16.8 M): about 350 MB of working arrays per slab.
 DEFAULT_BLOCK_VOXELS = 1 << 24

@@ -42,9 +42,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verify.cover import MARKS_PER_FLUSH, add_marks, sphere_columns
-from verify.geometry import Obstacles
-from verify.grid import Grid, Window
+from uwcover_verify.cover import MARKS_PER_FLUSH, add_marks, sphere_columns
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import Grid, Window
 
 # Rays stop this fraction short of the voxel centre: a centre lying exactly on an obstacle's
 # surface (on a mesh vertex, say) is free and must not block its own ray. At most 2 mm at 200 m.
