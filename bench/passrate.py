@@ -32,19 +32,27 @@ def main() -> None:
     ap.add_argument("--scenes", nargs="+", default=SCENES)
     ap.add_argument("--break", dest="breaks", type=int, default=None)
     ap.add_argument("--literal", action="store_true")
+    ap.add_argument("--policy", default=None, help="policy.frontier for every run (default: the scene's)")
     args = ap.parse_args()
     print(f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, {args.resolution:g} m voxels, "
           f"{'literal Algorithm 1' if args.literal else 'default run (verify and repair)'}"
-          + (f", --break {args.breaks}" if args.breaks is not None else ""))
-    print("| scene | seeds | verified | coverage | line of sight | downlink | robots placed: median (max) | fleet | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          + (f", --break {args.breaks}" if args.breaks is not None else "")
+          + (f", policy {args.policy}" if args.policy is not None else ""))
+    print("| scene | seeds | verified | coverage | line of sight | downlink | robots placed: median (max) "
+          "| moved: median (max) | fleet | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes:
         base = pipeline.load(ROOT / "scenes" / f"{name}.toml")
         counts = {"passed": 0, "coverage": 0, "los_coverage": 0, "downlink": 0}
-        placed, fails = [], []
+        placed, moved, fails = [], [], []
         t0 = time.perf_counter()
         for seed in range(args.first_seed, args.first_seed + args.seeds):
-            scene = base.with_(seed=seed) if args.breaks is None else base.with_(seed=seed, breaks=args.breaks)
+            changes = {"seed": seed}
+            if args.breaks is not None:
+                changes["breaks"] = args.breaks
+            if args.policy is not None:
+                changes["policy"] = args.policy
+            scene = base.with_(**changes)
             res = pipeline.deploy(scene, repair=not args.literal, resolution=args.resolution,
                                   repair_rounds=pipeline.DEFAULT_REPAIR_ROUNDS)
             v = res.verdict
@@ -52,12 +60,14 @@ def main() -> None:
             for check in ("coverage", "los_coverage", "downlink"):
                 counts[check] += v.checks[check].status == "pass"
             placed.append(sum(r.status == "placed" for r in res.deployment.robots))
+            moved.append(sum(r.status == "placed" and r.host is not None for r in res.deployment.robots))
             if not v.passed:
                 fails.append(f"{seed}:{','.join(v.failed_checks)}")
         wall = time.perf_counter() - t0
         n = args.seeds
         print(f"| {name} | {n} | {counts['passed']}/{n} | {counts['coverage']}/{n} | {counts['los_coverage']}/{n} | "
-              f"{counts['downlink']}/{n} | {statistics.median(placed):g} ({max(placed)}) | {base.robot_count} | "
+              f"{counts['downlink']}/{n} | {statistics.median(placed):g} ({max(placed)}) | "
+              f"{statistics.median(moved):g} ({max(moved)}) | {base.robot_count} | "
               f"{wall:.0f} |", flush=True)
         if fails:
             print(f"  failed seeds: {' '.join(fails)}", file=sys.stderr, flush=True)

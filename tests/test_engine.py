@@ -14,7 +14,7 @@ from tests.conftest import ROOT, small_scene, through_the_window, window_crossin
 from uwcover import deployment as deployment_io
 from uwcover.sim.engine import run
 from uwcover.events import Arrived, Dropped, GraphsMerged, Replaced, Step, TargetChosen
-from uwcover.scene import InputError, load_scene
+from uwcover.scene import POLICIES, InputError, load_scene
 
 SCHEMA = json.loads((ROOT / "uwcover/schemas/deployment-1.schema.json").read_text())
 NO_USBL_NOISE = {"bearing_sigma_deg": 0.0, "range_sigma": 0.0, "depth_sigma": 0.0}
@@ -238,7 +238,7 @@ def test_running_out_of_robots_is_reported():
     assert [r.status for r in dep.robots] == ["placed", "placed"]
 
 
-@pytest.mark.parametrize("policy", ["first", "random", "nearest_ship", "max_new_volume"])
+@pytest.mark.parametrize("policy", POLICIES)
 def test_every_policy_covers_the_open_workspace(policy):
     sc = small_scene(policy={"frontier": policy})
     dep = run(sc)

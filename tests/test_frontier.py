@@ -39,3 +39,26 @@ def test_choose_policies():
     assert choose("max_new_volume", c, rng=rng, scores=np.array([0.1, 0.2, 0.9])) == 2
     picks = {choose("random", c, rng=rng) for _ in range(50)}
     assert picks == {0, 1, 2}
+
+
+def test_interior_targets_lie_along_clear_rays_at_the_fractions():
+    from uwcover.algorithm.frontier import interior_targets
+
+    dirs = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [-1.0, 0, 0]])
+    clear = np.array([True, False, True, False])
+    got = interior_targets(np.array([10.0, 0, 0]), 8.0, dirs, clear, fractions=(0.5, 1.0))
+    np.testing.assert_array_equal(got, [[14, 0, 0], [10, 0, 4], [18, 0, 0], [10, 0, 8]])
+    # At most ``rays`` rays, evenly strided: 10 clear rays, 4 allowed -> every third.
+    many = np.tile(dirs[:1], (10, 1)) * np.arange(1, 11)[:, None]
+    got = interior_targets(np.zeros(3), 1.0, many, np.ones(10, bool), fractions=(1.0,), rays=4)
+    np.testing.assert_array_equal(got[:, 0], [1, 4, 7, 10])
+    assert interior_targets(np.zeros(3), 1.0, dirs, np.zeros(4, bool)).shape == (0, 3)
+
+
+def test_frontier_held_counts_points_strictly_within_reach():
+    from uwcover.algorithm.frontier import frontier_held
+
+    targets = np.array([[0.0, 0, 0], [10.0, 0, 0]])
+    points = np.array([[3.0, 0, 0], [0, 4.0, 0], [0, 0, 5.0], [12.0, 0, 0]])
+    np.testing.assert_array_equal(frontier_held(targets, 5.0, points), [2, 1])  # 5.0 is not < 5.0
+    assert frontier_held(targets, 5.0, np.zeros((0, 3))).tolist() == [0, 0]

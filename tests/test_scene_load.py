@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from tests.scene_files import DELETE, base_doc, expect_error, mutate, to_toml, with_obstacle, write
 from uwcover.scene import (
+    POLICIES,
     Box,
     Cylinder,
     Delays,
@@ -304,7 +305,7 @@ def scenes(draw):
     doc["noise"] = dict(zip(["placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"], sig))
     expected["noise"] = Noise(*sig)
     smallest = min(spec.r_dc for s in ships for spec in s.robots)
-    frontier = draw(st.sampled_from(["first", "random", "nearest_ship", "max_new_volume"]))
+    frontier = draw(st.sampled_from(POLICIES))
     doc["policy"] = {"frontier": frontier}
     if 3 * sig[0] < smallest and draw(st.booleans()):
         margin = 3 * sig[0]

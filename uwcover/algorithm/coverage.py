@@ -40,6 +40,18 @@ def in_sphere(points: np.ndarray, center: np.ndarray, radius: float) -> np.ndarr
     return np.einsum("ij,ij->i", d, d) <= radius * radius
 
 
+def wall_hardness(axes: list[np.ndarray], lo: np.ndarray, hi: np.ndarray, radius: float) -> np.ndarray:
+    """How hard each lattice cell is to cover from inside the box [lo, hi] [m] by a ball of
+    ``radius`` [m]: 1 / (f_x f_y f_z), where f along an axis is the share of the interval
+    [c - radius, c + radius] around the cell's coordinate that lies inside the box. 1 deep
+    inside, about 2 at a face, 4 at an edge, 8 at a corner: fewer places in the box cover
+    such a cell. ``axes``: cell-centre coordinates along x, y, z (:func:`lattice_axes`).
+    -> ``(nx, ny, nz) float``."""
+    f = [(np.minimum(a + radius, h) - np.maximum(a - radius, l)) / (2.0 * radius)
+         for a, l, h in zip(axes, lo, hi)]
+    return 1.0 / (f[0][:, None, None] * f[1][None, :, None] * f[2][None, None, :])
+
+
 class LatticeCoverage:
     """The covered lattice points of a box as spheres are added one by one.
 
@@ -73,3 +85,31 @@ class LatticeCoverage:
         if self._free_count == 0:
             return 0.0
         return float(np.count_nonzero(self.covered & self.free)) / self._free_count
+
+    def uncovered_in_balls(self, centers: np.ndarray, radius: float, samples: np.ndarray,
+                           claimed_c: np.ndarray | None = None, claimed_r: np.ndarray | None = None,
+                           weights: np.ndarray | None = None) -> np.ndarray:
+        """How many of a ball's sample points fall on counted, uncovered lattice cells, for a
+        ball of ``radius`` [m] at each of ``centers: (k, 3)`` [m]; ``samples: (m, 3)`` points of
+        the unit ball (:func:`~uwcover.algorithm.frontier.unit_ball_samples`). Samples outside
+        the box, or inside a claimed sphere (``claimed_c: (j, 3)``, ``claimed_r: (j,)``: robots
+        on their way, whose spheres are as good as covered), gain nothing. -> ``(k,) int``.
+
+        A lookup per sample, not a distance test per sphere: the cost is ``k * m`` whatever the
+        number of robots placed."""
+        pts = np.asarray(centers, dtype=float)[:, None, :] + radius * samples[None, :, :]  # (k, m, 3)
+        lo = np.array([a[0] for a in self.axes]) - 0.5 * self.spacing
+        idx = np.floor((pts - lo) / self.spacing).astype(np.int64)
+        shape = np.array(self.covered.shape)
+        inside = np.all((idx >= 0) & (idx < shape), axis=-1)
+        np.clip(idx, 0, shape - 1, out=idx)
+        gain = inside & self.free[idx[..., 0], idx[..., 1], idx[..., 2]]
+        gain &= ~self.covered[idx[..., 0], idx[..., 1], idx[..., 2]]
+        if claimed_c is not None:
+            for c, r in zip(claimed_c, claimed_r):
+                d = pts - c
+                gain &= np.einsum("kmi,kmi->km", d, d) > r * r
+        if weights is None:
+            return gain.sum(axis=1)
+        return (gain * weights[idx[..., 0], idx[..., 1], idx[..., 2]]).sum(axis=1)
+

@@ -61,6 +61,39 @@ def new_volume_score(targets: np.ndarray, r_new: float, known_c: np.ndarray, kno
     return ok.mean(axis=1)
 
 
+#: ``volume_greedy``: where along a host's clear sonar rays its candidates lie, as fractions of
+#: its reach (r_dc - margin); 1 is the paper's distance, the others are inside the sphere.
+INTERIOR_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+#: ``volume_greedy``: at most this many of a host's clear rays become candidates.
+INTERIOR_RAYS = 96
+
+
+def interior_targets(center: np.ndarray, reach: float, dirs: np.ndarray, clear: np.ndarray,
+                     fractions: tuple[float, ...] = INTERIOR_FRACTIONS, rays: int = INTERIOR_RAYS
+                     ) -> np.ndarray:
+    """Candidate targets of ``volume_greedy`` around a host at ``center: (3,)`` [m]: points at
+    ``fractions`` of ``reach`` [m] along an evenly strided subset (at most ``rays``) of its
+    sonar directions ``dirs: (q, 3)`` that came back clear (``clear: (q,) bool``). The host's
+    sonar saw each ray free to its full range, so the way from the host to any of these points
+    is known to be clear. -> ``(k, 3) float`` [m], fraction-major."""
+    ok = np.flatnonzero(clear)
+    if len(ok) == 0:
+        return np.zeros((0, 3))
+    ok = ok[:: max(1, -(-len(ok) // rays))]
+    steps = reach * np.asarray(fractions, dtype=float)
+    return (center + steps[:, None, None] * dirs[ok][None, :, :]).reshape(-1, 3)
+
+
+def frontier_held(targets: np.ndarray, reach: float, points: np.ndarray) -> np.ndarray:
+    """How many of the open frontierPoints ``points: (p, 3)`` [m] lie strictly within ``reach``
+    [m] of each of ``targets: (k, 3)``: with ``reach`` = r_new - margin, the points a robot
+    placed there holds despite placement noise. -> ``(k,) int``."""
+    if len(points) == 0 or len(targets) == 0:
+        return np.zeros(len(targets), dtype=int)
+    d = targets[:, None, :] - points[None]
+    return (np.einsum("kpi,kpi->kp", d, d) < reach * reach).sum(axis=1)
+
+
 def choose(policy: str, candidates: np.ndarray, *, rng: np.random.Generator,
            ship: np.ndarray | None = None, scores: np.ndarray | None = None) -> int:
     """Index into ``candidates: (k, 3)`` (target coordinates as the network knows them,
@@ -68,7 +101,8 @@ def choose(policy: str, candidates: np.ndarray, *, rng: np.random.Generator,
 
     ``first``: the first candidate (the paper's literal reading); ``random``: uniform;
     ``nearest_ship``: closest to ``ship``; ``max_new_volume``: highest ``scores``. Ties go to
-    the lower index, so the choice is deterministic.
+    the lower index, so the choice is deterministic. (``volume_greedy`` is not a choice among
+    one host's frontierPoints: the engine's ``_find_target_greedy`` reads it.)
     """
     if policy == "first":
         return 0

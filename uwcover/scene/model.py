@@ -227,14 +227,16 @@ class Noise:
     depth_sigma: float = 0.05
 
 
-#: Frontier choice policies (:func:`uwcover.algorithm.frontier.choose` documents each rule).
-POLICIES = ("first", "random", "nearest_ship", "max_new_volume")
+#: Frontier choice policies: the paper's four (:func:`uwcover.algorithm.frontier.choose`
+#: documents each rule) and ``volume_greedy``, beyond the paper (the engine's
+#: ``_find_target_greedy`` and README "Placement policies").
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume", "volume_greedy")
 
 
 @dataclass(frozen=True)
 class Policy:
-    """Frontier choice (``first``, ``random``, ``nearest_ship``, ``max_new_volume``) and the
-    placement margin [m]: targets lie at r_dc - margin from their host robot."""
+    """Frontier choice (one of :data:`POLICIES`) and the placement margin [m]: targets lie at
+    most r_dc - margin from their host robot."""
 
     frontier: str = "first"
     margin: float = 3.0

@@ -28,10 +28,11 @@ from typing import Callable
 
 import numpy as np
 
-from uwcover.algorithm.coverage import LatticeCoverage
+from uwcover.algorithm.coverage import LatticeCoverage, wall_hardness
 from uwcover.algorithm.directions import directions, wall_directions
 from uwcover.algorithm.faults import choose_broken
-from uwcover.algorithm.frontier import choose, frontier_mask, new_volume_score, outside_spheres, unit_ball_samples
+from uwcover.algorithm.frontier import (choose, frontier_held, frontier_mask, interior_targets,
+                                        new_volume_score, outside_spheres, unit_ball_samples)
 from uwcover.algorithm.graph import TraversableGraph
 from uwcover.algorithm.localize import chain
 from uwcover.algorithm.spatial import HashGrid
@@ -47,6 +48,11 @@ from uwcover.sim.state import Robot, Ship, deployment_of
 from uwcover.tol import TOL
 
 
+#: ``volume_greedy``: how much more a cell near the walls counts (``wall_hardness ** power``);
+#: 2 measured best of 0-3 on paper-open (fewest robots, verified hole-free).
+HARDNESS_POWER = 2.0
+#: ``volume_greedy``: below this share of its ball left to gain, a candidate is after slivers.
+TAIL_SHARE = 0.02
 RELINK_ROUNDS = 3  # re-link attempts after failures; each one that adds no link ends the tries
 
 
@@ -105,6 +111,10 @@ class Engine:
             self.schedule.push(scene.faults.at_s, BREAK, 0)
         self._samples = unit_ball_samples()
         self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
+        self._hardness = None
+        if self.policy == "volume_greedy":
+            typical = float(np.median([r.r_dc for r in self.robots])) if self.robots else 1.0
+            self._hardness = wall_hardness(self.coverage.axes, self.lo, self.hi, typical) ** HARDNESS_POWER
 
     # ---- the loop -------------------------------------------------------------------------
 
@@ -255,6 +265,8 @@ class Engine:
         claims = _claim_arrays(self.claims)
         if not self._any_open(ship.root, claims):
             return None
+        if self.policy == "volume_greedy":
+            return self._find_target_greedy(ship, r_new, claims)
         for node, _, path in self.graph.iter_search(ship.root):
             if node not in self.graph.marked:  # no open frontierPoint
                 continue
@@ -278,6 +290,69 @@ class Engine:
             k = int(ks[choose(self.policy, targets, rng=self.rng, ship=ship.position, scores=scores)])
             return node, path, (m.r_dc - self.margin) * m.dirs[k], m.pos + m.r_dc * m.dirs[k]
         return None
+
+    def _open_frontier(self, m: Robot, claims) -> tuple[np.ndarray, np.ndarray]:
+        """``m``'s open frontierPoints no moving robot claims: their direction indices and
+        where the network knows them to be, ``(k,) int`` and ``(k, 3) float`` [m]."""
+        ks = np.flatnonzero(m.frontier)
+        fp_est = m.est + m.r_dc * m.dirs[ks]
+        for target_est, r in _claims_near(claims, m.est, m.r_dc):
+            keep = np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
+            ks, fp_est = ks[keep], fp_est[keep]
+        return ks, fp_est
+
+    def _find_target_greedy(self, ship: Ship, r_new: float, claims
+                            ) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+        """``volume_greedy``, beyond the paper. Over every robot the directed search from n_1^s
+        reaches that still has an open frontierPoint, candidate targets lie anywhere inside
+        its reach (r_dc - margin) along its clear sonar rays
+        (:func:`~uwcover.algorithm.frontier.interior_targets`), and the paper's own targets
+        too. A candidate must hold an open frontierPoint of the network (so the run moves on).
+        The winner covers the most of what the network does not yet cover: uncovered cells of
+        the coverage estimate's lattice, each weighted by how hard it is to reach
+        (:func:`~uwcover.algorithm.coverage.wall_hardness`: cells near walls, edges and
+        corners count more, so they are not left as slivers for the end), robots on their way
+        counted as covering. Once no candidate gains ``TAIL_SHARE`` of its ball, what is left
+        are slivers the lattice does not see: the candidate holding the most open
+        frontierPoints wins. Ties go to the nearer host in search order. Knowledge stays
+        local: the rays are the host's own sonar, the lattice is the localized spheres, and
+        obstacles are unknown until a robot's sonar meets them."""
+        hosts = []
+        for node, _, path in self.graph.iter_search(ship.root):
+            if node in self.graph.marked:
+                ks, fp_est = self._open_frontier(self.robots[node], claims)
+                if len(ks):
+                    hosts.append((self.robots[node], path, ks))
+        if not hosts:
+            return None
+        # Every open frontierPoint, wherever it is: a candidate may hold other robots' too.
+        points = np.vstack([self._open_frontier(m, claims)[1] for m, _, _ in hosts])
+        inset = TOL.wall_inset + self.margin  # inner points keep the margin off the walls
+        best, best_key = None, None
+        for m, path, ks in hosts:
+            reach = m.r_dc - self.margin
+            inner = interior_targets(m.est, reach, m.dirs, m.free)
+            inner = inner[np.all((inner >= self.lo + inset) & (inner <= self.hi - inset), axis=1)]
+            targets = np.vstack([inner, m.est + reach * m.dirs[ks]])
+            held = frontier_held(targets, r_new - self.margin, points)
+            if not held.any():
+                continue
+            targets, held = targets[held > 0], held[held > 0]
+            share = self.coverage.uncovered_in_balls(targets, r_new, self._samples, claims[1], claims[2])
+            gain = self.coverage.uncovered_in_balls(targets, r_new, self._samples, claims[1], claims[2],
+                                                    weights=self._hardness)
+            tail = share.max() < TAIL_SHARE * len(self._samples)
+            first, second = (held, gain) if tail else (gain, held)
+            k = int(np.lexsort((-second, -first))[0])
+            key = (not tail, float(first[k]), float(second[k]))
+            if best_key is None or key > best_key:
+                best, best_key = (m, path, targets[k]), key
+        if best is None:
+            return None
+        m, path, target = best
+        # The frontierPoint it answers (for Replaced): the nearest one it holds, in truth.
+        fp = points[int(np.argmin(np.linalg.norm(points - target, axis=1)))]
+        return m.id, path, target - m.est, fp + (m.pos - m.est)
 
     def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
         """A pending repair point and how to reach it (:class:`~uwcover.sim.repairs.RepairQueue`)."""
