@@ -1,8 +1,24 @@
-"""Relative positions from USBL and depth readings (eqs. 8-9), and the localization chain of
-Theorem 2: a robot's position is its predecessor's plus the measured relative position."""
+"""Relative positions from USBL and depth readings (eqs. 8-9), the localization chain of
+Theorem 2 (a robot's position is its predecessor's plus the measured relative position), and a
+cooperative least-squares estimate over every fix of the run.
+
+Why a third estimate: eq. 8 takes the horizontal range as sqrt(|rng^2 - dz^2|). For a robot
+nearly straight above or below the robot that measures it, rng and |dz| almost cancel and the
+range noise is multiplied by d / h (4.4 m RMS at d = 100 m straight down against 0.2 m at
+h = 100 m, with the default sigmas), and the chain passes the error on to every later hop. The
+least-squares fit goes back to what the sensors measured (bearing, slant range, depth
+difference; :class:`~uwcover.sim.sensors.Sensors`), weights each by its own noise, and lets the
+other fixes of the network decide what a near-vertical fix cannot.
+"""
 from __future__ import annotations
 
 import numpy as np
+
+#: Sigmas below these are taken as these (a noise-free scene would weigh by 1 / 0): they only
+#: set relative weights, and noise-free fixes agree exactly at any weights.
+MIN_RANGE_SIGMA = 1e-6   # [m]
+MIN_DEPTH_SIGMA = 1e-6   # [m]
+MIN_BEARING_SIGMA = 1e-9  # [rad]
 
 
 def relative_position(bearing: float, slant_range: float, depth_n: float, depth_m: float) -> np.ndarray:
@@ -19,3 +35,138 @@ def relative_position(bearing: float, slant_range: float, depth_n: float, depth_
 def chain(estimate_m: np.ndarray, relative_n_wrt_m: np.ndarray) -> np.ndarray:
     """Theorem 2: n's coordinates are m's coordinates plus n's position relative to m."""
     return np.asarray(estimate_m, dtype=float) + relative_n_wrt_m
+
+
+def fix_readings(rel: np.ndarray, slant: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sensor readings behind fixes as eq. 9 reports them.
+
+    ``rel: (k, 3)`` [m] relative positions (eq. 9), ``slant: (k,)`` [m] measured ranges (eq. 6)
+    -> ``bearing (k,)`` [rad] (eq. 5, recovered as atan2 of the horizontal part), ``dz (k,)`` [m]
+    (d(n) - d(m), eq. 7 twice) and ``has_bearing (k,) bool``: False where eq. 8 gave a zero
+    horizontal range, which carries no bearing.
+    """
+    rel = np.asarray(rel, dtype=float).reshape(-1, 3)
+    has_bearing = (rel[:, 0] != 0.0) | (rel[:, 1] != 0.0)
+    return np.arctan2(rel[:, 1], rel[:, 0]), rel[:, 2].copy(), has_bearing
+
+
+def anchored(n: int, anchors: np.ndarray, observer: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Which of ``n`` robots a chain of fixes ties to an anchor: ``(n,) bool``.
+
+    ``anchors: (a,)`` robot indices; ``observer, target: (k,)`` the two robots of each fix."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ok = np.zeros(n, dtype=bool)
+    if n == 0:
+        return ok
+    adj = coo_matrix((np.ones(len(observer)), (np.asarray(observer), np.asarray(target))), shape=(n, n))
+    _, label = connected_components(adj, directed=False)
+    ok[np.isin(label, label[np.asarray(anchors, dtype=np.int64)])] = True
+    return ok
+
+
+def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
+                observer: np.ndarray, target: np.ndarray, rel: np.ndarray, slant: np.ndarray, *,
+                bearing_sigma: float, range_sigma: float, depth_sigma: float,
+                max_iterations: int = 200) -> np.ndarray:
+    """Least-squares positions of every robot from every USBL fix, anchored at the ships' GPS.
+
+    ``init: (n, 3)`` [m] starting positions (the chain's estimates; NaN where none);
+    ``anchors: (a,)`` robot indices held at ``anchor_pos: (a, 3)`` [m] (first robots at their
+    ship); fix k: robot ``observer[k]`` measured robot ``target[k]`` (``(k,)`` int) as
+    ``rel[k]`` (eq. 9, ``(k, 3)`` [m]) with slant range ``slant[k]`` [m].
+    Sigmas: ``bearing_sigma`` [rad], ``range_sigma`` [m], ``depth_sigma`` [m] per depth reading.
+
+    Each fix is modelled as what the sensors draw, each reading with its own variance: the
+    slant range |x_n - x_m| (sigma_r), the depth difference z_n - z_m (two depth readings,
+    sqrt(2) sigma_d) and the bearing atan2 of the horizontal part (sigma_b, wrapped). So a
+    near-vertical fix constrains mostly z and the direction, and the horizontal distance comes
+    from the fixes that can tell it (a bearing from the side, ranges at other angles); eq. 8's
+    |rng^2 - dz^2|, which folds a negative difference into a positive distance, is never used.
+    Solved by trust-region least squares on a sparse Jacobian from ``init``.
+
+    Returns ``(n, 3)`` [m]: anchors at ``anchor_pos``, robots no chain of fixes ties to an
+    anchor NaN. Noise-free fixes give the true positions to rounding.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import csr_matrix
+
+    init = np.asarray(init, dtype=float).reshape(-1, 3)
+    n = len(init)
+    anchors = np.asarray(anchors, dtype=np.int64).reshape(-1)
+    observer = np.asarray(observer, dtype=np.int64).reshape(-1)
+    target = np.asarray(target, dtype=np.int64).reshape(-1)
+    out = np.full((n, 3), np.nan)
+    out[anchors] = np.asarray(anchor_pos, dtype=float).reshape(-1, 3)
+    ok = anchored(n, anchors, observer, target)
+    free = ok.copy()
+    free[anchors] = False
+    # Fixes between two anchors tell nothing about the unknowns.
+    use = ok[observer] & ok[target] & (free[observer] | free[target])
+    observer, target = observer[use], target[use]
+    bearing, dz, has_bearing = fix_readings(np.asarray(rel, dtype=float).reshape(-1, 3)[use],
+                                            np.asarray(slant, dtype=float)[use])
+    slant = np.asarray(slant, dtype=float)[use]
+    unknown = np.flatnonzero(free)
+    if len(unknown) == 0:
+        return out
+    col = np.full(n, -1, dtype=np.int64)
+    col[unknown] = np.arange(len(unknown))
+    start = init[unknown].copy()
+    # A robot with no starting point (none in the engine) starts at the robot that measured it.
+    missing = ~np.isfinite(start).all(axis=1)
+    if missing.any():
+        start[missing] = out[anchors[0]]
+    w_r = 1.0 / max(float(range_sigma), MIN_RANGE_SIGMA)
+    w_z = 1.0 / (np.sqrt(2.0) * max(float(depth_sigma), MIN_DEPTH_SIGMA))
+    w_b = 1.0 / max(float(bearing_sigma), MIN_BEARING_SIGMA)
+    k = len(observer)
+    kb = np.flatnonzero(has_bearing)
+    fixed = out.copy()
+
+    def positions(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = fixed.copy()
+        p[unknown] = x.reshape(-1, 3)
+        return p[target], p[observer]
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        pn, pm = positions(x)
+        d = pn - pm
+        res_r = (np.linalg.norm(d, axis=1) - slant) * w_r
+        res_z = (d[:, 2] - dz) * w_z
+        res_b = (np.remainder(np.arctan2(d[kb, 1], d[kb, 0]) - bearing[kb] + np.pi, 2 * np.pi) - np.pi) * w_b
+        return np.concatenate([res_r, res_z, res_b])
+
+    # Row layout: k range rows, k depth rows, len(kb) bearing rows; each row touches the
+    # three coordinates of the target (+) and of the observer (-) when they are unknowns.
+    rows_r, rows_z, rows_b = np.arange(k), k + np.arange(k), 2 * k + np.arange(len(kb))
+    n_rows = 2 * k + len(kb)
+
+    def jacobian(x: np.ndarray) -> csr_matrix:
+        pn, pm = positions(x)
+        d = pn - pm
+        dist = np.linalg.norm(d, axis=1)
+        g_r = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None], 0.0) * w_r
+        g_z = np.tile([0.0, 0.0, w_z], (k, 1))
+        db = d[kb]
+        h2 = db[:, 0] ** 2 + db[:, 1] ** 2
+        inv = np.where(h2 > 0, 1.0 / np.where(h2 > 0, h2, 1.0), 0.0) * w_b
+        g_b = np.stack([-db[:, 1] * inv, db[:, 0] * inv, np.zeros(len(kb))], axis=1)
+        data, ri, ci = [], [], []
+        for rows, g, fix in ((rows_r, g_r, slice(None)), (rows_z, g_z, slice(None)), (rows_b, g_b, kb)):
+            for who, sign in ((target[fix], 1.0), (observer[fix], -1.0)):
+                c = col[who]
+                has = c >= 0
+                for axis in range(3):
+                    data.append(sign * g[has, axis])
+                    ri.append(rows[has])
+                    ci.append(3 * c[has] + axis)
+        return csr_matrix((np.concatenate(data), (np.concatenate(ri), np.concatenate(ci))),
+                          shape=(n_rows, 3 * len(unknown)))
+
+    fit = least_squares(residuals, start.reshape(-1), jac=jacobian, method="trf", tr_solver="lsmr",
+                        tr_options={"atol": 1e-14, "btol": 1e-14}, x_scale=1.0,
+                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_iterations)
+    out[unknown] = fit.x.reshape(-1, 3)
+    return out
