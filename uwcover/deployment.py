@@ -26,6 +26,10 @@ from uwcover.files import is_special, write_text_atomic
 SCHEMA = "uwcover.deployment/1"
 ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit
 RUN_STATUSES = ("complete", "out_of_robots", "stalled", "time_limit", "external")
+#: Localization methods a robot's ``estimates`` may hold: ``literal`` (Algorithm 1 line 15 as
+#: written: the frontierPoint's coordinates), ``chain`` (Theorem 2: host's estimate plus the
+#: USBL fix), ``cooperative`` (least squares over every USBL fix, anchored at the ships' GPS).
+ESTIMATE_METHODS = ("literal", "chain", "cooperative")
 
 Vec = list[float]
 
@@ -50,6 +54,9 @@ class RobotRecord:
     host: int | None = None             # id of the robot whose frontierPoint it took
     hops: int | None = None             # directed hops from its ship's first robot
     replaces: int | None = None         # id of the broken robot it replaced
+    #: Position estimates by localization method (:data:`ESTIMATE_METHODS`) [m]; ``None`` in
+    #: files written before 0.3 and for robots never localized. ``estimate`` is the engine's own.
+    estimates: dict[str, Vec] | None = None
 
 
 @dataclass
@@ -97,9 +104,18 @@ class Deployment:
         """r_dc of placed robots, ``(n,) float`` [m]."""
         return np.array([r.r_dc for r in self.placed()], dtype=float)
 
-    def estimates(self) -> np.ndarray:
-        """Localized positions of placed robots, ``(n, 3) float`` [m] (NaN where unknown)."""
-        return np.array([r.estimate if r.estimate is not None else [np.nan] * 3
+    def estimates(self, method: str | None = None) -> np.ndarray:
+        """Localized positions of placed robots, ``(n, 3) float`` [m] (NaN where unknown):
+        ``estimate``, or with ``method`` (one of :data:`ESTIMATE_METHODS`) that method's."""
+        if method is not None and method not in ESTIMATE_METHODS:
+            raise ValueError(f"method must be one of {', '.join(ESTIMATE_METHODS)}, got {method!r}")
+
+        def of(r: RobotRecord) -> Vec | None:
+            if method is None:
+                return r.estimate
+            return (r.estimates or {}).get(method)
+
+        return np.array([v if (v := of(r)) is not None else [np.nan] * 3
                          for r in self.placed()], dtype=float).reshape(-1, 3)
 
     def table(self) -> dict[str, np.ndarray]:
@@ -253,6 +269,7 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
         rec = RobotRecord(id=rid, r_dc=r_dc, position=position, status=status)
         rec.estimate = _vec(rd.get("estimate"), f"{key}.estimate", fail, required=False)
         rec.target = _vec(rd.get("target"), f"{key}.target", fail, required=False)
+        rec.estimates = _estimates(rd.get("estimates"), f"{key}.estimates", fail)
         path_d = rd.get("path", [])
         if not isinstance(path_d, list):
             raise fail(f"{key}.path", "must be a list of [x, y, z] waypoints")
@@ -444,6 +461,19 @@ def _count(value: Any, key: str, fail, *, minimum: int = 0) -> int:
     if not minimum <= value <= MAX_ID:
         raise fail(key, f"must be an integer in {minimum} .. 2^63 - 1, got {_short(value)}")
     return value
+
+
+def _estimates(value: Any, key: str, fail) -> dict[str, Vec] | None:
+    """``{method: [x, y, z]}`` with methods from :data:`ESTIMATE_METHODS`, in that order."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise fail(key, f"must be an object of method -> [x, y, z] ({', '.join(ESTIMATE_METHODS)})")
+    unknown = sorted(set(value) - set(ESTIMATE_METHODS))
+    if unknown:
+        raise fail(f"{key}.{_short_key(unknown[0])}",
+                   f"unknown localization method; known: {', '.join(ESTIMATE_METHODS)}")
+    return {m: _vec(value[m], f"{key}.{m}", fail, required=True) for m in ESTIMATE_METHODS if m in value}
 
 
 def _vec(value: Any, key: str, fail, *, required: bool) -> Vec | None:

@@ -43,7 +43,7 @@ from uwcover.scene import Scene
 from uwcover.sim.repairs import RepairQueue
 from uwcover.sim.schedule import ARRIVE, BREAK, READY, STEP, Schedule
 from uwcover.sim.sensors import Sensors
-from uwcover.sim.state import Robot, Ship, deployment_of
+from uwcover.sim.state import FixLog, Robot, Ship, deployment_of
 from uwcover.tol import TOL
 
 
@@ -90,6 +90,7 @@ class Engine:
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
         self.repairs = RepairQueue()  # holes to cover, from outside the engine
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
+        self.fixes = FixLog()  # every USBL fix between linked robots, for the cooperative estimate
         self.reports_lost = 0
         self.steps = 0
         self.t = 0.0
@@ -325,7 +326,8 @@ class Engine:
         robot.pos = self.sensors.settle(robot.target, TOL.clearance)
         if self.scene.policy.correct_arrival:
             self._correct(robot, host)
-        rel, _ = self.sensors.usbl(robot.pos, host.pos)
+        rel, slant = self.sensors.usbl(robot.pos, host.pos)
+        self.fixes.add(host.id, robot.id, rel, slant)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
         self.repairs.served_by(robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight)
@@ -363,7 +365,8 @@ class Engine:
         linked = out_ok | in_ok
         ranges = np.zeros(len(near))
         for j in np.flatnonzero(linked):  # A1, A2: 5 pings per linked neighbour (Section 2.4)
-            ranges[j] = self.sensors.usbl(near[j].pos, robot.pos)[1]
+            rel_j, ranges[j] = self.sensors.usbl(near[j].pos, robot.pos)
+            self.fixes.add(robot.id, near[j].id, rel_j, ranges[j])
         self.pings["neighbor"] += 5 * int(linked.sum())
         self._add_edges(robot, near, out_ok, in_ok, ranges)
         nbs, rel = self._known_neighbours(robot, near, linked)
@@ -416,8 +419,14 @@ class Engine:
         from its USBL fix (drawn here; assumption A1 needs a link), the others from their
         localized positions, which every robot's arrival broadcast and the ships relay (the
         ships talk over radio at the surface). -> (robots, ``(k, 3)`` relative positions [m])."""
-        rel = [self.sensors.usbl(nb.pos, robot.pos)[0] if link else nb.est - robot.est
-               for nb, link in zip(near, linked)]
+        rel = []
+        for nb, link in zip(near, linked):
+            if link:
+                fix, slant = self.sensors.usbl(nb.pos, robot.pos)
+                self.fixes.add(robot.id, nb.id, fix, slant)
+                rel.append(fix)
+            else:
+                rel.append(nb.est - robot.est)
         return list(near), np.array(rel, dtype=float).reshape(-1, 3)
 
     def _add_edges(self, robot: Robot, near: list[Robot], out_ok: np.ndarray, in_ok: np.ndarray,
@@ -582,7 +591,8 @@ class Engine:
     def _record(self, status: str) -> Deployment:
         return deployment_of(self.scene, self.robots, self.ships, self.graph.edges(), self.pings,
                              status=status, mission_time_s=self.t_last_arrival, steps=self.steps,
-                             frontier_left=self._frontier_left(), reports_lost=self.reports_lost)
+                             frontier_left=self._frontier_left(), reports_lost=self.reports_lost,
+                             fixes=self.fixes)
 
 
 def _claim_arrays(claims: dict[int, tuple[np.ndarray, float]]) -> tuple[list, np.ndarray, np.ndarray]:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uwcover._version import __version__
+from uwcover.algorithm.localize import cooperative
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
 from uwcover.scene import Scene
 
@@ -55,6 +56,67 @@ class Ship:
         return self.dropped >= len(self.robots)
 
 
+class FixLog:
+    """Every USBL fix of a run as the sensors reported it (eqs. 5-9): robot ``observer``
+    measured robot ``target`` at ``rel`` (eq. 9, ``(3,)`` [m]) with slant range ``slant`` [m].
+    The engine keeps the fixes it draws anyway (arrival, neighbour exchange, ranges), so
+    recording them changes no draw."""
+
+    def __init__(self) -> None:
+        self.observer: list[int] = []
+        self.target: list[int] = []
+        self.rel: list[np.ndarray] = []
+        self.slant: list[float] = []
+
+    def __len__(self) -> int:
+        return len(self.observer)
+
+    def add(self, observer: int, target: int, rel: np.ndarray, slant: float) -> None:
+        self.observer.append(int(observer))
+        self.target.append(int(target))
+        self.rel.append(np.array(rel, dtype=float))
+        self.slant.append(float(slant))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``observer (k,) int``, ``target (k,) int``, ``rel (k, 3)`` [m], ``slant (k,)`` [m]."""
+        return (np.array(self.observer, dtype=np.int64), np.array(self.target, dtype=np.int64),
+                np.array(self.rel, dtype=float).reshape(-1, 3), np.array(self.slant, dtype=float))
+
+
+def estimates_of(scene: Scene, robots: list[Robot], ships: list[Ship], fixes: FixLog | None
+                 ) -> list[dict[str, list[float]] | None]:
+    """Each robot's position estimates by method, ``None`` for a robot never localized:
+
+    - ``literal``: Algorithm 1 line 15 as written, the coordinates of its frontierPoint as the
+      network knew them (its ``target_est``); a ship's first robot, the ship's GPS position.
+    - ``chain``: Theorem 2, its host's estimate plus the USBL fix on arrival (what the engine
+      navigates with).
+    - ``cooperative``: least squares over every fix of the run, anchored at the first robots'
+      GPS positions (:func:`~uwcover.algorithm.localize.cooperative`); absent for a robot no
+      chain of fixes ties to a first robot.
+    """
+    located = [r for r in robots if r.est is not None]
+    coop = np.full((len(robots), 3), np.nan)
+    roots = [r.id for r in located if r.host is None]
+    if fixes is not None and len(fixes) and roots:
+        observer, target, rel, slant = fixes.arrays()
+        init = np.array([r.est if r.est is not None else [np.nan] * 3 for r in robots], dtype=float)
+        noise = scene.noise
+        coop = cooperative(init, np.array(roots), np.array([ships[robots[i].ship].position for i in roots]),
+                           observer, target, rel, slant, bearing_sigma=float(np.radians(noise.bearing_sigma_deg)),
+                           range_sigma=noise.range_sigma, depth_sigma=noise.depth_sigma)
+    elif roots:
+        coop[roots] = [ships[robots[i].ship].position for i in roots]
+    out: list[dict[str, list[float]] | None] = [None] * len(robots)
+    for r in located:
+        literal = ships[r.ship].position if r.host is None else r.target_est
+        est = {"literal": _vec(literal), "chain": _vec(r.est)}
+        if np.isfinite(coop[r.id]).all():
+            est["cooperative"] = _vec(coop[r.id])
+        out[r.id] = est
+    return out
+
+
 def _vec(v: np.ndarray | None) -> list[float] | None:
     return None if v is None else [float(x) for x in v]
 
@@ -62,13 +124,14 @@ def _vec(v: np.ndarray | None) -> list[float] | None:
 def deployment_of(scene: Scene, robots: list[Robot], ships: list[Ship],
                   edges: list[tuple[int, int, float]], pings: dict[str, int], *, status: str,
                   mission_time_s: float, steps: int, frontier_left: int,
-                  reports_lost: int) -> Deployment:
-    """The public record of a run's state."""
+                  reports_lost: int, fixes: FixLog | None = None) -> Deployment:
+    """The public record of a run's state; ``fixes`` feed the cooperative estimate."""
+    estimates = estimates_of(scene, robots, ships, fixes)
     records = [RobotRecord(id=r.id, r_dc=r.r_dc, position=_vec(r.pos) if r.status != "in_ship" else None,
                            ship=r.ship, index=r.index, speed=r.speed, status=r.status,
                            estimate=_vec(r.est), target=_vec(r.target),
                            path=[_vec(p) for p in r.path], t_drop=r.t_drop, t_arrive=r.t_arrive,
-                           host=r.host, hops=r.hops, replaces=r.replaces)
+                           host=r.host, hops=r.hops, replaces=r.replaces, estimates=estimates[r.id])
                for r in robots]
     return Deployment(
         robots=records,
