@@ -22,7 +22,9 @@ What fails the verdict (``enforced``), and why:
   almost straight above or below its host the range noise is amplified to about
   sqrt(2 d sigma) (4.5 m at d = 100 m, sigma = 0.1 m), and later hops inherit it. Honest runs
   of the paper scene show up to 6.4 m (seeds 1 to 12); 10 m clears them, and a robot
-  localized 20 m off is still caught. ``not_applicable`` without estimates.
+  localized 20 m off is still caught. ``not_applicable`` without estimates. The figures and
+  the summary also give each method in the robots' ``estimates`` (literal, chain,
+  cooperative), per hop count; only ``estimate`` is enforced (:mod:`verify.localization`).
 - ``safe_paths``: a travelled segment crossing an obstacle or leaving the workspace, or a final
   position in a solid or outside.
 - ``consistency``: the record agrees with itself and with the scene: every recorded edge joins
@@ -52,7 +54,7 @@ from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import make_grid
 from uwcover_verify.links import find_links, hops_from
-from uwcover_verify.localization import error_figures
+from uwcover_verify.localization import localization_check
 from uwcover_verify.paths import path_failures
 from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
 
@@ -151,7 +153,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     lap("connectivity_s")
 
     checks["consistency"] = consistency_check(deployment, scene, obstacles, tol)
-    checks["localization"] = _localization(placed, ids, down, max_loc_error)
+    checks["localization"] = localization_check(placed, ids, down, max_loc_error)
     failures = _safe_paths(deployment, obstacles, ws)
     checks["safe_paths"] = failures[0]
     lap("paths_s")
@@ -358,24 +360,6 @@ def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckRe
     if len(bad):
         note += f"; failing ids {', '.join(str(int(ids[k])) for k in bad[:10])}" + (" ..." if len(bad) > 10 else "")
     return CheckResult(name, "fail" if len(bad) else "pass", figures, where, enforced=enforced, note=note)
-
-
-def _localization(placed, ids, down_hops, max_err) -> CheckResult:
-    have = [k for k, r in enumerate(placed) if r.estimate is not None]
-    if not have:
-        return CheckResult("localization", "not_applicable", note="the deployment holds no estimates")
-    est = np.array([placed[k].estimate for k in have], dtype=float)
-    pos = np.array([placed[k].position for k in have], dtype=float)
-    err = np.linalg.norm(est - pos, axis=1)
-    hops = down_hops[have]
-    figures = error_figures(ids[have], err, hops)
-    figures["threshold_m"] = float(max_err)
-    bad = [j for j in np.argsort(-err, kind="stable") if err[j] > max_err]
-    where = [{"robot": int(ids[have[j]]), "error_m": float(err[j]), "hops": int(hops[j]),
-              "position": pos[j].tolist(), "estimate": est[j].tolist()} for j in bad]
-    note = (f"{len(have)} estimates: mean {figures['mean_m']:.3f} m, RMS {figures['rms_m']:.3f} m, "
-            f"max {figures['max_m']:.3f} m (robot {figures['worst_robot']}); threshold {max_err:g} m")
-    return CheckResult("localization", "fail" if bad else "pass", figures, where, note=note)
 
 
 def _safe_paths(deployment, obstacles, ws):

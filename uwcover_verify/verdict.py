@@ -32,6 +32,9 @@ class CheckResult:
     where: list = field(default_factory=list)
     enforced: bool = True
     note: str = ""
+    #: Further readable lines the summary prints under ``note`` (the figures hold the numbers;
+    #: not in the JSON).
+    lines: list[str] = field(default_factory=list)
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -102,6 +105,7 @@ class Verdict:
             if c.status == "fail" and not c.enforced:
                 status = "fail (reported, not enforced)"
             lines.append(f"  {name:<{width}}  {status:<4}  {c.note}")
+            lines.extend(f"  {'':<{width}}        {line}" for line in c.lines)
         for title, hs in (("holes", self.holes), ("line-of-sight holes", self.los_holes)):
             if hs is None or not hs.holes:
                 continue
