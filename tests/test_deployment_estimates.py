@@ -94,3 +94,15 @@ def test_written_record_keeps_bytes_for_the_same_estimates(tmp_path):
     write(read(a), b)
     assert a.read_bytes() == b.read_bytes()
     assert '"cooperative": [1.0, 2.0, 3.0]' in a.read_text()
+
+
+def test_engine_cooperative_is_exact_without_usbl_noise():
+    """Noise-free fixes (placement noise kept): the fit over them gives every true position."""
+    from tests.conftest import small_scene
+    from uwcover.sim.engine import run
+
+    dep = run(small_scene(noise={"bearing_sigma_deg": 0.0, "range_sigma": 0.0, "depth_sigma": 0.0}))
+    assert len(dep.placed()) > 10
+    np.testing.assert_allclose(dep.estimates("cooperative"), dep.positions(), rtol=0, atol=1e-9)
+    # literal is off by the placement noise the fixes see through.
+    assert np.nanmax(np.linalg.norm(dep.estimates("literal") - dep.positions(), axis=1)) > 0.5
