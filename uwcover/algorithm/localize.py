@@ -84,12 +84,12 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     near-vertical fix constrains mostly z and the direction, and the horizontal distance comes
     from the fixes that can tell it (a bearing from the side, ranges at other angles); eq. 8's
     |rng^2 - dz^2|, which folds a negative difference into a positive distance, is never used.
-    Solved by trust-region least squares on a sparse Jacobian from ``init``.
+    Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
+    ``init``.
 
     Returns ``(n, 3)`` [m]: anchors at ``anchor_pos``, robots no chain of fixes ties to an
     anchor NaN. Noise-free fixes give the true positions to rounding.
     """
-    from scipy.optimize import least_squares
     from scipy.sparse import csr_matrix
 
     init = np.asarray(init, dtype=float).reshape(-1, 3)
@@ -165,8 +165,45 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
         return csr_matrix((np.concatenate(data), (np.concatenate(ri), np.concatenate(ci))),
                           shape=(n_rows, 3 * len(unknown)))
 
-    fit = least_squares(residuals, start.reshape(-1), jac=jacobian, method="trf", tr_solver="lsmr",
-                        tr_options={"atol": 1e-14, "btol": 1e-14}, x_scale=1.0,
-                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_iterations)
-    out[unknown] = fit.x.reshape(-1, 3)
+    out[unknown] = levenberg_marquardt(residuals, jacobian, start.reshape(-1), max_iterations).reshape(-1, 3)
     return out
+
+
+def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int) -> np.ndarray:
+    """Minimise |residuals(x)|^2 from ``x: (p,)`` with a sparse ``jacobian(x): (q, p)``.
+
+    Each step solves the damped normal equations (J^T J + lambda diag(J^T J)) dx = -J^T r with
+    a sparse direct solver (SuperLU): a few tens of milliseconds for thousands of robots, where
+    an iterative solver (lsmr in ``scipy.optimize.least_squares``) needed minutes at 2,000 robots
+    to reach the tight tolerance a noise-free fit must meet. A step is taken only if it lowers
+    the cost; the loop ends when a step moves no coordinate by more than 1e-12 of the largest.
+    Deterministic: same input, same bits.
+    """
+    from scipy.sparse import diags
+    from scipy.sparse.linalg import spsolve
+
+    r = residuals(x)
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iterations):
+        if cost == 0.0:
+            break
+        jac = jacobian(x)
+        g = jac.T @ r
+        normal = (jac.T @ jac).tocsc()
+        d = normal.diagonal()
+        d = np.maximum(d, 1e-12 * max(float(d.max()), 1.0))  # a coordinate no row touches
+        while True:
+            step = spsolve((normal + diags(lam * d)).tocsc(), -g)
+            r_new = residuals(x + step)
+            cost_new = float(r_new @ r_new)
+            if np.isfinite(cost_new) and cost_new <= cost:
+                break
+            lam *= 10.0
+            if lam > 1e12:  # no step lowers the cost: a minimum to rounding
+                return x
+        x, r, cost = x + step, r_new, cost_new
+        lam = max(lam / 10.0, 1e-12)
+        if np.max(np.abs(step)) <= 1e-12 * max(1.0, float(np.max(np.abs(x)))):
+            break
+    return x
