@@ -84,7 +84,9 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     near-vertical fix constrains mostly z and the direction, and the horizontal distance comes
     from the fixes that can tell it (a bearing from the side, ranges at other angles); eq. 8's
     |rng^2 - dz^2|, which folds a negative difference into a positive distance, is never used.
-    Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
+    What the fixes do not hold no weighting recovers: a robot straight below its only
+    neighbour keeps h^2 = 2 d (rng - dz) to within 2 d sigma (13 m^2 at d = 100 m), so its
+    horizontal distance from the neighbour stays uncertain by metres. Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
     ``init``.
 
     Returns ``(n, 3)`` [m]: anchors at ``anchor_pos``, robots no chain of fixes ties to an
@@ -114,7 +116,8 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     col = np.full(n, -1, dtype=np.int64)
     col[unknown] = np.arange(len(unknown))
     start = init[unknown].copy()
-    # A robot with no starting point (none in the engine) starts at the robot that measured it.
+    # A robot with no starting point (none in the engine, which has the chain's) starts at the
+    # first anchor: a start, not an answer.
     missing = ~np.isfinite(start).all(axis=1)
     if missing.any():
         start[missing] = out[anchors[0]]
