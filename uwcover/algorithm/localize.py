@@ -85,7 +85,8 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     from the fixes that can tell it (a bearing from the side, ranges at other angles); eq. 8's
     |rng^2 - dz^2|, which folds a negative difference into a positive distance, is never used.
     What the fixes do not hold no weighting recovers: a robot straight below its only
-    neighbour keeps h^2 = 2 d (rng - dz) to within 2 d sigma (13 m^2 at d = 100 m), so its
+    neighbour knows h^2 = 2 d (rng - dz) only to 2 d sigma (24 m^2 at d = 100 m for one fix, default
+    sigmas; 14 m^2 for the three fixes such a pair has), so its
     horizontal distance from the neighbour stays uncertain by metres. Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
     ``init``.
 
