@@ -85,9 +85,10 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     from the fixes that can tell it (a bearing from the side, ranges at other angles); eq. 8's
     |rng^2 - dz^2|, which folds a negative difference into a positive distance, is never used.
     What the fixes do not hold no weighting recovers: a robot straight below its only
-    neighbour knows h^2 = 2 d (rng - dz) only to 2 d sigma (24 m^2 at d = 100 m for one fix, default
-    sigmas; 14 m^2 for the three fixes such a pair has), so its
-    horizontal distance from the neighbour stays uncertain by metres. Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
+    neighbour knows h^2 = 2 d (rng - dz) only to 2 d sigma (24 m^2 at d = 100 m for one fix
+    of the default sigmas, 14 m^2 for the three fixes such a pair has), so its horizontal
+    distance from the neighbour stays uncertain by metres.
+    Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
     ``init``.
 
     Returns ``(n, 3)`` [m]: anchors at ``anchor_pos``, robots no chain of fixes ties to an
