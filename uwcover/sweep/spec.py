@@ -155,7 +155,9 @@ def _check(path: Path, key: str, name: str, value, scenes) -> None:
     for scene in scenes:
         try:
             if name in SCENE_KEYS:
-                scene.with_(**{SCENE_KEYS[name]: value})
+                from uwcover.sweep.task import with_settings
+
+                with_settings(scene, {name: value})
             elif name == "robots_per_ship":
                 from uwcover.sweep.task import with_robots_per_ship
 

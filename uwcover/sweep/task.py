@@ -126,12 +126,30 @@ def with_robots_per_ship(scene, count: int):
     return parse_scene(data, path=scene.path or "<scene>", sha256=scene.sha256)
 
 
+def with_settings(scene, settings: dict):
+    """``scene`` with the scene keys among ``settings`` (:data:`SCENE_KEYS`) changed.
+
+    A ``scheme`` setting also drops the other scheme's count from the base scene unless the
+    settings give it: ``steps = 36`` in a rotation scene file says nothing about a Fibonacci
+    run, which reads ``q`` (and the scene format refuses ``steps`` beside ``fibonacci``)."""
+    changes = {SCENE_KEYS[k]: settings[k] for k in SCENE_KEYS if k in settings}
+    if not changes:
+        return scene
+    scheme = settings.get("scheme")
+    sensing = (scene.source or {}).get("sensing")
+    unused = "q" if scheme == "rotation" else "steps"
+    if scheme is not None and unused not in settings and isinstance(sensing, dict) and unused in sensing:
+        from uwcover.scene import parse_scene
+
+        data = copy.deepcopy(scene.source)
+        del data["sensing"][unused]
+        scene = parse_scene(data, path=scene.path or "<scene>", sha256=scene.sha256)
+    return scene.with_(**changes)
+
+
 def task_scene(task: dict):
     """The scene a task runs: the base scene with the task's settings applied."""
-    scene = base_scene(task["scene_file"], task["scene_sha256"])
-    changes = {SCENE_KEYS[k]: task[k] for k in SCENE_KEYS if k in task}
-    if changes:
-        scene = scene.with_(**changes)
+    scene = with_settings(base_scene(task["scene_file"], task["scene_sha256"]), task)
     if "robots_per_ship" in task:
         scene = with_robots_per_ship(scene, task["robots_per_ship"])
     if task.get("mode", "deploy") == "estimate":
