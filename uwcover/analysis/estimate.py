@@ -16,6 +16,11 @@ from uwcover.scene import RobotSpec, Scene
 
 SUPPLY_PER_SHIP = 400  # far above any count seen on the paper's workspace (27 to 40)
 
+#: The paper's own figure, by the name of the scene it belongs to: Section 4.1 estimates 32
+#: robots for its obstacle-free [0, 200]^3 workspace with two ships (Figure 4), which is the
+#: bundled ``paper-open`` scene. No other scene gets a paper figure.
+PAPER_ROBOTS = {"paper-open": 32}
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -26,15 +31,23 @@ class Estimate:
     counts: tuple[int, ...]
     mission_times: tuple[float, ...]   # [s]
     exhausted: int                     # runs that ran out of supply (counts are lower bounds)
+    thickness: tuple[float, ...] = ()  # covering thickness of each run (uwcover.analysis.thickness)
 
     @property
     def median(self) -> float:
         return float(np.median(self.counts))
 
+    @property
+    def median_thickness(self) -> float | None:
+        """Median covering thickness of the runs; ``None`` when the rows lack it."""
+        return float(np.median(self.thickness)) if self.thickness else None
+
     def row(self) -> str:
         c = np.array(self.counts)
+        t = self.median_thickness
         return (f"{self.policy:<15} {len(c):>5} {self.median:>7.1f} {c.min():>4} {c.max():>4} "
-                f"{float(np.median(self.mission_times)):>10.0f}")
+                f"{float(np.median(self.mission_times)):>10.0f} "
+                f"{'-' if t is None else f'{t:.2f}':>9}")
 
 
 def manifest_period(robots: tuple[RobotSpec, ...]) -> int:
@@ -58,11 +71,15 @@ def open_scene(scene: Scene, supply: int = SUPPLY_PER_SHIP) -> Scene:
 
 def estimate_from_rows(rows: list[dict], policy: str) -> Estimate:
     """The estimate from sweep rows (:mod:`uwcover.sweep`) of one policy, in seed order:
-    ``robots_dropped``, ``mission_time_s`` and ``exhausted`` of each."""
+    ``robots_dropped``, ``mission_time_s``, ``exhausted`` and ``covering_thickness`` of each
+    (rows of results files written before it have none: then no thickness)."""
     rows = sorted(rows, key=lambda r: r["seed"])
+    thick = tuple(r.get("covering_thickness") for r in rows)
     return Estimate(policy, tuple(r["seed"] for r in rows), tuple(r["robots_dropped"] for r in rows),
                     tuple(float(r["mission_time_s"] or 0.0) for r in rows),
-                    sum(bool(r["exhausted"]) for r in rows))
+                    sum(bool(r["exhausted"]) for r in rows),
+                    tuple(float(t) for t in thick) if all(t is not None for t in thick) else ())
 
 
-HEADER = f"{'policy':<15} {'seeds':>5} {'median':>7} {'min':>4} {'max':>4} {'mission_s':>10}"
+HEADER = (f"{'policy':<15} {'seeds':>5} {'median':>7} {'min':>4} {'max':>4} {'mission_s':>10} "
+          f"{'thickness':>9}")

@@ -47,6 +47,7 @@ COLUMNS: dict[str, type] = {
     # what the engine made
     "status": str, "frontier_left": int, "robots_dropped": int, "robots_placed": int,
     "robots_moved": int, "robots_broken": int, "exhausted": bool, "mission_time_s": float,
+    "covering_thickness": float,  # sum of vol(ball ∩ box) / vol(box), uwcover.analysis.thickness
     "pings_total": int, "pings_neighbor": int, "pings_broadcast": int, "pings_report": int,
     "pings_repair": int, "reports_lost": int, "repair_rounds": int, "repair_robots_sent": int,
     # what the verifier found (null when not verified)
@@ -194,8 +195,11 @@ def scene_columns(scene, task: dict) -> dict:
 
 def result_columns(result) -> dict:
     """The row's figures from a :class:`~uwcover.pipeline.RunResult`."""
+    from uwcover.analysis.thickness import covering_thickness
+
     dep = result.deployment
     pings = dep.pings or {}
+    ws = result.scene.workspace
     row = {
         "status": dep.status, "frontier_left": dep.frontier_left,
         "robots_dropped": sum(s.dropped for s in dep.ships),
@@ -205,6 +209,7 @@ def result_columns(result) -> dict:
         "robots_broken": sum(r.status == "broken" for r in dep.robots),
         "exhausted": dep.status == "out_of_robots",
         "mission_time_s": float(dep.mission_time_s or 0.0),
+        "covering_thickness": covering_thickness(dep.positions(), dep.radii(), ws.min, ws.max),
         **{f"pings_{k}": int(pings.get(k, 0)) for k in ("total", "neighbor", "broadcast", "report", "repair")},
         "reports_lost": dep.reports_lost,
         "repair_rounds": len(result.rounds),

@@ -1,0 +1,377 @@
+"""An offline planned placement: the scene's fleet placed by a planner that knows the whole
+map, as a reference for how few robots a connected, hole-free network of this fleet can use.
+
+Same ships, same manifest order, each ship's first robot at its drop point (as the engine
+puts it). Every other robot goes to a site of a body-centred cubic lattice (cubic spacing
+:data:`LATTICE_FRACTION` times the fleet's smallest r_dc, so the greedy has sites to choose
+from; BCC because its sites are those of the thinnest lattice covering), chosen by greedy set
+cover: at each step, over every ship with robots left, the next robot of that ship (its
+radius is fixed by the manifest) goes to the site that covers the most uncovered sample
+points of free water, among sites a robot the ship already reaches links to. A link m -> n
+needs ||n - m|| <= r_dc of m and a segment clear of obstacles (the engine's and the
+verifier's rule), so every robot is reached from its ship's first robot by directed links.
+With obstacles a sample counts as covered only along a clear line (line-of-sight coverage).
+
+The samples are coarse (spacing :data:`SAMPLE_FRACTION` times the smallest r_dc); once they
+are covered, the cell centres of the check grid at ``resolution`` (the verifier's voxel
+centres) are tested, the ones left uncovered join the samples, and the greedy goes on until
+none is left. So the placement is hole-free at that resolution, which the verifier then
+judges on its own (``uwcover_verify.check``). Deterministic: no random numbers, ties go to the
+lowest ship, then the lowest site.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from uwcover._version import __version__
+from uwcover.deployment import Deployment, RobotRecord, ShipRecord
+from uwcover.geometry.world import World
+from uwcover.scene import Scene
+from uwcover.tol import TOL
+
+LATTICE_FRACTION = 0.5   # BCC cubic spacing / smallest r_dc
+SAMPLE_FRACTION = 0.2    # coarse sample spacing / smallest r_dc
+MAX_NEW_SAMPLES = 4000   # check points added to the samples per refinement round
+MAX_ROUNDS = 50          # refinement rounds (each adds at least one robot)
+LOOKAHEAD = 2            # robots after the next one a rollout places (the paper's cycle: 3)
+CANDIDATES = 8           # best sites of each ship a rollout starts from
+RARITY = 1.0             # sample weight = (sites that cover it) ** -RARITY
+CHUNK = 200_000          # check points per distance block (bounds memory)
+# Ranges shrink by this fraction in the planner's tests, so that a link or a coverage the
+# planner counts is never lost to rounding in the verifier's own float64 test.
+SHRINK = 1e-9
+
+
+@dataclass(frozen=True)
+class PlannedPlacement:
+    """The planner's deployment, robots dropped per ship, and the check points at
+    ``resolution`` [m] that no robot covers (0: hole-free at that resolution; more only when
+    free water is out of every reachable site's sight)."""
+
+    deployment: Deployment
+    per_ship: tuple[int, ...]
+    uncovered: int
+    resolution: float
+
+    @property
+    def robots(self) -> int:
+        return sum(self.per_ship)
+
+
+def bcc_sites(lo, hi, spacing: float) -> np.ndarray:
+    """Body-centred cubic lattice sites in the box ``lo``..``hi`` [m], cubic spacing
+    ``spacing`` [m], corner sites on the walls (moved ``TOL.wall_inset`` inside):
+    ``(n, 3) float`` [m], in lexicographic order."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    inset = TOL.wall_inset
+    sites = []
+    for shift in (0.0, 0.5):
+        axes = [lo[a] + spacing * (np.arange(math.floor((hi[a] - lo[a]) / spacing + 1e-9) + 1) + shift)
+                for a in range(3)]
+        axes = [ax[ax <= hi[a] + 1e-9] for a, ax in enumerate(axes)]
+        g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        sites.append(g)
+    out = np.clip(np.vstack(sites), lo + inset, hi - inset)
+    return out[np.lexsort(out.T[::-1])]
+
+
+def cell_centres(lo, hi, resolution: float) -> np.ndarray:
+    """Centres of the cells at most ``resolution`` [m] wide tiling the box, tiled as the
+    verifier's grid is (``ceil(L / h)`` cells an axis): ``(n, 3) float`` [m]."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    shape = [max(1, math.ceil((h - l) / resolution - 1e-9)) for l, h in zip(lo, hi)]
+    axes = [lo[a] + (np.arange(shape[a]) + 0.5) * (hi[a] - lo[a]) / shape[a] for a in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+class _Cover:
+    """Which sites cover which samples, per radius of the fleet, and the gains: uncovered
+    samples each (site, radius) would cover. ``sites: (n, 3)`` [m]."""
+
+    def __init__(self, world: World, sites: np.ndarray, radii: list[float]):
+        self.world, self.sites, self.radii = world, sites, radii
+        self.tree = cKDTree(sites)
+        self.samples = np.zeros((0, 3))
+        self.uncovered = np.zeros(0, dtype=bool)
+        self.cover = {r: np.zeros((len(sites), 0), dtype=bool) for r in radii}
+        self.weight = np.zeros(0)
+        self.gain = {r: np.zeros(len(sites)) for r in radii}
+
+    def add(self, points: np.ndarray, covered: np.ndarray) -> None:
+        """New samples ``points: (k, 3)`` [m], ``covered: (k,) bool`` by robots placed so far."""
+        rmax = max(self.radii)
+        cols = {r: np.zeros((len(self.sites), len(points)), dtype=bool) for r in self.radii}
+        near = self.tree.query_ball_point(points, rmax * (1 - SHRINK))
+        pj = np.repeat(np.arange(len(points)), [len(n) for n in near])
+        si = np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if len(points) else np.zeros(0, int)
+        if len(si):
+            d2 = np.einsum("ij,ij->i", self.sites[si] - points[pj], self.sites[si] - points[pj])
+            clear = self.world.segments_clear(self.sites[si], points[pj])
+            for r in self.radii:
+                ok = clear & (d2 <= (r * (1 - SHRINK)) ** 2)
+                cols[r][si[ok], pj[ok]] = True
+        # Rare samples weigh more: a point few sites cover (a corner, a sliver at a wall, a
+        # shadow) must be taken care of early, or it costs a robot of its own at the end.
+        seen = np.maximum(cols[max(self.radii)].sum(axis=0), 1)
+        w = seen.astype(float) ** -RARITY
+        for r in self.radii:
+            self.cover[r] = np.hstack([self.cover[r], cols[r]])
+            self.gain[r] += cols[r][:, ~covered].astype(float) @ w[~covered]
+        self.samples = np.vstack([self.samples, points])
+        self.weight = np.concatenate([self.weight, w])
+        self.uncovered = np.concatenate([self.uncovered, ~covered])
+
+    def after(self, k: int, r: float, uncovered: np.ndarray, gain: dict[float, np.ndarray]
+              ) -> tuple[np.ndarray, dict[float, np.ndarray]]:
+        """The uncovered mask and gains once a robot of range ``r`` sits at site ``k``
+        (new arrays; the inputs are left as they are)."""
+        newly = np.flatnonzero(self.cover[r][k] & uncovered)
+        left = uncovered.copy()
+        left[newly] = False
+        w = self.weight[newly]
+        return left, {q: gain[q] - self.cover[q][:, newly].astype(float) @ w for q in self.radii}
+
+    def take(self, newly: np.ndarray) -> None:
+        """Samples ``newly: (m,) int`` are covered now: lower the gains."""
+        newly = newly[self.uncovered[newly]]
+        if len(newly):
+            self.uncovered[newly] = False
+            for r in self.radii:
+                self.gain[r] -= self.cover[r][:, newly].astype(float) @ self.weight[newly]
+
+
+def _covers(world: World, centre: np.ndarray, r: float, points: np.ndarray) -> np.ndarray:
+    """Whether a robot at ``centre`` with range ``r`` [m] covers each of ``points: (k, 3)``:
+    within range (shrunk by :data:`SHRINK`) and, with obstacles, along a clear line."""
+    d = points - centre
+    ok = np.einsum("ij,ij->i", d, d) <= (r * (1 - SHRINK)) ** 2
+    idx = np.flatnonzero(ok)
+    if len(idx) and not world.empty:
+        ok[idx] = world.segments_clear(np.broadcast_to(centre, (len(idx), 3)), points[idx])
+    return ok
+
+
+def _links_from(world: World, centre: np.ndarray, r: float, points: np.ndarray) -> np.ndarray:
+    """Whether a robot at ``centre`` with range ``r`` links to each of ``points: (k, 3)``."""
+    return _covers(world, centre, r, points)
+
+
+class _Network:
+    """Placed robots, their directed links, and the robots each ship's first robot reaches."""
+
+    def __init__(self, world: World):
+        self.world = world
+        self.pos: list[np.ndarray] = []
+        self.r: list[float] = []
+        self.ship: list[int] = []
+        self.out: list[set[int]] = []
+
+    def add(self, pos: np.ndarray, r: float, ship: int) -> int:
+        j = len(self.pos)
+        self.out.append(set())
+        if j:
+            others = np.array(self.pos)
+            radii = np.array(self.r)
+            d = np.linalg.norm(others - pos, axis=1)
+            clear = self.world.segments_clear(np.broadcast_to(pos, others.shape), others)
+            for i in np.flatnonzero(clear & (d <= radii * (1 - SHRINK))):
+                self.out[i].add(j)
+            self.out[j].update(int(i) for i in np.flatnonzero(clear & (d <= r * (1 - SHRINK))))
+        self.pos.append(np.asarray(pos, float))
+        self.r.append(float(r))
+        self.ship.append(ship)
+        return j
+
+    def search(self, root: int) -> tuple[dict[int, int], dict[int, int]]:
+        """Breadth-first from ``root`` along directed links: hops and parent of each robot
+        reached."""
+        hops, parent = {root: 0}, {root: -1}
+        queue = deque([root])
+        while queue:
+            i = queue.popleft()
+            for j in sorted(self.out[i]):
+                if j not in hops:
+                    hops[j], parent[j] = hops[i] + 1, i
+                    queue.append(j)
+        return hops, parent
+
+    def edges(self) -> list[list[float]]:
+        return [[i, j, float(np.linalg.norm(self.pos[i] - self.pos[j]))]
+                for i in range(len(self.out)) for j in sorted(self.out[i])]
+
+
+def plan(scene: Scene, *, resolution: float = 2.0,
+         progress: Callable[[str], None] | None = None) -> PlannedPlacement:
+    """Place ``scene``'s fleet with full knowledge of its workspace and obstacles (see the
+    module docstring), hole-free at ``resolution`` [m] where the fleet can reach.
+
+    Raises ``ValueError`` on a resolution that is not a positive number."""
+    if not (resolution > 0 and math.isfinite(resolution)):
+        raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
+    say = progress or (lambda text: None)
+    world = World(scene)
+    lo, hi = world.lo, world.hi
+    manifests = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
+    r_min = min(min(m) for m in manifests if m)
+    radii = sorted({r for m in manifests for r in m})
+    sites = bcc_sites(lo, hi, LATTICE_FRACTION * r_min)
+    if not world.empty:
+        sites = sites[~world.inside(sites)]
+    cover = _Cover(world, sites, radii)
+    used = np.zeros(len(sites), dtype=bool)
+    net = _Network(world)
+    link = []            # per robot: (n_sites,) bool, the sites it links to
+    records: list[RobotRecord] = []
+    dropped = [0] * len(scene.ships)
+    roots: list[int] = []
+
+    def place(ship: int, pos: np.ndarray, host: int | None, site: int | None) -> None:
+        spec = scene.ships[ship].robots[dropped[ship]]
+        j = net.add(pos, spec.r_dc, ship)
+        link.append(_links_from(world, pos, spec.r_dc, sites))
+        if site is not None:
+            used[site] = True
+        if len(cover.samples):
+            cover.take(np.flatnonzero(_covers(world, pos, spec.r_dc, cover.samples)))
+        dropped[ship] += 1
+        if host is None:
+            path, hops = [pos], 0
+        else:
+            h, parent = net.search(roots[ship])
+            chain = [host]
+            while parent[chain[-1]] >= 0:
+                chain.append(parent[chain[-1]])
+            path, hops = [net.pos[k] for k in reversed(chain)] + [pos], h[host] + 1
+        records.append(RobotRecord(
+            id=j, r_dc=spec.r_dc, position=[float(v) for v in pos], ship=ship, index=dropped[ship],
+            speed=spec.speed, status="placed", estimate=None, target=[float(v) for v in pos],
+            path=[[float(v) for v in p] for p in path], host=host, hops=hops))
+
+    for s, ship in enumerate(scene.ships):  # lines 2-5: each ship's first robot stays at the ship
+        if ship.robots:
+            roots.append(len(net.pos))
+            place(s, np.array(ship.position, float), None, None)
+        else:
+            roots.append(-1)
+
+    link_cache: dict[tuple[int, float], np.ndarray] = {}
+
+    def site_links(k: int, r: float) -> np.ndarray:
+        if (k, r) not in link_cache:
+            link_cache[(k, r)] = _links_from(world, sites[k], r, sites)
+        return link_cache[(k, r)]
+
+    def rollout(s: int, k: int, reach: np.ndarray) -> tuple[float, int]:
+        """Weight ship ``s`` covers when its next robot goes to site ``k`` and the following
+        :data:`LOOKAHEAD` go greedily where they cover most, and the robots that took."""
+        robots = scene.ships[s].robots
+        i = dropped[s]
+        r = robots[i].r_dc
+        value = float(cover.gain[r][k])
+        state = cover.after(k, r, cover.uncovered, cover.gain)
+        reach = (reach | site_links(k, r)).copy()
+        taken = used.copy()
+        taken[k] = True
+        n = 1
+        for j in range(i + 1, min(i + 1 + LOOKAHEAD, len(robots))):
+            r = robots[j].r_dc
+            g = np.where(reach & ~taken, state[1][r], -1.0)
+            kk = int(np.argmax(g))
+            if g[kk] <= 0:
+                break
+            value += float(g[kk])
+            n += 1
+            state = cover.after(kk, r, *state)
+            reach |= site_links(kk, r)
+            taken[kk] = True
+        return value, n
+
+    def step() -> bool:
+        """Place one robot: over every ship with robots left and its :data:`CANDIDATES`
+        best sites, the one whose rollout covers the most weight per robot; False when no
+        ship can add coverage. The rollout sees that a small robot placed now opens the way
+        for the larger ones that follow it in the manifest."""
+        best = None
+        for s, ship in enumerate(scene.ships):
+            if roots[s] < 0 or dropped[s] >= len(ship.robots):
+                continue
+            hops, _ = net.search(roots[s])
+            reach = np.zeros(len(sites), dtype=bool)
+            for i in hops:
+                reach |= link[i]
+            open_ = reach & ~used
+            if not open_.any():
+                continue
+            r = ship.robots[dropped[s]].r_dc
+            g = np.where(open_, cover.gain[r], -1.0)
+            top = np.argsort(-g, kind="stable")[:CANDIDATES]
+            top = top[g[top] > 0]
+            for k in top:
+                value, n = rollout(s, int(k), reach)
+                score = value / n
+                if best is None or score > best[0]:
+                    best = (score, s, int(k), hops)
+        if best is None:
+            return False
+        _, s, k, hops = best
+        # The host: of the robots the ship reaches that link to the site, the fewest hops out.
+        host = min((h, i) for i, h in hops.items() if link[i][k])[1]
+        place(s, sites[k], host, k)
+        return True
+
+    placed_pts = lambda: (np.array(net.pos), np.array(net.r))  # noqa: E731
+    samples = cell_centres(lo, hi, SAMPLE_FRACTION * r_min)
+    if not world.empty:
+        samples = samples[~world.inside(samples)]
+    cover.add(samples, _covered(world, *placed_pts(), samples))
+    say(f"planning: {len(sites)} lattice sites, {len(samples)} samples")
+    checks = cell_centres(lo, hi, resolution)
+    if not world.empty:
+        checks = checks[~world.inside(checks)]
+    left = 0
+    for _ in range(MAX_ROUNDS):
+        while cover.uncovered.any() and step():
+            pass
+        missed = np.flatnonzero(~_covered(world, *placed_pts(), checks))
+        left = len(missed)
+        say(f"planning: {len(net.pos)} robots, {left} check points uncovered")
+        if left == 0:
+            break
+        # Stride through the missed points (they come in lexicographic order, so a stride
+        # samples every hole rather than the first one).
+        pick = missed[::max(1, math.ceil(len(missed) / MAX_NEW_SAMPLES))]
+        before = len(net.pos)
+        cover.add(checks[pick], np.zeros(len(pick), dtype=bool))
+        while cover.uncovered.any() and step():
+            pass
+        if len(net.pos) == before:  # nothing reachable covers what is left
+            break
+    else:
+        left = int((~_covered(world, *placed_pts(), checks)).sum())
+    dep = Deployment(
+        robots=records, scene=str(scene.path) if scene.path else None,
+        scene_sha256=scene.sha256 or None, seed=None,
+        engine_version=f"uwcover.analysis.planned {__version__}",
+        ships=[ShipRecord(s.name, [float(v) for v in s.position], len(s.robots), dropped[k])
+               for k, s in enumerate(scene.ships)],
+        edges=net.edges(), status="external", policy="planned")
+    return PlannedPlacement(dep, tuple(dropped), left, float(resolution))
+
+
+def _covered(world: World, centres: np.ndarray, radii: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Whether any robot ``centres: (n, 3)`` [m] with ranges ``radii: (n,)`` [m] covers each
+    of ``points: (k, 3)`` (see :func:`_covers`): ``(k,) bool``."""
+    out = np.zeros(len(points), dtype=bool)
+    for c, r in zip(centres.reshape(-1, 3), radii):
+        for a in range(0, len(points), CHUNK):
+            sl = slice(a, a + CHUNK)
+            todo = np.flatnonzero(~out[sl]) + a
+            if len(todo):
+                out[todo] |= _covers(world, c, r, points[todo])
+    return out
