@@ -7,12 +7,15 @@ puts it). Every other robot goes to a site of a body-centred cubic lattice (cubi
 from; BCC because its sites are those of the thinnest lattice covering), chosen by greedy set
 cover: at each step, over every ship with robots left, the next robot of that ship (its
 radius is fixed by the manifest) goes to the site that covers the most uncovered sample
-points of free water, among sites a robot the ship already reaches links to. A link m -> n
+weight of free water, among sites a robot the ship already reaches links to. A sample weighs
+1 / (the sites that cover it): corners, walls and shadows, which few sites reach, are taken
+care of early instead of costing a robot each at the end. A link m -> n
 needs ||n - m|| <= r_dc of m and a segment clear of obstacles (the engine's and the
 verifier's rule), so every robot is reached from its ship's first robot by directed links.
 With obstacles a sample counts as covered only along a clear line (line-of-sight coverage).
 
-The samples are coarse (spacing :data:`SAMPLE_FRACTION` times the smallest r_dc); once they
+The samples are coarse (cell centres and nodes on the box's faces, spacing
+:data:`SAMPLE_FRACTION` times the smallest r_dc); once they
 are covered, the cell centres of the check grid at ``resolution`` (the verifier's voxel
 centres) are tested, the ones left uncovered join the samples, and the greedy goes on until
 none is left. So the placement is hole-free at that resolution, which the verifier then
@@ -39,8 +42,6 @@ LATTICE_FRACTION = 0.5   # BCC cubic spacing / smallest r_dc
 SAMPLE_FRACTION = 0.2    # coarse sample spacing / smallest r_dc
 MAX_NEW_SAMPLES = 4000   # check points added to the samples per refinement round
 MAX_ROUNDS = 50          # refinement rounds (each adds at least one robot)
-LOOKAHEAD = 2            # robots after the next one a rollout places (the paper's cycle: 3)
-CANDIDATES = 8           # best sites of each ship a rollout starts from
 RARITY = 1.0             # sample weight = (sites that cover it) ** -RARITY
 CHUNK = 200_000          # check points per distance block (bounds memory)
 # Ranges shrink by this fraction in the planner's tests, so that a link or a coverage the
@@ -90,6 +91,18 @@ def cell_centres(lo, hi, resolution: float) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def box_surface_nodes(lo, hi, spacing: float) -> np.ndarray:
+    """Grid nodes at most ``spacing`` [m] apart on the box's faces, edges and corners
+    included: ``(n, 3) float`` [m]. Walls and corners are where a covering thins out first
+    (a ball reaches them with its rim only), so the samples include them."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    axes = [np.linspace(lo[a], hi[a], max(1, math.ceil((hi[a] - lo[a]) / spacing - 1e-9)) + 1)
+            for a in range(3)]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    on = np.any(np.isclose(g, lo) | np.isclose(g, hi), axis=1)
+    return g[on]
+
+
 class _Cover:
     """Which sites cover which samples, per radius of the fleet, and the gains: uncovered
     samples each (site, radius) would cover. ``sites: (n, 3)`` [m]."""
@@ -126,16 +139,6 @@ class _Cover:
         self.samples = np.vstack([self.samples, points])
         self.weight = np.concatenate([self.weight, w])
         self.uncovered = np.concatenate([self.uncovered, ~covered])
-
-    def after(self, k: int, r: float, uncovered: np.ndarray, gain: dict[float, np.ndarray]
-              ) -> tuple[np.ndarray, dict[float, np.ndarray]]:
-        """The uncovered mask and gains once a robot of range ``r`` sits at site ``k``
-        (new arrays; the inputs are left as they are)."""
-        newly = np.flatnonzero(self.cover[r][k] & uncovered)
-        left = uncovered.copy()
-        left[newly] = False
-        w = self.weight[newly]
-        return left, {q: gain[q] - self.cover[q][:, newly].astype(float) @ w for q in self.radii}
 
     def take(self, newly: np.ndarray) -> None:
         """Samples ``newly: (m,) int`` are covered now: lower the gains."""
@@ -260,43 +263,10 @@ def plan(scene: Scene, *, resolution: float = 2.0,
         else:
             roots.append(-1)
 
-    link_cache: dict[tuple[int, float], np.ndarray] = {}
-
-    def site_links(k: int, r: float) -> np.ndarray:
-        if (k, r) not in link_cache:
-            link_cache[(k, r)] = _links_from(world, sites[k], r, sites)
-        return link_cache[(k, r)]
-
-    def rollout(s: int, k: int, reach: np.ndarray) -> tuple[float, int]:
-        """Weight ship ``s`` covers when its next robot goes to site ``k`` and the following
-        :data:`LOOKAHEAD` go greedily where they cover most, and the robots that took."""
-        robots = scene.ships[s].robots
-        i = dropped[s]
-        r = robots[i].r_dc
-        value = float(cover.gain[r][k])
-        state = cover.after(k, r, cover.uncovered, cover.gain)
-        reach = (reach | site_links(k, r)).copy()
-        taken = used.copy()
-        taken[k] = True
-        n = 1
-        for j in range(i + 1, min(i + 1 + LOOKAHEAD, len(robots))):
-            r = robots[j].r_dc
-            g = np.where(reach & ~taken, state[1][r], -1.0)
-            kk = int(np.argmax(g))
-            if g[kk] <= 0:
-                break
-            value += float(g[kk])
-            n += 1
-            state = cover.after(kk, r, *state)
-            reach |= site_links(kk, r)
-            taken[kk] = True
-        return value, n
-
     def step() -> bool:
-        """Place one robot: over every ship with robots left and its :data:`CANDIDATES`
-        best sites, the one whose rollout covers the most weight per robot; False when no
-        ship can add coverage. The rollout sees that a small robot placed now opens the way
-        for the larger ones that follow it in the manifest."""
+        """Place one robot where it covers the most sample weight, over every ship with
+        robots left (its next robot's range is the manifest's); False when none can add
+        coverage."""
         best = None
         for s, ship in enumerate(scene.ships):
             if roots[s] < 0 or dropped[s] >= len(ship.robots):
@@ -305,18 +275,13 @@ def plan(scene: Scene, *, resolution: float = 2.0,
             reach = np.zeros(len(sites), dtype=bool)
             for i in hops:
                 reach |= link[i]
-            open_ = reach & ~used
-            if not open_.any():
+            reach &= ~used
+            if not reach.any():
                 continue
-            r = ship.robots[dropped[s]].r_dc
-            g = np.where(open_, cover.gain[r], -1.0)
-            top = np.argsort(-g, kind="stable")[:CANDIDATES]
-            top = top[g[top] > 0]
-            for k in top:
-                value, n = rollout(s, int(k), reach)
-                score = value / n
-                if best is None or score > best[0]:
-                    best = (score, s, int(k), hops)
+            g = np.where(reach, cover.gain[ship.robots[dropped[s]].r_dc], -1.0)
+            k = int(np.argmax(g))  # the first of equals: the lowest site
+            if g[k] > 0 and (best is None or g[k] > best[0]):
+                best = (float(g[k]), s, k, hops)
         if best is None:
             return False
         _, s, k, hops = best
@@ -326,7 +291,8 @@ def plan(scene: Scene, *, resolution: float = 2.0,
         return True
 
     placed_pts = lambda: (np.array(net.pos), np.array(net.r))  # noqa: E731
-    samples = cell_centres(lo, hi, SAMPLE_FRACTION * r_min)
+    samples = np.vstack([cell_centres(lo, hi, SAMPLE_FRACTION * r_min),
+                         box_surface_nodes(lo, hi, SAMPLE_FRACTION * r_min)])
     if not world.empty:
         samples = samples[~world.inside(samples)]
     cover.add(samples, _covered(world, *placed_pts(), samples))

@@ -17,6 +17,11 @@ def add_parsers(sub) -> None:
                          description="Robots dropped until no frontierPoint is left, with every "
                          "obstacle removed and an unlimited supply, over several seeds (Section 4.1).")
     _study_flags(est)
+    est.add_argument("--resolution", type=float, metavar="H",
+                     help="check grid [m] of the planned placement and its verification "
+                     "(default 2 m, coarser for sides over 200 m)")
+    est.add_argument("--no-plan", action="store_true",
+                     help="skip the planned placement (print the volume bounds only)")
     est.set_defaults(func=guarded(_estimate))
 
     stats = sub.add_parser("stats", help="robots moved and mission time over seeds (Section 4)",
@@ -88,24 +93,83 @@ def _emit_json(args, doc: dict) -> None:
 
 
 def _estimate(args: argparse.Namespace) -> int:
-    from uwcover.analysis.estimate import HEADER, estimate_from_rows
+    import dataclasses
+    import sys
 
+    from uwcover.analysis.estimate import HEADER, PAPER_ROBOTS, estimate_from_rows, open_scene
+    from uwcover.analysis.limits import limits
+
+    if args.resolution is not None and not (args.resolution > 0 and args.resolution < float("inf")):
+        raise InputError("--resolution", "", f"must be a positive number of metres, got {args.resolution:g}")
     scene, rows = _run_study(args, "estimate", "estimate")
     results = [estimate_from_rows(r, policy) for policy, r in rows.items()]
+    say = (lambda text: print(f"\r{text:<70}", end="", file=sys.stderr, flush=True)) \
+        if sys.stderr.isatty() else None
+    # The estimate's own workspace (obstacles removed, supply unlimited), and, when the scene
+    # has obstacles, the same fleet with them known to the planner.
+    cases = [("", open_scene(scene))]
+    if scene.obstacles:
+        cases.append(("known", dataclasses.replace(open_scene(scene), obstacles=scene.obstacles)))
+    found = {}
+    for key, case in cases:
+        try:
+            found[key] = limits(case, resolution=args.resolution, planned=not args.no_plan, progress=say)
+        except ValueError as err:  # a check grid the verifier refuses (too many voxels)
+            raise InputError("--resolution", "", str(err)) from None
+    if say:
+        print(f"\r{'':<70}\r", end="", file=sys.stderr, flush=True)
+    paper = PAPER_ROBOTS.get(scene.name)
     if args.json != "-":  # stdout is the JSON's alone
         print(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
               f"(Section 4.1)")
+        if paper is not None:
+            print(f"  {'paper (Section 4.1, Figure 4)':<34} {paper:>4}")
+        for key, lim in found.items():
+            indent = "  "
+            if key == "known":
+                print(f"  with the scene's {len(scene.obstacles)} obstacles known:")
+                indent = "    "
+            for line in _limit_lines(lim, 34 - len(indent) + 2):
+                print(indent + line)
         print(HEADER)
         for result in results:
             print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
     if args.json:
-        _emit_json(args, {"schema": "uwcover.estimate/1", "scene": scene.name, "scene_sha256": scene.sha256,
-                          "policies": [{"policy": e.policy, "seeds": list(e.seeds),
-                                        "robots_dropped": list(e.counts), "median": e.median,
-                                        "min": min(e.counts), "max": max(e.counts),
-                                        "mission_time_s": list(e.mission_times),
-                                        "exhausted": e.exhausted} for e in results]})
+        doc = {"schema": "uwcover.estimate/1", "scene": scene.name, "scene_sha256": scene.sha256,
+               "paper_robots": paper,
+               "policies": [{"policy": e.policy, "seeds": list(e.seeds),
+                             "robots_dropped": list(e.counts), "median": e.median,
+                             "min": min(e.counts), "max": max(e.counts),
+                             "mission_time_s": list(e.mission_times),
+                             "exhausted": e.exhausted,
+                             "covering_thickness": list(e.thickness),
+                             "median_covering_thickness": e.median_thickness} for e in results],
+               "obstacles_removed": found[""].to_json()}
+        if "known" in found:
+            doc["obstacles_known"] = found["known"].to_json()
+        _emit_json(args, doc)
     return 0
+
+
+def _limit_lines(lim, width: int = 34) -> list[str]:
+    """The bounds and the planned placement, one line each, for the estimate's table."""
+    b = lim.bounds
+    # Not exact: more than the obstacles' volume may have been taken off (overlaps, a mesh's
+    # bounding box), so the free water is at least this and the bound still holds.
+    free = f"{b.free.volume:,.0f} m^3 of free water" + ("" if b.free.exact else " (or more)")
+
+    def count(k):
+        return f"{'-' if k is None else k:>4}"
+
+    lines = [f"{'ball-volume bound':<{width}} {count(b.ball)}   balls' volume >= {free}",
+             f"{'BCC covering bound':<{width}} {count(b.bcc)}   {b.theta:.4f} x that (the thinnest "
+             f"lattice covering; a reference)"]
+    if lim.planned is not None:
+        p = lim.planned
+        verdict = "PASS" if p.passed else "FAIL " + ",".join(p.failed_checks)
+        lines.append(f"{'planned placement (full map)':<{width}} {p.placement.robots:>4}   verifier "
+                     f"{verdict} at {p.placement.resolution:g} m, covering thickness {p.thickness:.2f}")
+    return lines
 
 
 def _stats(args: argparse.Namespace) -> int:
