@@ -41,7 +41,7 @@ def test_tiny_cube_takes_two_robots_and_passes_the_verifier(tmp_path):
 
 def test_two_ships_and_an_obstacle(tmp_path):
     # A 120 m box, two ships, a 20 m sphere in the way: every robot must be reached by
-    # directed links around it and see what it covers. Measured: 9 robots (6 + 3); allow 10.
+    # directed links around it and see what it covers. Measured: 8 robots (5 + 3); allow 10.
     doc = tiny_doc("rocky", robots=20, obstacles=[
         {"type": "sphere", "center": [60.0, 60.0, 60.0], "radius": 20.0}])
     doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [120.0, 120.0, 120.0]}

@@ -3,13 +3,14 @@ map, as a reference for how few robots a connected, hole-free network of this fl
 
 Same ships, same manifest order, each ship's first robot at its drop point (as the engine
 puts it). Every other robot goes to a site of a body-centred cubic lattice (cubic spacing
-:data:`LATTICE_FRACTION` times the fleet's smallest r_dc, so the greedy has sites to choose
+:data:`SETTINGS` gives, 0.4 to 0.5 times the fleet's smallest r_dc, so the greedy has sites to choose
 from; BCC because its sites are those of the thinnest lattice covering), chosen by greedy set
 cover: at each step, over every ship with robots left, the next robot of that ship (its
 radius is fixed by the manifest) goes to the site that covers the most uncovered sample
 weight of free water, among sites a robot the ship already reaches links to. A sample weighs
-1 / (the sites that cover it): corners, walls and shadows, which few sites reach, are taken
-care of early instead of costing a robot each at the end. A link m -> n
+(the sites that cover it) ** -rarity: corners, walls and shadows, which few sites reach, are
+taken care of early instead of costing a robot each at the end. The greedy runs with each of
+:data:`SETTINGS` (lattice spacing, rarity) and the plan with the fewest robots is kept. A link m -> n
 needs ||n - m|| <= r_dc of m and a segment clear of obstacles (the engine's and the
 verifier's rule), so every robot is reached from its ship's first robot by directed links.
 With obstacles a sample counts as covered only along a clear line (line-of-sight coverage).
@@ -38,11 +39,13 @@ from uwcover.geometry.world import World
 from uwcover.scene import Scene
 from uwcover.tol import TOL
 
-LATTICE_FRACTION = 0.5   # BCC cubic spacing / smallest r_dc
+#: The greedy's settings tried, (BCC cubic spacing / smallest r_dc, RARITY exponent); the plan
+#: with the fewest robots is kept (the first of equals). Greedy set cover is sensitive to its
+#: sites and weights: on the paper's box these four give 22, 22, 20 and 20 robots.
+SETTINGS = ((0.5, 1.0), (0.5, 2.0), (0.4, 1.5), (0.4, 3.0))
 SAMPLE_FRACTION = 0.2    # coarse sample spacing / smallest r_dc
 MAX_NEW_SAMPLES = 4000   # check points added to the samples per refinement round
 MAX_ROUNDS = 50          # refinement rounds (each adds at least one robot)
-RARITY = 1.0             # sample weight = (sites that cover it) ** -RARITY
 CHUNK = 200_000          # check points per distance block (bounds memory)
 # Ranges shrink by this fraction in the planner's tests, so that a link or a coverage the
 # planner counts is never lost to rounding in the verifier's own float64 test.
@@ -107,8 +110,8 @@ class _Cover:
     """Which sites cover which samples, per radius of the fleet, and the gains: uncovered
     samples each (site, radius) would cover. ``sites: (n, 3)`` [m]."""
 
-    def __init__(self, world: World, sites: np.ndarray, radii: list[float]):
-        self.world, self.sites, self.radii = world, sites, radii
+    def __init__(self, world: World, sites: np.ndarray, radii: list[float], rarity: float):
+        self.world, self.sites, self.radii, self.rarity = world, sites, radii, rarity
         self.tree = cKDTree(sites)
         self.samples = np.zeros((0, 3))
         self.uncovered = np.zeros(0, dtype=bool)
@@ -132,7 +135,7 @@ class _Cover:
         # Rare samples weigh more: a point few sites cover (a corner, a sliver at a wall, a
         # shadow) must be taken care of early, or it costs a robot of its own at the end.
         seen = np.maximum(cols[max(self.radii)].sum(axis=0), 1)
-        w = seen.astype(float) ** -RARITY
+        w = seen.astype(float) ** -self.rarity
         for r in self.radii:
             self.cover[r] = np.hstack([self.cover[r], cols[r]])
             self.gain[r] += cols[r][:, ~covered].astype(float) @ w[~covered]
@@ -212,21 +215,36 @@ class _Network:
 def plan(scene: Scene, *, resolution: float = 2.0,
          progress: Callable[[str], None] | None = None) -> PlannedPlacement:
     """Place ``scene``'s fleet with full knowledge of its workspace and obstacles (see the
-    module docstring), hole-free at ``resolution`` [m] where the fleet can reach.
+    module docstring), hole-free at ``resolution`` [m] where the fleet can reach: the best
+    of the greedy runs with :data:`SETTINGS` (fewest check points left uncovered, then fewest
+    robots).
 
     Raises ``ValueError`` on a resolution that is not a positive number."""
     if not (resolution > 0 and math.isfinite(resolution)):
         raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
     say = progress or (lambda text: None)
     world = World(scene)
+    best = None
+    for n, (spacing, rarity) in enumerate(SETTINGS, 1):
+        got = _greedy(scene, world, resolution, spacing, rarity,
+                      lambda text: say(f"planning {n}/{len(SETTINGS)}: {text}"))
+        if best is None or (got.uncovered, got.robots) < (best.uncovered, best.robots):
+            best = got
+    return best
+
+
+def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarity: float,
+            say: Callable[[str], None]) -> PlannedPlacement:
+    """One greedy placement with BCC spacing ``spacing`` times the smallest r_dc and sample
+    weights (sites covering it) ** -``rarity``."""
     lo, hi = world.lo, world.hi
     manifests = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
     r_min = min(min(m) for m in manifests if m)
     radii = sorted({r for m in manifests for r in m})
-    sites = bcc_sites(lo, hi, LATTICE_FRACTION * r_min)
+    sites = bcc_sites(lo, hi, spacing * r_min)
     if not world.empty:
         sites = sites[~world.inside(sites)]
-    cover = _Cover(world, sites, radii)
+    cover = _Cover(world, sites, radii, rarity)
     used = np.zeros(len(sites), dtype=bool)
     net = _Network(world)
     link = []            # per robot: (n_sites,) bool, the sites it links to
@@ -296,7 +314,7 @@ def plan(scene: Scene, *, resolution: float = 2.0,
     if not world.empty:
         samples = samples[~world.inside(samples)]
     cover.add(samples, _covered(world, *placed_pts(), samples))
-    say(f"planning: {len(sites)} lattice sites, {len(samples)} samples")
+    say(f"{len(sites)} lattice sites, {len(samples)} samples")
     checks = cell_centres(lo, hi, resolution)
     if not world.empty:
         checks = checks[~world.inside(checks)]
@@ -306,7 +324,7 @@ def plan(scene: Scene, *, resolution: float = 2.0,
             pass
         missed = np.flatnonzero(~_covered(world, *placed_pts(), checks))
         left = len(missed)
-        say(f"planning: {len(net.pos)} robots, {left} check points uncovered")
+        say(f"{len(net.pos)} robots, {left} check points uncovered")
         if left == 0:
             break
         # Stride through the missed points (they come in lexicographic order, so a stride
