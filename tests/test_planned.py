@@ -82,3 +82,12 @@ def test_lattice_and_grid_helpers():
     assert len(c) == 4 * 4 * 2 and c[0].tolist() == pytest.approx([1.25, 1.25, 1.0], abs=1e-12)
     with pytest.raises(ValueError):
         plan(None, resolution=0.0)
+
+
+def test_a_workspace_far_larger_than_the_ranges_is_refused_before_any_table(tmp_path):
+    from uwcover.analysis.planned import PlanTooLarge
+
+    doc = tiny_doc("vast")
+    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [5000.0, 5000.0, 500.0]}
+    with pytest.raises(PlanTooLarge, match="too large for the fleet's 50 m robots"):
+        plan(scene_file(tmp_path, doc), resolution=50.0)

@@ -50,6 +50,11 @@ CHUNK = 200_000          # check points per distance block (bounds memory)
 # Ranges shrink by this fraction in the planner's tests, so that a link or a coverage the
 # planner counts is never lost to rounding in the verifier's own float64 test.
 SHRINK = 1e-9
+MAX_PAIRS = 200_000_000  # sites x samples x ranges the cover tables may hold (bytes, as bool)
+
+
+class PlanTooLarge(ValueError):
+    """The workspace is too large, for the fleet's ranges, to plan with these tables."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +169,8 @@ def _covers(world: World, centre: np.ndarray, r: float, points: np.ndarray) -> n
 
 
 def _links_from(world: World, centre: np.ndarray, r: float, points: np.ndarray) -> np.ndarray:
-    """Whether a robot at ``centre`` with range ``r`` links to each of ``points: (k, 3)``."""
+    """Whether a robot at ``centre`` with range ``r`` links to each of ``points: (k, 3)``:
+    the link rule (sender's range, clear segment) is the coverage rule, by assumption A1."""
     return _covers(world, centre, r, points)
 
 
@@ -241,6 +247,14 @@ def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarit
     manifests = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
     r_min = min(min(m) for m in manifests if m)
     radii = sorted({r for m in manifests for r in m})
+    # Sized before anything is built: a workspace far larger than the ranges would not fit.
+    n_sites = 2 * math.prod(math.floor((h - l) / (spacing * r_min) + 1e-9) + 1 for l, h in zip(lo, hi))
+    n_samples = math.prod(max(1, math.ceil((h - l) / (SAMPLE_FRACTION * r_min) - 1e-9)) + 1
+                          for l, h in zip(lo, hi))
+    if n_sites * n_samples * len(radii) > MAX_PAIRS:
+        raise PlanTooLarge(f"the planned placement would need about {n_sites:,} sites x "
+                           f"{n_samples:,} samples x {len(radii)} ranges, more than {MAX_PAIRS:,}: "
+                           f"the workspace is too large for the fleet's {r_min:g} m robots")
     sites = bcc_sites(lo, hi, spacing * r_min)
     if not world.empty:
         sites = sites[~world.inside(sites)]
@@ -308,7 +322,9 @@ def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarit
         place(s, sites[k], host, k)
         return True
 
-    placed_pts = lambda: (np.array(net.pos), np.array(net.r))  # noqa: E731
+    def placed_pts() -> tuple[np.ndarray, np.ndarray]:
+        return np.array(net.pos).reshape(-1, 3), np.array(net.r)
+
     samples = np.vstack([cell_centres(lo, hi, SAMPLE_FRACTION * r_min),
                          box_surface_nodes(lo, hi, SAMPLE_FRACTION * r_min)])
     if not world.empty:

@@ -98,6 +98,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
     from uwcover.analysis.estimate import HEADER, PAPER_ROBOTS, estimate_from_rows, open_scene
     from uwcover.analysis.limits import limits
+    from uwcover.analysis.planned import PlanTooLarge
 
     if args.resolution is not None and not (args.resolution > 0 and args.resolution < float("inf")):
         raise InputError("--resolution", "", f"must be a positive number of metres, got {args.resolution:g}")
@@ -114,6 +115,8 @@ def _estimate(args: argparse.Namespace) -> int:
     for key, case in cases:
         try:
             found[key] = limits(case, resolution=args.resolution, planned=not args.no_plan, progress=say)
+        except PlanTooLarge as err:
+            raise InputError(scene.path, "", f"{err}; run with --no-plan") from None
         except ValueError as err:  # a check grid the verifier refuses (too many voxels)
             raise InputError("--resolution", "", str(err)) from None
     if say:
