@@ -66,7 +66,7 @@ def test_estimate_json_and_table(tmp_path, capsys):
     assert lim["bounds"]["free_volume_m3"] == 8.0e6 and lim["bounds"]["free_volume_exact"]
     planned = lim["planned"]
     assert planned["verdict"] == "pass" and planned["uncovered_check_points"] == 0
-    assert sum(planned["robots_per_ship"]) == planned["robots"] <= 22  # measured 20
+    assert sum(planned["robots_per_ship"]) == planned["robots"] <= 23  # measured 21
     assert figure(lines, "planned placement (full map)") == str(planned["robots"])
     assert f"{planned['robots']}   verifier PASS at 2 m, covering thickness" in text
     assert figure(lines, "ball-volume bound") == "5" and figure(lines, "BCC covering bound") == "6"

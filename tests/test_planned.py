@@ -84,10 +84,13 @@ def test_lattice_and_grid_helpers():
         plan(None, resolution=0.0)
 
 
-def test_a_workspace_far_larger_than_the_ranges_is_refused_before_any_table(tmp_path):
+def test_a_fleet_of_many_ranges_is_refused_before_any_table(tmp_path):
     from uwcover.analysis.planned import PlanTooLarge
 
-    doc = tiny_doc("vast")
-    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [5000.0, 5000.0, 500.0]}
-    with pytest.raises(PlanTooLarge, match="too large for the fleet's 50 m robots"):
-        plan(scene_file(tmp_path, doc), resolution=50.0)
+    # 20 different ranges in a 200 m box: 20 cover tables of ~2,700 sites x ~10,400 samples.
+    doc = tiny_doc("many")
+    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [200.0, 200.0, 200.0]}
+    doc["ships"] = [{"name": "p1", "position": [30.0, 30.0, 0.0],
+                     "manifest": [{"r_dc": 50.0 + k, "speed": 2.0} for k in range(20)]}]
+    with pytest.raises(PlanTooLarge, match="20 different ranges"):
+        plan(scene_file(tmp_path, doc), resolution=4.0)

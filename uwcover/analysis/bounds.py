@@ -14,9 +14,12 @@ congruent balls, not for free placements of the fleet's mixed radii, so it is a 
 for "as well as the best lattice would do", not a theorem about this fleet.
 
 V is the workspace box minus the obstacles' volume inside it, where that volume is known:
-spheres and boxes exactly; other obstacles by an upper bound of their volume in the box
-(their mesh volume, at most their bounding box's part in the box). Subtracting too much only
-lowers V, so the bound stays a lower bound; :attr:`FreeVolume.exact` says when V is exact.
+spheres and boxes exactly (as the scene states them: the meshes engine and verifier use are
+inscribed, a little smaller, so V errs low); a heightfield seabed by an upper bound of its
+solid in the box (each grid cell solid up from its shallowest node: a triangulated floor
+never rises above that); other obstacles by their mesh volume, at most their bounding box's
+part in the box. Subtracting too much only lowers V, so the bound stays a lower bound;
+:attr:`FreeVolume.exact` says when V is exact.
 """
 from __future__ import annotations
 
@@ -25,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uwcover.analysis.thickness import ball_box_volume
-from uwcover.scene import Box, Cylinder, Scene, Sphere
+from uwcover.scene import Box, Cylinder, Heightfield, Scene, Sphere
 
 #: Thickness of the body-centred cubic covering, the thinnest lattice covering of 3-space
 #: by congruent balls (5 sqrt(5) pi / 24).
@@ -83,6 +86,24 @@ def _box_overlap(a_lo, a_hi, b_lo, b_hi) -> float:
     return float(np.prod(np.clip(side, 0.0, None)))
 
 
+def _seabed_in_box(ob: Heightfield, scene: Scene, k: int, lo: np.ndarray, hi: np.ndarray
+                   ) -> tuple[float, np.ndarray, np.ndarray]:
+    """An upper bound [m^3] of a seabed's solid inside the box, and the solid's bounding box:
+    each grid cell counts as solid from its shallowest node down (depth grows with z)."""
+    from uwcover.geometry.heightfield import seabed_grid
+
+    grid = seabed_grid(ob, scene.path or "<scene>", f"obstacles[{k}]")
+    x, y, depth = grid.x, grid.y, np.asarray(grid.depth, dtype=float)
+    top = np.minimum.reduce([depth[:-1, :-1], depth[1:, :-1], depth[:-1, 1:], depth[1:, 1:]])
+    wx = np.clip(np.minimum(x[1:], hi[0]) - np.maximum(x[:-1], lo[0]), 0.0, None)
+    wy = np.clip(np.minimum(y[1:], hi[1]) - np.maximum(y[:-1], lo[1]), 0.0, None)
+    height = np.clip(hi[2] - np.maximum(top, lo[2]), 0.0, hi[2] - lo[2])
+    solid = float((wx[:, None] * wy[None, :] * height).sum())
+    b_lo = np.array([x[0], y[0], float(depth.min())])
+    b_hi = np.array([x[-1], y[-1], max(float(hi[2]), float(depth.max()))])
+    return solid, b_lo, b_hi
+
+
 def free_volume(scene: Scene) -> FreeVolume:
     """The free water of ``scene``'s workspace (see the module docstring)."""
     ws = scene.workspace
@@ -98,6 +119,12 @@ def free_volume(scene: Scene) -> FreeVolume:
         if isinstance(ob, Box):
             taken += _box_overlap(ob.min, ob.max, lo, hi)
             boxes.append((np.array(ob.min, float), np.array(ob.max, float)))
+            continue
+        if isinstance(ob, Heightfield):
+            solid, b_lo, b_hi = _seabed_in_box(ob, scene, k, lo, hi)
+            taken += solid
+            boxes.append((b_lo, b_hi))
+            exact = False
             continue
         if meshes is None:
             from uwcover.geometry.shapes import obstacle_meshes

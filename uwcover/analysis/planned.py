@@ -39,10 +39,10 @@ from uwcover.geometry.world import World
 from uwcover.scene import Scene
 from uwcover.tol import TOL
 
-#: The greedy's settings tried, (BCC cubic spacing / smallest r_dc, RARITY exponent); the plan
+#: The greedy's settings tried, (BCC cubic spacing / smallest r_dc, rarity exponent); the plan
 #: with the fewest robots is kept (the first of equals). Greedy set cover is sensitive to its
-#: sites and weights: on the paper's box these four give 22, 22, 20 and 20 robots.
-SETTINGS = ((0.5, 1.0), (0.5, 2.0), (0.4, 1.5), (0.4, 3.0))
+#: sites and weights: on the paper's box these four give 23, 23, 21 and 21 robots.
+SETTINGS = ((0.5, 1.0), (0.5, 3.0), (0.4, 1.5), (0.4, 3.0))
 SAMPLE_FRACTION = 0.2    # coarse sample spacing / smallest r_dc
 MAX_NEW_SAMPLES = 4000   # check points added to the samples per refinement round
 MAX_ROUNDS = 50          # refinement rounds (each adds at least one robot)
@@ -50,7 +50,12 @@ CHUNK = 200_000          # check points per distance block (bounds memory)
 # Ranges shrink by this fraction in the planner's tests, so that a link or a coverage the
 # planner counts is never lost to rounding in the verifier's own float64 test.
 SHRINK = 1e-9
+MAX_SITES = 3000         # lattice sites at most (the spacing grows in a large workspace)
+MAX_SAMPLES = 20000      # coarse samples at most (likewise)
 MAX_PAIRS = 200_000_000  # sites x samples x ranges the cover tables may hold (bytes, as bool)
+WEIGHT_SCALE = 2 ** 40   # a sample seen by one site weighs this much (integer weights; sums
+                         # of 1e5 samples stay far below 2**63)
+COLUMNS = 1000           # samples per block when gains are updated (bounds the float copies)
 
 
 class PlanTooLarge(ValueError):
@@ -99,6 +104,25 @@ def cell_centres(lo, hi, resolution: float) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def _site_count(lo, hi, step: float) -> int:
+    """Sites :func:`bcc_sites` makes at cubic spacing ``step`` [m] (at most)."""
+    n = [math.floor((h - l) / step + 1e-9) for l, h in zip(lo, hi)]
+    return math.prod(k + 1 for k in n) + math.prod(max(k, 1) for k in n)
+
+
+def _sample_count(lo, hi, step: float) -> int:
+    """Cell centres plus face nodes at ``step`` [m] (at most)."""
+    n = [max(1, math.ceil((h - l) / step - 1e-9)) for l, h in zip(lo, hi)]
+    return math.prod(n) + math.prod(k + 1 for k in n) - math.prod(k - 1 for k in n)
+
+
+def _step_for(count, lo, hi, step: float, most: int) -> float:
+    """``step`` [m], grown by 10 % at a time until ``count(lo, hi, step) <= most``."""
+    while count(lo, hi, step) > most:
+        step *= 1.1
+    return step
+
+
 def box_surface_nodes(lo, hi, spacing: float) -> np.ndarray:
     """Grid nodes at most ``spacing`` [m] apart on the box's faces, edges and corners
     included: ``(n, 3) float`` [m]. Walls and corners are where a covering thins out first
@@ -121,8 +145,8 @@ class _Cover:
         self.samples = np.zeros((0, 3))
         self.uncovered = np.zeros(0, dtype=bool)
         self.cover = {r: np.zeros((len(sites), 0), dtype=bool) for r in radii}
-        self.weight = np.zeros(0)
-        self.gain = {r: np.zeros(len(sites)) for r in radii}
+        self.weight = np.zeros(0, dtype=np.int64)
+        self.gain = {r: np.zeros(len(sites), dtype=np.int64) for r in radii}
 
     def add(self, points: np.ndarray, covered: np.ndarray) -> None:
         """New samples ``points: (k, 3)`` [m], ``covered: (k,) bool`` by robots placed so far."""
@@ -140,10 +164,12 @@ class _Cover:
         # Rare samples weigh more: a point few sites cover (a corner, a sliver at a wall, a
         # shadow) must be taken care of early, or it costs a robot of its own at the end.
         seen = np.maximum(cols[max(self.radii)].sum(axis=0), 1)
-        w = seen.astype(float) ** -self.rarity
+        # Integer weights: sums are exact in any order, so the greedy's choices do not hang
+        # on rounding (or on the BLAS a machine has).
+        w = np.maximum(np.rint(WEIGHT_SCALE * seen.astype(float) ** -self.rarity), 1).astype(np.int64)
         for r in self.radii:
             self.cover[r] = np.hstack([self.cover[r], cols[r]])
-            self.gain[r] += cols[r][:, ~covered].astype(float) @ w[~covered]
+            self.gain[r] += _weighted(cols[r], np.flatnonzero(~covered), w)
         self.samples = np.vstack([self.samples, points])
         self.weight = np.concatenate([self.weight, w])
         self.uncovered = np.concatenate([self.uncovered, ~covered])
@@ -154,7 +180,17 @@ class _Cover:
         if len(newly):
             self.uncovered[newly] = False
             for r in self.radii:
-                self.gain[r] -= self.cover[r][:, newly].astype(float) @ self.weight[newly]
+                self.gain[r] -= _weighted(self.cover[r], newly, self.weight)
+
+
+def _weighted(table: np.ndarray, columns: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """Per row of the bool ``table: (n, m)``, the sum of the integer ``weight: (m,)`` over
+    ``columns`` where it is True: ``(n,) int64`` (exact); in blocks of :data:`COLUMNS`."""
+    out = np.zeros(len(table), dtype=np.int64)
+    for a in range(0, len(columns), COLUMNS):
+        c = columns[a:a + COLUMNS]
+        out += table[:, c].astype(np.int64) @ weight[c]
+    return out
 
 
 def _covers(world: World, centre: np.ndarray, r: float, points: np.ndarray) -> np.ndarray:
@@ -247,17 +283,19 @@ def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarit
     manifests = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
     r_min = min(min(m) for m in manifests if m)
     radii = sorted({r for m in manifests for r in m})
-    # Sized before anything is built: a workspace far larger than the ranges would not fit.
-    n_sites = 2 * math.prod(math.floor((h - l) / (spacing * r_min) + 1e-9) + 1 for l, h in zip(lo, hi))
-    n_samples = math.prod(max(1, math.ceil((h - l) / (SAMPLE_FRACTION * r_min) - 1e-9)) + 1
-                          for l, h in zip(lo, hi))
-    if n_sites * n_samples * len(radii) > MAX_PAIRS:
-        raise PlanTooLarge(f"the planned placement would need about {n_sites:,} sites x "
-                           f"{n_samples:,} samples x {len(radii)} ranges, more than {MAX_PAIRS:,}: "
-                           f"the workspace is too large for the fleet's {r_min:g} m robots")
-    sites = bcc_sites(lo, hi, spacing * r_min)
+    # Sized before the tables are built: in a workspace many ranges wide the lattice and the
+    # samples thin out to at most MAX_SITES and MAX_SAMPLES (the check grid still judges).
+    site_step = _step_for(_site_count, lo, hi, spacing * r_min, MAX_SITES)
+    sample_step = _step_for(_sample_count, lo, hi, SAMPLE_FRACTION * r_min, MAX_SAMPLES)
+    sites = bcc_sites(lo, hi, site_step)
+    samples = np.vstack([cell_centres(lo, hi, sample_step), box_surface_nodes(lo, hi, sample_step)])
     if not world.empty:
         sites = sites[~world.inside(sites)]
+        samples = samples[~world.inside(samples)]
+    if len(sites) * len(samples) * len(radii) > MAX_PAIRS:
+        raise PlanTooLarge(f"the planned placement would need {len(sites):,} sites x "
+                           f"{len(samples):,} samples x {len(radii)} ranges, more than {MAX_PAIRS:,} "
+                           f"(a fleet of {len(radii)} different ranges)")
     cover = _Cover(world, sites, radii, rarity)
     used = np.zeros(len(sites), dtype=bool)
     net = _Network(world)
@@ -310,10 +348,10 @@ def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarit
             reach &= ~used
             if not reach.any():
                 continue
-            g = np.where(reach, cover.gain[ship.robots[dropped[s]].r_dc], -1.0)
+            g = np.where(reach, cover.gain[ship.robots[dropped[s]].r_dc], -1)
             k = int(np.argmax(g))  # the first of equals: the lowest site
             if g[k] > 0 and (best is None or g[k] > best[0]):
-                best = (float(g[k]), s, k, hops)
+                best = (int(g[k]), s, k, hops)
         if best is None:
             return False
         _, s, k, hops = best
@@ -325,10 +363,6 @@ def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarit
     def placed_pts() -> tuple[np.ndarray, np.ndarray]:
         return np.array(net.pos).reshape(-1, 3), np.array(net.r)
 
-    samples = np.vstack([cell_centres(lo, hi, SAMPLE_FRACTION * r_min),
-                         box_surface_nodes(lo, hi, SAMPLE_FRACTION * r_min)])
-    if not world.empty:
-        samples = samples[~world.inside(samples)]
     cover.add(samples, _covered(world, *placed_pts(), samples))
     say(f"{len(sites)} lattice sites, {len(samples)} samples")
     checks = cell_centres(lo, hi, resolution)

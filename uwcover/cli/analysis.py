@@ -170,8 +170,10 @@ def _limit_lines(lim, width: int = 34) -> list[str]:
     if lim.planned is not None:
         p = lim.planned
         verdict = "PASS" if p.passed else "FAIL " + ",".join(p.failed_checks)
+        left = p.placement.uncovered
         lines.append(f"{'planned placement (full map)':<{width}} {p.placement.robots:>4}   verifier "
-                     f"{verdict} at {p.placement.resolution:g} m, covering thickness {p.thickness:.2f}")
+                     f"{verdict} at {p.placement.resolution:g} m, covering thickness {p.thickness:.2f}"
+                     + (f"; {left:,} check points out of reach of its sites" if left else ""))
     return lines
 
 
