@@ -3,24 +3,24 @@ map, as a reference for how few robots a connected, hole-free network of this fl
 
 Same ships, same manifest order, each ship's first robot at its drop point (as the engine
 puts it). Every other robot goes to a site of a body-centred cubic lattice (cubic spacing
-:data:`SETTINGS` gives, 0.4 to 0.5 times the fleet's smallest r_dc, so the greedy has sites to choose
-from; BCC because its sites are those of the thinnest lattice covering), chosen by greedy set
-cover: at each step, over every ship with robots left, the next robot of that ship (its
+0.4 or 0.5 times the fleet's smallest r_dc, so the greedy has sites to choose from; BCC
+because its sites are those of the thinnest lattice covering), chosen by greedy set cover: at each step, over every ship with robots left, the next robot of that ship (its
 radius is fixed by the manifest) goes to the site that covers the most uncovered sample
 weight of free water, among sites a robot the ship already reaches links to. A sample weighs
 (the sites that cover it) ** -rarity: corners, walls and shadows, which few sites reach, are
-taken care of early instead of costing a robot each at the end. The greedy runs with each of
-:data:`SETTINGS` (lattice spacing, rarity) and the plan with the fewest robots is kept. A link m -> n
-needs ||n - m|| <= r_dc of m and a segment clear of obstacles (the engine's and the
+taken care of early instead of costing a robot each at the end. The greedy runs with each
+of :data:`SETTINGS` (lattice spacing, rarity) and the plan with the fewest robots is kept.
+A link m -> n needs ||n - m|| <= r_dc of m and a segment clear of obstacles (the engine's and the
 verifier's rule), so every robot is reached from its ship's first robot by directed links.
 With obstacles a sample counts as covered only along a clear line (line-of-sight coverage).
 
 The samples are coarse (cell centres and nodes on the box's faces, spacing
-:data:`SAMPLE_FRACTION` times the smallest r_dc); once they
-are covered, the cell centres of the check grid at ``resolution`` (the verifier's voxel
+:data:`SAMPLE_FRACTION` times the smallest r_dc, at most :data:`MAX_SAMPLES`); once they are
+covered, the cell centres of the check grid at ``resolution`` (the verifier's voxel
 centres) are tested, the ones left uncovered join the samples, and the greedy goes on until
-none is left. So the placement is hole-free at that resolution, which the verifier then
-judges on its own (``uwcover_verify.check``). Deterministic: no random numbers, ties go to the
+none is left or no reachable site sees what is left (:attr:`PlannedPlacement.uncovered`
+counts those: thin water over a rugged seabed leaves some). So the placement is hole-free
+at that resolution where its sites reach, which the verifier then judges on its own (``uwcover_verify.check``). Deterministic: no random numbers, ties go to the
 lowest ship, then the lowest site.
 """
 from __future__ import annotations
@@ -55,11 +55,12 @@ MAX_SAMPLES = 20000      # coarse samples at most (likewise)
 MAX_PAIRS = 200_000_000  # sites x samples x ranges the cover tables may hold (bytes, as bool)
 WEIGHT_SCALE = 2 ** 40   # a sample seen by one site weighs this much (integer weights; sums
                          # of 1e5 samples stay far below 2**63)
-COLUMNS = 1000           # samples per block when gains are updated (bounds the float copies)
+COLUMNS = 1000           # samples per block when gains are updated (bounds the int64 copies)
 
 
 class PlanTooLarge(ValueError):
-    """The workspace is too large, for the fleet's ranges, to plan with these tables."""
+    """The cover tables (sites x samples x distinct ranges of the fleet) would exceed
+    :data:`MAX_PAIRS`."""
 
 
 @dataclass(frozen=True)
