@@ -1,12 +1,14 @@
 """How often the default run is verified, per bundled scene, over seeds (the README's table).
 
     python bench/passrate.py [--seeds 20] [--resolution 1] [--scenes paper paper-open ...]
-                             [--break K] [--literal]
+                             [--break K] [--literal | --no-repair] [--policy NAME]
 
 For each scene and seed it runs what ``uwcover run SCENE --seed N`` runs (deploy, verify,
-repair until the verdict passes or the fleet is spent; ``--literal``: Algorithm 1 alone) and
-counts the seeds whose geometric coverage, line-of-sight coverage and downlink checks pass,
-with the robots placed (median, max) and the wall time. Prints a markdown table.
+repair until the verdict passes or the fleet is spent; ``--literal``: Algorithm 1 alone;
+``--no-repair``: the engine's defaults, verified once) and counts the seeds whose geometric
+coverage, line-of-sight coverage and downlink checks pass, with the robots placed and moved
+(median, max; moved = placed robots that travelled to a host's target, as the paper counts
+them) and the wall time. Prints a markdown table.
 """
 from __future__ import annotations
 
@@ -32,10 +34,11 @@ def main() -> None:
     ap.add_argument("--scenes", nargs="+", default=SCENES)
     ap.add_argument("--break", dest="breaks", type=int, default=None)
     ap.add_argument("--literal", action="store_true")
+    ap.add_argument("--no-repair", action="store_true", help="the engine's defaults, verified, not repaired")
     ap.add_argument("--policy", default=None, help="policy.frontier for every run (default: the scene's)")
     args = ap.parse_args()
     print(f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, {args.resolution:g} m voxels, "
-          f"{'literal Algorithm 1' if args.literal else 'default run (verify and repair)'}"
+          f"{'literal Algorithm 1' if args.literal else 'no repair' if args.no_repair else 'default run (verify and repair)'}"
           + (f", --break {args.breaks}" if args.breaks is not None else "")
           + (f", policy {args.policy}" if args.policy is not None else ""))
     print("| scene | seeds | verified | coverage | line of sight | downlink | robots placed: median (max) "
@@ -53,7 +56,8 @@ def main() -> None:
             if args.policy is not None:
                 changes["policy"] = args.policy
             scene = base.with_(**changes)
-            res = pipeline.deploy(scene, repair=not args.literal, resolution=args.resolution,
+            res = pipeline.deploy(scene, repair=not (args.literal or args.no_repair), literal=args.literal,
+                                  resolution=args.resolution,
                                   repair_rounds=pipeline.DEFAULT_REPAIR_ROUNDS)
             v = res.verdict
             counts["passed"] += v.passed

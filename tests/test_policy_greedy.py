@@ -34,9 +34,9 @@ def test_paper_open_is_verified_with_fewer_robots_than_the_papers_rule(open_runs
     dep, scene = open_runs[("volume_greedy", seed)]
     paper_rule, _ = open_runs[("first", seed)]
     assert dep.status == "complete" and dep.frontier_left == 0
-    # Measured: 24 and 20 robots (the paper's rule: 29 and 27) on seeds 0 and 3.
-    assert _placed(dep) <= _placed(paper_rule) - 4
-    assert _placed(dep) <= 24
+    # Measured: 18 and 20 robots (the paper's rule: 29 and 27) on seeds 0 and 3.
+    assert _placed(dep) <= _placed(paper_rule) - 6
+    assert _placed(dep) <= 21
     v = verify.check(dep, scene, resolution=2.0)
     assert v.passed, v.summary()
     assert v.checks["coverage"].status == "pass" and v.checks["downlink"].status == "pass"

@@ -21,7 +21,8 @@ What fails the verdict (``enforced``), and why:
   The paper's eq. 8 takes the horizontal range as sqrt(rng^2 - (d(m) - d(n))^2): for a robot
   almost straight above or below its host the range noise is amplified to about
   sqrt(2 d sigma) (4.5 m at d = 100 m, sigma = 0.1 m), and later hops inherit it. Honest runs
-  of the paper scene show up to 6.4 m (seeds 1 to 12); 10 m clears them, and a robot
+  of the paper scene show up to 6.9 m for the chain (seeds 0 to 19, ``bench/localization.py``);
+  10 m clears them, and a robot
   localized 20 m off is still caught. ``not_applicable`` without estimates. The figures and
   the summary also give each method in the robots' ``estimates`` (literal, chain,
   cooperative), per hop count; only ``estimate`` is enforced (:mod:`verify.localization`).

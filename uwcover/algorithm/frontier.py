@@ -63,7 +63,7 @@ def new_volume_score(targets: np.ndarray, r_new: float, known_c: np.ndarray, kno
 
 #: ``volume_greedy``: where along a host's clear sonar rays its candidates lie, as fractions of
 #: its reach (r_dc - margin); 1 is the paper's distance, the others are inside the sphere.
-INTERIOR_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+INTERIOR_FRACTIONS = (0.6, 0.8, 1.0)
 #: ``volume_greedy``: at most this many of a host's clear rays become candidates.
 INTERIOR_RAYS = 96
 

@@ -48,11 +48,15 @@ from uwcover.sim.state import FixLog, Robot, Ship, deployment_of
 from uwcover.tol import TOL
 
 
-#: ``volume_greedy``: how much more a cell near the walls counts (``wall_hardness ** power``);
-#: 2 measured best of 0-3 on paper-open (fewest robots, verified hole-free).
-HARDNESS_POWER = 2.0
-#: ``volume_greedy``: below this share of its ball left to gain, a candidate is after slivers.
-TAIL_SHARE = 0.02
+# volume_greedy's three constants were chosen on paper-open, seeds 0-15 (robots placed until
+# no frontierPoint is left), then checked on seeds 0-99; the README gives the figures.
+#: How much more a cell near the walls counts: ``wall_hardness ** HARDNESS_POWER``.
+HARDNESS_POWER = 1.0
+#: The gain counts uncovered cells within this share of the new robot's range: an inner ball
+#: (0.5 measured best of 0-0.6) makes spheres overlap and leaves fewer slivers for the end.
+GAIN_CORE = 0.5
+#: Below this share of its ball left to gain, a candidate is after slivers.
+TAIL_SHARE = 0.05
 RELINK_ROUNDS = 3  # re-link attempts after failures; each one that adds no link ends the tries
 
 
@@ -310,7 +314,8 @@ class Engine:
         (:func:`~uwcover.algorithm.frontier.interior_targets`), and the paper's own targets
         too. A candidate must hold an open frontierPoint of the network (so the run moves on).
         The winner covers the most of what the network does not yet cover: uncovered cells of
-        the coverage estimate's lattice, each weighted by how hard it is to reach
+        the coverage estimate's lattice within ``GAIN_CORE`` of its range (an inner ball, so
+        spheres overlap rather than touch), each weighted by how hard it is to reach
         (:func:`~uwcover.algorithm.coverage.wall_hardness`: cells near walls, edges and
         corners count more, so they are not left as slivers for the end), robots on their way
         counted as covering. Once no candidate gains ``TAIL_SHARE`` of its ball, what is left
@@ -340,8 +345,8 @@ class Engine:
                 continue
             targets, held = targets[held > 0], held[held > 0]
             share = self.coverage.uncovered_in_balls(targets, r_new, self._samples, claims[1], claims[2])
-            gain = self.coverage.uncovered_in_balls(targets, r_new, self._samples, claims[1], claims[2],
-                                                    weights=self._hardness)
+            gain = self.coverage.uncovered_in_balls(targets, r_new * GAIN_CORE, self._samples, claims[1],
+                                                    claims[2], weights=self._hardness)
             tail = share.max() < TAIL_SHARE * len(self._samples)
             first, second = (held, gain) if tail else (gain, held)
             k = int(np.lexsort((-second, -first))[0])
