@@ -1,5 +1,6 @@
 """Imports are paid where used: the command line's help and a scene without obstacles load
-neither trimesh nor Open3D; ``import uwcover.sim.engine`` loads neither."""
+neither trimesh nor Open3D; ``import uwcover.sim.engine`` loads neither. A finished run loads
+scipy (the cooperative localization's sparse solve), and only then."""
 from __future__ import annotations
 
 import subprocess
@@ -29,5 +30,5 @@ def test_run_without_obstacles_loads_no_mesh_library(tmp_path):
             "with contextlib.redirect_stdout(io.StringIO()):\n"
             f"    main(['run', 'scenes/paper-open.toml', '--no-verify', '--no-record', '--no-plot', "
             f"'--out', {str(tmp_path)!r}])")
-    assert _loaded(code) == set()
+    assert _loaded(code) == {"scipy"}  # the cooperative estimate, at the end of the run
     assert (tmp_path / "deployment.json").exists()
