@@ -86,3 +86,10 @@ def test_estimate_bad_resolution_exits_2(capsys):
     assert main(["estimate", str(SCENES / "paper-open.toml"), "--seeds", "1", "--resolution", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--resolution" in err[0] and "positive" in err[0]
+
+
+def test_estimate_too_fine_a_plan_grid_is_refused_before_allocating(capsys):
+    # 200 m / 0.01 m = 20,000 cells an axis: 8e12 cells, far above the planner's limit.
+    assert main(["estimate", str(SCENES / "paper-open.toml"), "--seeds", "1", "--resolution", "0.01"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uwcover: --resolution: 0.01 m gives 8,000,000,000,000 check cells")

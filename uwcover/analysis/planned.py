@@ -79,6 +79,11 @@ class PlannedPlacement:
         return sum(self.per_ship)
 
 
+
+#: The planner's check grid holds at most this many cells: the paper's 200 m box at 1 m is
+#: 8,000,000 (about 200 MB of cell centres).
+MAX_CHECK_CELLS = 16_000_000
+
 def bcc_sites(lo, hi, spacing: float) -> np.ndarray:
     """Body-centred cubic lattice sites in the box ``lo``..``hi`` [m], cubic spacing
     ``spacing`` [m], corner sites on the walls (moved ``TOL.wall_inset`` inside):
@@ -265,6 +270,11 @@ def plan(scene: Scene, *, resolution: float = 2.0,
     Raises ``ValueError`` on a resolution that is not a positive number."""
     if not (resolution > 0 and math.isfinite(resolution)):
         raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
+    ws = scene.workspace
+    cells = math.prod(max(1, math.ceil((h - l) / resolution - 1e-9)) for l, h in zip(ws.min, ws.max))
+    if cells > MAX_CHECK_CELLS:  # refused before anything is allocated
+        raise ValueError(f"{resolution:g} m gives {cells:,} check cells, more than {MAX_CHECK_CELLS:,}: "
+                         f"use a coarser resolution")
     say = progress or (lambda text: None)
     world = World(scene)
     best = None
