@@ -60,6 +60,21 @@ def resolve(name: str) -> Path:
     return files[key]
 
 
+def scene_file(arg: str | Path) -> Path:
+    """A command line's scene argument as a path: the file when it exists (or when the text is
+    a path, with a folder in it), else the bundled scene of that name. Raises
+    :class:`UnknownScene` when it is neither; an install without its scenes gives the path
+    back, for the loader to name."""
+    path = Path(arg)
+    text = str(arg)
+    if path.exists() or "/" in text or "\\" in text:
+        return path
+    try:
+        return resolve(text)
+    except FileNotFoundError:
+        return path
+
+
 def summary(name: str) -> str:
     """The first line of the scene file's leading comment (what the scene is), or ``""``."""
     for line in resolve(name).read_text(encoding="utf-8").splitlines():

@@ -85,7 +85,8 @@ def parser(prog: str = "verify") -> argparse.ArgumentParser:
         "safe paths. Exit 0 all pass, 1 a check failed, 2 bad input.")
     p.add_argument("--version", action="version", version=f"{prog} (uwcover {__version__})")
     p.add_argument("deployment", type=Path, help="deployment.json (uwcover.deployment/1) or a CSV of x,y,z,r_dc")
-    p.add_argument("--scene", type=Path, help="scene TOML (required for a CSV; overrides the one the JSON names)")
+    p.add_argument("--scene", type=Path, help="scene TOML or the name of a bundled scene (required for a CSV; "
+                                              "overrides the one the JSON names)")
     p.add_argument("--resolution", type=_positive, default=1.0, metavar="H", help="voxel edge [m] (default 1)")
     p.add_argument("--certify", type=_positive, default=None, metavar="EPS",
                    help="also certify coverage with an octree down to cells of EPS m")
@@ -129,6 +130,13 @@ def load_inputs(args: argparse.Namespace):
     scene_path = args.scene or (Path(dep.scene) if dep.scene else None)
     if scene_path is None:
         raise InputError(path, "scene", "the deployment names no scene: give --scene SCENE.toml")
+    if args.scene is not None:
+        from uwcover import bundled
+
+        try:
+            scene_path = args.scene = bundled.scene_file(args.scene)
+        except LookupError as err:
+            raise InputError(args.scene, "--scene", f"no such file, and {err}") from None
     scene = load_scene(scene_path)
     mismatch = dep.scene_sha256 is not None and dep.scene_sha256 != "" and dep.scene_sha256 != scene.sha256
     if mismatch and not args.force:

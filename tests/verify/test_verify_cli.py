@@ -217,3 +217,22 @@ def test_slab_flags_bound_memory_and_keep_the_verdict(files, tmp_path, capsys):
         code, _, err = run_cli(path, *argv, capsys=capsys)
         assert code == 2, argv
         assert "Traceback" not in err
+
+
+def test_scene_flag_takes_a_bundled_name_as_uwcover_run_does(tmp_path, capsys):
+    """``--scene paper-open`` is the bundled scene; an unknown name is one line, exit 2."""
+    # Eight 100 m robots on the 2 x 2 x 2 grid of 100 m spacing cover the 200 m box.
+    rows = "\n".join(f"{x},{y},{z},100" for x in (50, 150) for y in (50, 150) for z in (50, 150))
+    csv = tmp_path / "grid.csv"
+    csv.write_text("x,y,z,r_dc\n" + rows + "\n")
+    out = tmp_path / "v.json"
+    assert main([str(csv), "--scene", "paper-open", "--resolution", "8", "--coarse", "--json", str(out)]) in (0, 1)
+    verdict = json.loads(out.read_text())
+    assert verdict["checks"]["coverage"]["status"] == "pass"
+    from uwcover import bundled
+
+    assert verdict["inputs"]["scene_sha256"] == load_scene(bundled.resolve("paper-open")).sha256
+    capsys.readouterr()
+    assert main([str(csv), "--scene", "no-such-scene", "--resolution", "8"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no bundled scene 'no-such-scene'" in err[0] and "paper-open" in err[0]

@@ -73,22 +73,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def scene_path(arg: str | Path) -> Path:
-    """A scene argument as a path: the file when it exists, else the bundled scene of that
-    name (``uwcover scenes`` lists them). Raises :class:`InputError` when it is neither."""
-    path = Path(arg)
-    text = str(arg)
-    if path.exists() or "/" in text or os.sep in text:
-        return path
-    if importlib.util.find_spec("uwcover.bundled") is None:
-        return path
+    """A scene argument as a path (:func:`uwcover.bundled.scene_file`: the file, else the bundled
+    scene of that name). Raises :class:`InputError` when it is neither."""
     from uwcover import bundled
 
     try:
-        return Path(bundled.resolve(text))
+        return bundled.scene_file(arg)
     except LookupError as err:
-        raise InputError(text, "", f"no such file, and {err}") from None
-    except OSError:
-        return path
+        raise InputError(str(arg), "", f"no such file, and {err}") from None
 
 
 def parser() -> argparse.ArgumentParser:
