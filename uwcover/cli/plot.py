@@ -26,7 +26,9 @@ def _plot(args: argparse.Namespace) -> int:
 
     check_target(args.output, "-o")
     dep = deployment_io.read(args.deployment)
-    scene_path = args.scene or (Path(dep.scene) if dep.scene else None)
+    from uwcover.cli import scene_path as named
+
+    scene_path = named(args.scene) if args.scene else (Path(dep.scene) if dep.scene else None)
     if scene_path is None:
         raise InputError(args.deployment, "scene", "the deployment names no scene; pass --scene")
     scene = load(scene_path)
