@@ -276,13 +276,7 @@ class Engine:
             if node not in self.graph.marked:  # no open frontierPoint
                 continue
             m = self.robots[node]
-            ks = np.flatnonzero(m.frontier)
-            if len(ks) == 0:
-                continue
-            fp_est = m.est + m.r_dc * m.dirs[ks]
-            for target_est, r in _claims_near(claims, m.est, m.r_dc):
-                keep = np.einsum("ij,ij->i", fp_est - target_est, fp_est - target_est) >= r * r
-                ks, fp_est = ks[keep], fp_est[keep]
+            ks, _ = self._open_frontier(m, claims)
             if len(ks) == 0:
                 continue
             targets = m.est + (m.r_dc - self.margin) * m.dirs[ks]
