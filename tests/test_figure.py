@@ -441,6 +441,28 @@ def test_localization_by_hops():
     assert ax.get_xlabel() == "hops from the ship's first robot"
 
 
+def test_the_other_estimates_are_drawn_beside_the_chain():
+    scene = cube_scene()
+    dep = small_deployment()
+    dep.robots[0].hops, dep.robots[1].hops = 0, 1
+    for r, off in zip(dep.robots, ([0, 0, 2.0], [0, 0, 4.0], [0, 6.0, 0], [0, 0, 0], None)):
+        if r.position is not None and off is not None:
+            r.estimates = {"literal": list(np.add(r.position, off)), "cooperative": list(r.position)}
+    lit = localization_errors(dep, "literal")
+    assert lit.ids.tolist() == [0, 1, 3, 4] and lit.hops.tolist() == [0, 1, 0, 1]
+    np.testing.assert_allclose(lit.errors, [2.0, 4.0, 6.0, 0.0])
+    ax = figure(dep, scene).axes[F]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    np.testing.assert_allclose(lines["literal estimate: median"].get_ydata(), [4.0, 2.0])   # hop 0: 2, 6; hop 1: 4, 0
+    np.testing.assert_allclose(lines["cooperative estimate: median"].get_ydata(), [0.0, 0.0])
+    assert "literal max 6.00 m, cooperative max 0.00 m" in ax.get_title()
+    # Without estimates by method, neither line is drawn.
+    for r in dep.robots:
+        r.estimates = None
+    labels = {ln.get_label() for ln in figure(dep, scene).axes[F].get_lines()}
+    assert not {"literal estimate: median", "cooperative estimate: median"} & labels
+
+
 def test_a_broken_host_chain_leaves_hops_unknown():
     dep = Deployment(robots=[robot(0, [1, 1, 1], 5), RobotRecord(id=1, r_dc=5, position=[2, 2, 2], estimate=[2, 2, 2],
                                                                  status="placed", host=99)])

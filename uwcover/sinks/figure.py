@@ -15,7 +15,8 @@ One PNG of seven panels, read left to right, top to bottom:
     verifier's figures at the end when given (the estimate may say 100 % where voxels find
     a hole: the verified figure is the one that counts);
 (f) localization error (estimate against true position) by hop count, every robot a dot, the
-    median and the maximum per hop count, and the verifier's mean per graph hop count;
+    median and the maximum per hop count, the median of the literal and cooperative estimates
+    where the record keeps them, and the verifier's mean per graph hop count;
 (g) the run's figures and, when given, every check of the verdict. Nothing that failed is
     cut: notes wrap, failing robot ids and holes are listed up to a count and the rest
     counted ("and 12 more"), and the font shrinks when the lines would not fit.
@@ -621,6 +622,11 @@ def _coverage(ax, curve: CoverageCurve, verified: dict[str, float] | None = None
                  f"cells {spacing} m)", fontsize=11)
 
 
+#: Panel (f): the other estimates a record may keep (``RobotRecord.estimates``), drawn as a
+#: median line each beside the dots of ``estimate`` (the chain the robots navigated with).
+OTHER_ESTIMATES = (("literal", "tab:orange"), ("cooperative", "tab:green"))
+
+
 @dataclass(frozen=True)
 class LocalizationErrors:
     """Per placed robot with an estimate: ``ids``, ``ships``, ``hops`` (``-1`` unknown) and
@@ -636,13 +642,17 @@ class LocalizationErrors:
         return {int(h): self.errors[self.hops == h] for h in np.unique(self.hops) if h >= 0}
 
 
-def localization_errors(deployment: Deployment) -> LocalizationErrors:
+def localization_errors(deployment: Deployment, method: str | None = None) -> LocalizationErrors:
     """The localization error of every placed robot with an estimate (see
     :class:`LocalizationErrors`); hops are the deployment's (directed hops from the ship's
-    first robot)."""
+    first robot). ``method``: one of the robots' ``estimates`` (``literal``, ``chain``,
+    ``cooperative``) instead of ``estimate``, the one the robots navigated with."""
+    def estimate_of(r):
+        return r.estimate if method is None else (r.estimates or {}).get(method)
+
     rows = [r for r in deployment.robots
-            if r.status == "placed" and r.estimate is not None and r.position is not None]
-    err = np.array([np.linalg.norm(np.subtract(r.estimate, r.position)) for r in rows], dtype=float)
+            if r.status == "placed" and estimate_of(r) is not None and r.position is not None]
+    err = np.array([np.linalg.norm(np.subtract(estimate_of(r), r.position)) for r in rows], dtype=float)
     hops = _host_hops(deployment)
     return LocalizationErrors(ids=np.array([r.id for r in rows], dtype=int),
                               ships=np.array([-1 if r.ship is None else r.ship for r in rows], dtype=int),
@@ -701,6 +711,15 @@ def _localization(ax, deployment: Deployment, verdict) -> None:
         ax.plot(h, [float(np.max(e)) for e in groups.values()], color="k", linewidth=0.9, linestyle="--",
                 zorder=4, label="max")
         ax.set_xticks(h if len(h) <= 20 else h[::math.ceil(len(h) / 20)])
+    # The estimates the record keeps beside the one navigated with: median by hops of each.
+    others = []
+    for method, style in OTHER_ESTIMATES:
+        alt = localization_errors(deployment, method)
+        alt_groups = alt.by_hops()
+        if alt_groups and len(alt.errors):
+            ax.plot(list(alt_groups), [float(np.median(e)) for e in alt_groups.values()], color=style, linewidth=1.2,
+                    marker="^", markersize=3.5, zorder=4, label=f"{method} estimate: median")
+            others.append(f"{method} max {alt.errors.max():.2f} m")
     figures = _field(_check_map(verdict).get("localization", {}), "figures", {}) or {}
     verified = {int(k): v for k, v in (figures.get("by_hops") or {}).items() if int(k) >= 0}
     if verified:
@@ -713,7 +732,8 @@ def _localization(ax, deployment: Deployment, verdict) -> None:
         ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     note = f", {unknown} without hop count" if unknown else ""
     ax.set_title(f"(f) Localization error by hops: {len(loc.errors)} robots{note}\nmax {loc.errors[worst]:.2f} m "
-                 f"(robot {loc.ids[worst]}, {loc.hops[worst]} hops), mean {loc.errors.mean():.2f} m", fontsize=11)
+                 f"(robot {loc.ids[worst]}, {loc.hops[worst]} hops), mean {loc.errors.mean():.2f} m"
+                 + (f"\n{', '.join(others)}" if others else ""), fontsize=11)
     ax.set_ylim(bottom=0)
 
 
