@@ -19,6 +19,13 @@ import numpy as np
 MIN_RANGE_SIGMA = 1e-6   # [m]
 MIN_DEPTH_SIGMA = 1e-6   # [m]
 MIN_BEARING_SIGMA = 1e-9  # [rad]
+#: Levenberg-Marquardt stops once no coordinate moves more than this [m] in a step, or once a
+#: step lowers the cost (the sum of squared residuals in units of their sigmas, about one per
+#: residual at the answer) by less than COST_TOLERANCE of itself: at 30,000 residuals, a
+#: millionth of one sigma squared, nothing a statistic could tell apart. A noise-free fit's
+#: cost falls by most of itself each step to the end, so only the step rule stops it.
+STEP_TOLERANCE = 1e-7
+COST_TOLERANCE = 1e-11
 
 
 def relative_position(bearing: float, slant_range: float, depth_n: float, depth_m: float) -> np.ndarray:
@@ -181,8 +188,12 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
     a sparse direct solver (SuperLU): a few tens of milliseconds for thousands of robots, where
     an iterative solver (lsmr in ``scipy.optimize.least_squares``) needed minutes at 2,000 robots
     to reach the tight tolerance a noise-free fit must meet. A step is taken only if it lowers
-    the cost; the loop ends when a step moves no coordinate by more than 1e-12 of the largest.
-    Deterministic: same input, same bits.
+    the cost; the loop ends when a step moves no coordinate by more than
+    :data:`STEP_TOLERANCE` (or 1e-12 of the largest coordinate), or lowers the cost by less than
+    :data:`COST_TOLERANCE` of itself. Near the answer the steps of a well-posed fit shrink quadratically,
+    so the last one leaves far less than that; a robot the fixes barely pin (straight below a
+    lone neighbour) slides along a flat valley, and running that to 1e-12 took 80 steps at
+    8,490 robots where the cost stopped moving after 31. Deterministic: same input, same bits.
     """
     from scipy.sparse import diags
     from scipy.sparse.linalg import spsolve
@@ -207,8 +218,9 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
             lam *= 10.0
             if lam > 1e12:  # no step lowers the cost: a minimum to rounding
                 return x
+        lowered = cost - cost_new
         x, r, cost = x + step, r_new, cost_new
         lam = max(lam / 10.0, 1e-12)
-        if np.max(np.abs(step)) <= 1e-12 * max(1.0, float(np.max(np.abs(x)))):
+        if lowered < COST_TOLERANCE * cost or np.max(np.abs(step)) <= max(STEP_TOLERANCE, 1e-12 * float(np.max(np.abs(x)))):
             break
     return x
