@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import gc
 import math
-import resource
 import sys
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from memory import peak_rss_mb  # noqa: E402
 from old_engine import old_engine  # noqa: E402
 
 from uwcover.scene import parse_scene  # noqa: E402
@@ -64,16 +64,6 @@ def _reset_peak() -> bool:
         return False
 
 
-def _peak_mb() -> float:
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # since the start
-
-
 def timed_run(scene):
     gc.collect()
     t0 = time.perf_counter()
@@ -97,7 +87,7 @@ def main() -> None:
         scene = scale_scene(n, args.seed)
         _reset_peak()
         new_s, dep = timed_run(scene)
-        peak = _peak_mb()
+        peak = peak_rss_mb()
         dropped = sum(s.dropped for s in dep.ships)
         old = ""
         if n <= args.old_max:

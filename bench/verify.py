@@ -42,6 +42,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+from memory import peak_rss_mb  # noqa: E402  (this folder, before it leaves the path)
+
 # This script is called verify.py: keep its folder off the path so ``import verify`` finds the
 # package, not this file.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
@@ -129,18 +131,6 @@ def site(size=(1200.0, 1200.0, 200.0), spacing=55.0, levels=4, r_dc=100.0, rocks
         keep &= np.linalg.norm(pts - c, axis=1) > r + 1.0
     robots = [RobotRecord(id=k, r_dc=r_dc, position=p.tolist()) for k, p in enumerate(pts[keep])]
     return scene, Deployment(robots=robots)
-
-
-def peak_rss_mb() -> float:
-    """This process's peak resident memory [MB]: ``VmHWM`` where Linux has it (ru_maxrss of a
-    child process starts at its parent's size when it forked), else ``ru_maxrss``."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def site_child(resolution: float, runs: int) -> int:
