@@ -85,3 +85,32 @@ def test_ctrl_c_is_130_without_a_traceback(tiny, tmp_path):
     assert proc.returncode == 130, err[-500:]
     assert err.strip().endswith("interrupted")
     assert not list((tmp_path / "o").glob(".staging-*"))  # nothing half-written is left
+
+
+# A thread the interpreter waits for as it closes, as a recording's or a pool's would be: it
+# says when the main thread has finished (the command's work is done), then keeps the process
+# closing long enough for a Ctrl-C to land there.
+LINGER = """
+import threading, time
+def _linger():
+    while threading.main_thread().is_alive():
+        time.sleep(0.01)
+    sys.stderr.write("closing\\n"); sys.stderr.flush()
+    time.sleep(30)
+threading.Thread(target=_linger).start()
+"""
+
+
+@pytest.mark.parametrize("command", [["--version"], ["verify", "--version"], ["scenes"]])
+def test_ctrl_c_while_the_process_closes_ends_it_at_once_without_a_traceback(command):
+    code = f"import sys\n{LINGER}\nfrom uwcover.cli import main\nsys.exit(main())"
+    proc = subprocess.Popen([sys.executable, "-c", code, *command], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
+    assert proc.stderr.readline() == "closing\n"
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=20)
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130
+    assert time.perf_counter() - t0 < 5.0  # not after the lingering thread's 30 s
+    assert out.strip()  # what the command printed before it closed still reaches the reader

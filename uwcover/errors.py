@@ -20,3 +20,30 @@ class InputError(ValueError):
         self.problem = problem
         where = f"{self.path}: {key}: " if key else f"{self.path}: "
         super().__init__(where + problem)
+
+
+def settle_late_interrupts() -> None:
+    """Call once a command's work is done and its outputs are written: from then on Ctrl-C ends
+    the process at once with status 130 and no traceback.
+
+    Without it, a Ctrl-C that lands while the interpreter closes (threads joined, ``atexit``
+    hooks) raises :class:`KeyboardInterrupt` wherever it strikes and Python prints a traceback;
+    nothing is left that the interrupt could leave half-done, so there is nothing to unwind.
+    Only the main thread can set a signal handler; elsewhere this does nothing."""
+    import os
+    import signal
+    import sys
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def _end(signum, frame) -> None:  # noqa: ARG001 - the signal handler's signature
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001 - a stream mid-write or closed: end anyway
+                pass
+        os._exit(130)
+
+    signal.signal(signal.SIGINT, _end)

@@ -196,14 +196,22 @@ def refuse_outputs(args: argparse.Namespace, scene, inputs: list[Path]) -> None:
         raise InputError("--rrd", "", "is the same file as --json")
 
 
-def main(argv: list[str] | None = None, prog: str = "verify") -> int:
+def main(argv: list[str] | None = None, prog: str = "verify", *, last: bool | None = None) -> int:
     """The verifier's command line, under one guard: 2 for bad input, 3 (with the traceback
-    in a file) for an internal error, 130 for Ctrl-C."""
+    in a file) for an internal error, 130 for Ctrl-C. ``last`` (default: ``argv is None``, the
+    process's own command line): the process ends after this call, so a Ctrl-C after the work
+    ends it quietly (:func:`uwcover.errors.settle_late_interrupts`)."""
+    from uwcover.errors import settle_late_interrupts
     from uwcover.files import OutputError, save_traceback
 
+    settle = settle_late_interrupts if (argv is None if last is None else last) else (lambda: None)
     try:
-        return _main(argv, prog)
+        try:
+            return _main(argv, prog)
+        finally:  # however the work ends; an interrupt before this settles is caught just below
+            settle()
     except KeyboardInterrupt:
+        settle()
         print(f"\n{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (InputError, OutputError) as err:

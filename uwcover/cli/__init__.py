@@ -24,15 +24,24 @@ from uwcover.errors import InputError
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
-def guard(work: Callable[[], int], prog: str = "uwcover") -> int:
+def guard(work: Callable[[], int], prog: str = "uwcover", *, last: bool = False) -> int:
     """``work()``'s exit status, with every way out mapped to the exit codes above: bad input
     (:class:`~uwcover.errors.InputError`, :class:`RecursionError`, :class:`MemoryError`) 2,
-    Ctrl-C 130 (no traceback), an unexpected error 3 with its traceback saved to a file."""
+    Ctrl-C 130 (no traceback), an unexpected error 3 with its traceback saved to a file.
+
+    ``last``: the process ends after this call (the command line of the process itself), so a
+    Ctrl-C after the work ends the process quietly (:func:`~uwcover.errors.settle_late_interrupts`)."""
+    from uwcover.errors import settle_late_interrupts
     from uwcover.files import OutputError, save_traceback
 
+    settle = settle_late_interrupts if last else (lambda: None)
     try:
-        return work()
+        try:
+            return work()
+        finally:  # however the work ends; an interrupt before this settles is caught just below
+            settle()
     except KeyboardInterrupt:
+        settle()
         print(f"\n{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (InputError, OutputError) as err:
@@ -59,17 +68,18 @@ def guard(work: Callable[[], int], prog: str = "uwcover") -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    last = argv is None  # the process's own command line: the program ends after this call
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "verify":  # the verifier owns its own flags (and its own guard)
         from uwcover_verify.cli import main as verify_main
 
-        return verify_main(argv[1:], prog="uwcover verify")
+        return verify_main(argv[1:], prog="uwcover verify", last=last)
 
     def work() -> int:
         args = parser().parse_args(argv)
         return args.func(args)
 
-    return guard(work)
+    return guard(work, last=last)
 
 
 def scene_path(arg: str | Path) -> Path:
