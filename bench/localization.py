@@ -1,10 +1,12 @@
 """Localization error of the three estimates (literal, chain, cooperative), over seeds.
 
     python bench/localization.py [--seeds 20] [--first-seed 0] [--scene paper] [--repair]
+                                 [--elevation-sigma DEG]
 
 For each seed it runs the engine on the scene (``--repair``: what ``uwcover run`` runs, deploy,
 verify and repair, which places more robots) and compares every placed robot's estimates with
-its true position. Hops are the record's ``hops``: the directed hops of the path the robot
+its true position (``--elevation-sigma``: the USBL also reports the elevation angle, with this
+noise [deg], ``noise.elevation_sigma_deg``). Hops are the record's ``hops``: the directed hops of the path the robot
 travelled from its ship's first robot, the length of its chain. Prints, per method, the robots,
 the max error (with its seed and robot) and the RMS over all robots of all seeds, then the
 median and max per hop count, as markdown tables.
@@ -32,8 +34,12 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--scene", default="paper")
     ap.add_argument("--repair", action="store_true", help="deploy, verify and repair (uwcover run)")
+    ap.add_argument("--elevation-sigma", type=float, metavar="DEG",
+                    help="the USBL also reports the elevation angle, with this noise [deg]")
     args = ap.parse_args()
     base = pipeline.load(ROOT / "scenes" / f"{args.scene}.toml")
+    if args.elevation_sigma is not None:
+        base = base.with_(**{"noise.elevation_sigma_deg": args.elevation_sigma})
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     rows = {m: [] for m in ESTIMATE_METHODS}  # (seed, robot, hops, error [m])
     t0 = time.perf_counter()
@@ -49,8 +55,10 @@ def main() -> None:
                 err = float(np.linalg.norm(np.subtract(est, r.position)))
                 rows[m].append((seed, r.id, -1 if r.hops is None else r.hops, err))
     wall = time.perf_counter() - t0
+    usbl = "bearing only (the paper's USBL)" if args.elevation_sigma is None else \
+        f"bearing and elevation ({args.elevation_sigma:g} deg)"
     print(f"{args.scene}, seeds {seeds[0]}..{seeds[-1]}, "
-          f"{'deploy, verify and repair' if args.repair else 'engine only (Algorithm 1)'}; {wall:.0f} s")
+          f"{'deploy, verify and repair' if args.repair else 'engine only (Algorithm 1)'}, {usbl}; {wall:.0f} s")
     print()
     print("| method | robots | max error [m] (seed, robot) | RMS [m] |")
     print("|---|---|---|---|")

@@ -106,3 +106,19 @@ def test_engine_cooperative_is_exact_without_usbl_noise():
     np.testing.assert_allclose(dep.estimates("cooperative"), dep.positions(), rtol=0, atol=1e-9)
     # literal is off by the placement noise the fixes see through.
     assert np.nanmax(np.linalg.norm(dep.estimates("literal") - dep.positions(), axis=1)) > 0.5
+
+
+
+def test_engine_passes_the_elevation_readings_to_the_fit():
+    """Exact bearing, depth and elevation fix each relative position whatever the range says:
+    with 5 m of range noise the fit still lands on the true positions, which it can only do
+    if the engine recorded every elevation reading and handed it over."""
+    from tests.conftest import small_scene
+    from uwcover.sim.engine import run
+
+    noise = {"bearing_sigma_deg": 0.0, "range_sigma": 5.0, "depth_sigma": 0.0, "elevation_sigma_deg": 0.0}
+    dep = run(small_scene(noise=noise))
+    assert len(dep.placed()) > 10
+    np.testing.assert_allclose(dep.estimates("cooperative"), dep.positions(), rtol=0, atol=1e-6)
+    # the chain, which has no use for the elevation, is off by the range noise
+    assert np.nanmax(np.linalg.norm(dep.estimates("chain") - dep.positions(), axis=1)) > 1.0

@@ -145,3 +145,60 @@ def test_cooperative_uses_a_side_neighbour_to_fix_a_vertical_pair():
         coop_err.append(np.linalg.norm(est[2] - robot))
     rms_chain, rms_coop = np.sqrt(np.mean(np.square(chain_err))), np.sqrt(np.mean(np.square(coop_err)))
     assert rms_coop < 0.5 and rms_coop < 0.2 * rms_chain, (rms_chain, rms_coop)
+
+
+ELEVATION = Noise(elevation_sigma_deg=0.1)
+
+
+def _vertical_with_elevation(seed: int, offset: np.ndarray, noise: Noise) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_vertical_trial`'s pair measured by a USBL that reports the elevation angle too.
+    -> (true robot position, cooperative estimate), ``(3,)`` [m]."""
+    sensors = Sensors(None, noise, np.random.default_rng(seed))
+    host = np.array([50.0, 50.0, 0.0])
+    robot = host + offset
+    fixes = [(0, 1, *sensors.usbl_fix(robot, host)), (1, 0, *sensors.usbl_fix(host, robot)),
+             (1, 0, *sensors.usbl_fix(host, robot))]
+    est = cooperative(np.array([host, chain(host, fixes[0][2])]), np.array([0]), host[None],
+                      np.array([f[0] for f in fixes]), np.array([f[1] for f in fixes]),
+                      np.array([f[2] for f in fixes]), np.array([f[3] for f in fixes]), **SIGMAS,
+                      elevation=np.array([f[4] for f in fixes]),
+                      elevation_sigma=float(np.radians(noise.elevation_sigma_deg or 0.0)))
+    return robot, est[1]
+
+
+def test_an_elevation_reading_pins_a_robot_straight_below_its_only_neighbour():
+    # 100 m below, 1.8 m off vertical (the paper scene's worst robot): the fixes alone leave
+    # the horizontal distance to metres; the elevation angle gives it to d sigma_e = 0.17 m.
+    # Measured over these 30 seeds: RMS 0.10 m, against 2.04 m without the reading. Asserted:
+    # below 0.3 m, and below a quarter of the RMS without.
+    offset = np.array([1.0, -1.5, 100.0])
+    errors = [np.linalg.norm(np.subtract(*_vertical_with_elevation(s, offset, ELEVATION))) for s in range(30)]
+    without = [np.linalg.norm(np.subtract(*_vertical_with_elevation(s, offset, NOISE))) for s in range(30)]
+    rms, rms_without = np.sqrt(np.mean(np.square(errors))), np.sqrt(np.mean(np.square(without)))
+    assert rms < 0.3, f"with elevation RMS {rms:.3f} m"
+    assert rms < 0.25 * rms_without, f"{rms:.3f} m against {rms_without:.3f} m without"
+
+
+def test_noise_free_elevation_readings_keep_the_fit_exact():
+    pos, hosts, pairs = _network(3)
+    exact = Noise(placement_sigma=0, bearing_sigma_deg=0, range_sigma=0, depth_sigma=0, elevation_sigma_deg=0)
+    sensors = Sensors(None, exact, np.random.default_rng(0))
+    fixes = [sensors.usbl_fix(pos[n], pos[m]) for m, n in pairs]
+    est = cooperative(pos + 2.0, np.array([0]), pos[:1], np.array([m for m, _ in pairs]),
+                      np.array([n for _, n in pairs]), np.array([f[0] for f in fixes]),
+                      np.array([f[1] for f in fixes]), bearing_sigma=0.0, range_sigma=0.0, depth_sigma=0.0,
+                      elevation=np.array([f[2] for f in fixes]), elevation_sigma=0.0)
+    np.testing.assert_allclose(est, pos, rtol=0, atol=1e-9)
+
+
+def test_the_paper_usbl_draws_what_it_always_drew():
+    # No elevation reading: usbl_fix draws the same numbers as usbl (the runs of every scene
+    # that does not ask for the reading stay byte for byte), and reports NaN.
+    n, m = np.array([30.0, 40, 90]), np.array([10.0, 15, 20])
+    a, b = Sensors(None, NOISE, np.random.default_rng(5)), Sensors(None, NOISE, np.random.default_rng(5))
+    for _ in range(3):
+        rel, slant = a.usbl(n, m)
+        rel_f, slant_f, elevation = b.usbl_fix(n, m)
+        assert np.array_equal(rel, rel_f) and slant == slant_f and np.isnan(elevation)
+    exact = Sensors(None, Noise(elevation_sigma_deg=0.0), np.random.default_rng(5))
+    assert exact.usbl_fix(n, m)[2] == pytest.approx(np.arctan2(70.0, np.hypot(20.0, 25.0)), abs=1e-15)

@@ -160,7 +160,15 @@ BAD += [
     ("sensing", {"scheme": "fibonacci", "q": 3}, "sensing.q", ">= 4"),
     ("sensing.steps", 1001, "sensing.steps", "<= 1000"),
     ("ships[0].robots", 100_001, "ships[0].robots", "<= 100000"),
+    ("noise.elevation_sigma_deg", -0.1, "noise.elevation_sigma_deg", ">= 0"),
+    ("noise.elevation_sigma_deg", "0.1", "noise.elevation_sigma_deg", "must be a number"),
 ]
+
+
+def test_elevation_reading_is_absent_unless_asked_for(tmp_path):
+    assert load_scene(write(tmp_path, base_doc())).noise.elevation_sigma_deg is None
+    doc = mutate(base_doc(), "noise.elevation_sigma_deg", 0.25)
+    assert load_scene(write(tmp_path, doc)).noise.elevation_sigma_deg == 0.25
 
 
 @pytest.mark.parametrize("dotted,value,key,word", BAD, ids=[f"{b[0]}={b[1]!r}"[:60] for b in BAD])

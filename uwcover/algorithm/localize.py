@@ -19,6 +19,7 @@ import numpy as np
 MIN_RANGE_SIGMA = 1e-6   # [m]
 MIN_DEPTH_SIGMA = 1e-6   # [m]
 MIN_BEARING_SIGMA = 1e-9  # [rad]
+MIN_ELEVATION_SIGMA = 1e-9  # [rad]
 #: Levenberg-Marquardt stops once no coordinate moves more than this [m] in a step, or once a
 #: step lowers the cost (the sum of squared residuals in units of their sigmas, about one per
 #: residual at the answer) by less than COST_TOLERANCE of itself: at 30,000 residuals, a
@@ -76,7 +77,8 @@ def anchored(n: int, anchors: np.ndarray, observer: np.ndarray, target: np.ndarr
 def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
                 observer: np.ndarray, target: np.ndarray, rel: np.ndarray, slant: np.ndarray, *,
                 bearing_sigma: float, range_sigma: float, depth_sigma: float,
-                max_iterations: int = 200) -> np.ndarray:
+                elevation: np.ndarray | None = None,
+                elevation_sigma: float = 0.0, max_iterations: int = 200) -> np.ndarray:
     """Least-squares positions of every robot from every USBL fix, anchored at the ships' GPS.
 
     ``init: (n, 3)`` [m] starting positions (the chain's estimates; NaN where none);
@@ -84,6 +86,8 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     ship); fix k: robot ``observer[k]`` measured robot ``target[k]`` (``(k,)`` int) as
     ``rel[k]`` (eq. 9, ``(k, 3)`` [m]) with slant range ``slant[k]`` [m].
     Sigmas: ``bearing_sigma`` [rad], ``range_sigma`` [m], ``depth_sigma`` [m] per depth reading.
+    ``elevation: (k,)`` [rad] each fix's elevation angle atan2(z_n - z_m, horizontal distance)
+    from a USBL that reports it (``elevation_sigma`` [rad]), NaN where it did not.
 
     Each fix is modelled as what the sensors draw, each reading with its own variance: the
     slant range |x_n - x_m| (sigma_r), the depth difference z_n - z_m (two depth readings,
@@ -94,7 +98,10 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     What the fixes do not hold no weighting recovers: a robot straight below its only
     neighbour knows h^2 = 2 d (rng - dz) only to 2 d sigma (24 m^2 at d = 100 m for one fix
     of the default sigmas, 14 m^2 for the three fixes such a pair has), so its horizontal
-    distance from the neighbour stays uncertain by metres.
+    distance from the neighbour stays uncertain by metres. An elevation reading (a USBL's
+    array gives it with the bearing; the paper's model has none) pins it: straight below,
+    the horizontal distance is d cos(elevation), known to d sigma_e (0.17 m at d = 100 m and
+    0.1 deg), one more residual per fix, atan2(dz, h) in units of ``elevation_sigma``.
     Solved by Levenberg-Marquardt on the sparse Jacobian (:func:`levenberg_marquardt`) from
     ``init``.
 
@@ -119,6 +126,10 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     bearing, dz, has_bearing = fix_readings(np.asarray(rel, dtype=float).reshape(-1, 3)[use],
                                             np.asarray(slant, dtype=float)[use])
     slant = np.asarray(slant, dtype=float)[use]
+    elev = np.full(len(use), np.nan) if elevation is None else np.asarray(elevation, dtype=float).reshape(-1)
+    elev = elev[use]
+    ke = np.flatnonzero(np.isfinite(elev))
+    elev = elev[ke]
     unknown = np.flatnonzero(free)
     if len(unknown) == 0:
         return out
@@ -133,6 +144,7 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     w_r = 1.0 / max(float(range_sigma), MIN_RANGE_SIGMA)
     w_z = 1.0 / (np.sqrt(2.0) * max(float(depth_sigma), MIN_DEPTH_SIGMA))
     w_b = 1.0 / max(float(bearing_sigma), MIN_BEARING_SIGMA)
+    w_e = 1.0 / max(float(elevation_sigma), MIN_ELEVATION_SIGMA)
     k = len(observer)
     kb = np.flatnonzero(has_bearing)
     fixed = out.copy()
@@ -148,12 +160,16 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
         res_r = (np.linalg.norm(d, axis=1) - slant) * w_r
         res_z = (d[:, 2] - dz) * w_z
         res_b = (np.remainder(np.arctan2(d[kb, 1], d[kb, 0]) - bearing[kb] + np.pi, 2 * np.pi) - np.pi) * w_b
-        return np.concatenate([res_r, res_z, res_b])
+        de = d[ke]
+        res_e = (np.arctan2(de[:, 2], np.hypot(de[:, 0], de[:, 1])) - elev) * w_e
+        return np.concatenate([res_r, res_z, res_b, res_e])
 
-    # Row layout: k range rows, k depth rows, len(kb) bearing rows; each row touches the
-    # three coordinates of the target (+) and of the observer (-) when they are unknowns.
+    # Row layout: k range rows, k depth rows, len(kb) bearing rows, len(ke) elevation rows;
+    # each row touches the three coordinates of the target (+) and of the observer (-) when
+    # they are unknowns.
     rows_r, rows_z, rows_b = np.arange(k), k + np.arange(k), 2 * k + np.arange(len(kb))
-    n_rows = 2 * k + len(kb)
+    rows_e = 2 * k + len(kb) + np.arange(len(ke))
+    n_rows = 2 * k + len(kb) + len(ke)
 
     def jacobian(x: np.ndarray) -> csr_matrix:
         pn, pm = positions(x)
@@ -165,8 +181,16 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
         h2 = db[:, 0] ** 2 + db[:, 1] ** 2
         inv = np.where(h2 > 0, 1.0 / np.where(h2 > 0, h2, 1.0), 0.0) * w_b
         g_b = np.stack([-db[:, 1] * inv, db[:, 0] * inv, np.zeros(len(kb))], axis=1)
+        # d atan2(z, h) = (h dz - z dh) / r^2, dh = (x dx + y dy) / h; nothing at h = 0
+        de = d[ke]
+        h = np.hypot(de[:, 0], de[:, 1])
+        r2 = h * h + de[:, 2] ** 2
+        inv_r2 = np.where(r2 > 0, 1.0 / np.where(r2 > 0, r2, 1.0), 0.0) * w_e
+        zh = np.where(h > 0, de[:, 2] / np.where(h > 0, h, 1.0), 0.0)
+        g_e = np.stack([-zh * de[:, 0] * inv_r2, -zh * de[:, 1] * inv_r2, h * inv_r2], axis=1)
         data, ri, ci = [], [], []
-        for rows, g, fix in ((rows_r, g_r, slice(None)), (rows_z, g_z, slice(None)), (rows_b, g_b, kb)):
+        for rows, g, fix in ((rows_r, g_r, slice(None)), (rows_z, g_z, slice(None)), (rows_b, g_b, kb),
+                             (rows_e, g_e, ke)):
             for who, sign in ((target[fix], 1.0), (observer[fix], -1.0)):
                 c = col[who]
                 has = c >= 0

@@ -66,7 +66,7 @@ TABLE_KEYS = {
     "ships": {"name", "position", "robots", "manifest"},
     "manifest": {"r_dc", "r_d", "r_c", "speed"},
     "sensing": {"scheme", "steps", "q", "wall_probes"},
-    "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma"},
+    "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma", "elevation_sigma_deg"},
     "policy": {"frontier", "margin", "correct_arrival"},
     "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
     "faults": {"break", "ids", "replace", "relink", "at_s"},
@@ -515,7 +515,9 @@ def _noise(r: _Reader, data: dict) -> Noise:
     return Noise(placement_sigma=r.number(d, "placement_sigma", k, default=1.0, nonnegative=True),
                  bearing_sigma_deg=r.number(d, "bearing_sigma_deg", k, default=0.1, nonnegative=True),
                  range_sigma=r.number(d, "range_sigma", k, default=0.1, nonnegative=True),
-                 depth_sigma=r.number(d, "depth_sigma", k, default=0.05, nonnegative=True))
+                 depth_sigma=r.number(d, "depth_sigma", k, default=0.05, nonnegative=True),
+                 elevation_sigma_deg=r.number(d, "elevation_sigma_deg", k, nonnegative=True)
+                 if "elevation_sigma_deg" in d else None)
 
 
 def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:

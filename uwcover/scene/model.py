@@ -219,12 +219,16 @@ class Sensing:
 @dataclass(frozen=True)
 class Noise:
     """Gaussian noise. ``placement_sigma`` [m] per axis on the arrival point (Section 4);
-    USBL bearing [deg], range [m] and depth [m] sigmas (eqs. 5-7)."""
+    USBL bearing [deg], range [m] and depth [m] sigmas (eqs. 5-7). ``elevation_sigma_deg``
+    [deg]: the USBL also reports the elevation angle of the signal (the same phase-differencing
+    array gives it), with this noise; ``None`` (the default) is the paper's USBL, which
+    reports the bearing only."""
 
     placement_sigma: float = 1.0
     bearing_sigma_deg: float = 0.1
     range_sigma: float = 0.1
     depth_sigma: float = 0.05
+    elevation_sigma_deg: float | None = None
 
 
 #: Frontier choice policies: the paper's four (:func:`uwcover.algorithm.frontier.choose`

@@ -400,8 +400,8 @@ class Engine:
         robot.pos = self.sensors.settle(robot.target, TOL.clearance)
         if self.scene.policy.correct_arrival:
             self._correct(robot, host)
-        rel, slant = self.sensors.usbl(robot.pos, host.pos)
-        self.fixes.add(host.id, robot.id, rel, slant)
+        rel, slant, elevation = self.sensors.usbl_fix(robot.pos, host.pos)
+        self.fixes.add(host.id, robot.id, rel, slant, elevation)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
         self.repairs.served_by(robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight)
@@ -439,8 +439,8 @@ class Engine:
         linked = out_ok | in_ok
         ranges = np.zeros(len(near))
         for j in np.flatnonzero(linked):  # A1, A2: 5 pings per linked neighbour (Section 2.4)
-            rel_j, ranges[j] = self.sensors.usbl(near[j].pos, robot.pos)
-            self.fixes.add(robot.id, near[j].id, rel_j, ranges[j])
+            rel_j, ranges[j], elevation = self.sensors.usbl_fix(near[j].pos, robot.pos)
+            self.fixes.add(robot.id, near[j].id, rel_j, ranges[j], elevation)
         self.pings["neighbor"] += 5 * int(linked.sum())
         self._add_edges(robot, near, out_ok, in_ok, ranges)
         nbs, rel = self._known_neighbours(robot, near, linked)
@@ -496,8 +496,8 @@ class Engine:
         rel = []
         for nb, link in zip(near, linked):
             if link:
-                fix, slant = self.sensors.usbl(nb.pos, robot.pos)
-                self.fixes.add(robot.id, nb.id, fix, slant)
+                fix, slant, elevation = self.sensors.usbl_fix(nb.pos, robot.pos)
+                self.fixes.add(robot.id, nb.id, fix, slant, elevation)
                 rel.append(fix)
             else:
                 rel.append(nb.est - robot.est)

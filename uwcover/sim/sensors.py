@@ -32,13 +32,24 @@ class Sensors:
     def usbl(self, n: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, float]:
         """m measures n: the relative position of n w.r.t. m (eqs. 5-9) and the measured
         slant range (eq. 6), ``((3,) float, float)`` [m]. Inputs are true positions."""
+        rel, slant, _ = self.usbl_fix(n, m)
+        return rel, slant
+
+    def usbl_fix(self, n: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """:meth:`usbl` and the elevation angle [rad] of n seen from m, atan2(dz, horizontal
+        distance), with ``noise.elevation_sigma_deg``; NaN for the paper's USBL, which has no
+        elevation reading (and then draws exactly what it always drew)."""
         nm = np.asarray(n, dtype=float) - np.asarray(m, dtype=float)
         nz = self.noise
         bearing = np.arctan2(nm[1], nm[0]) + self.rng.normal(0.0, np.radians(nz.bearing_sigma_deg))
         slant = float(np.linalg.norm(nm)) + self.rng.normal(0.0, nz.range_sigma)
         depth_m = m[2] + self.rng.normal(0.0, nz.depth_sigma)
         depth_n = n[2] + self.rng.normal(0.0, nz.depth_sigma)
-        return relative_position(bearing, abs(slant), depth_n, depth_m), abs(slant)
+        elevation = np.nan
+        if nz.elevation_sigma_deg is not None:
+            elevation = float(np.arctan2(nm[2], np.hypot(nm[0], nm[1]))
+                              + self.rng.normal(0.0, np.radians(nz.elevation_sigma_deg)))
+        return relative_position(bearing, abs(slant), depth_n, depth_m), abs(slant), elevation
 
     def geofence(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Where a robot steering from ``start`` to ``target`` stops: at the workspace

@@ -58,7 +58,8 @@ class Ship:
 
 class FixLog:
     """Every USBL fix of a run as the sensors reported it (eqs. 5-9): robot ``observer``
-    measured robot ``target`` at ``rel`` (eq. 9, ``(3,)`` [m]) with slant range ``slant`` [m].
+    measured robot ``target`` at ``rel`` (eq. 9, ``(3,)`` [m]) with slant range ``slant`` [m]
+    and, from a USBL that reports it, elevation angle ``elevation`` [rad] (else NaN).
     The engine keeps the fixes it draws anyway (arrival, neighbour exchange, ranges), so
     recording them changes no draw."""
 
@@ -67,20 +68,27 @@ class FixLog:
         self.target: list[int] = []
         self.rel: list[np.ndarray] = []
         self.slant: list[float] = []
+        self.elevation: list[float] = []
 
     def __len__(self) -> int:
         return len(self.observer)
 
-    def add(self, observer: int, target: int, rel: np.ndarray, slant: float) -> None:
+    def add(self, observer: int, target: int, rel: np.ndarray, slant: float,
+            elevation: float = np.nan) -> None:
         self.observer.append(int(observer))
         self.target.append(int(target))
         self.rel.append(np.array(rel, dtype=float))
         self.slant.append(float(slant))
+        self.elevation.append(float(elevation))
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``observer (k,) int``, ``target (k,) int``, ``rel (k, 3)`` [m], ``slant (k,)`` [m]."""
         return (np.array(self.observer, dtype=np.int64), np.array(self.target, dtype=np.int64),
                 np.array(self.rel, dtype=float).reshape(-1, 3), np.array(self.slant, dtype=float))
+
+    def elevations(self) -> np.ndarray:
+        """``(k,) float`` [rad] elevation angle of each fix, NaN where the USBL gave none."""
+        return np.array(self.elevation, dtype=float)
 
 
 def estimates_of(scene: Scene, robots: list[Robot], ships: list[Ship], fixes: FixLog | None
@@ -104,7 +112,9 @@ def estimates_of(scene: Scene, robots: list[Robot], ships: list[Ship], fixes: Fi
         noise = scene.noise
         coop = cooperative(init, np.array(roots), np.array([ships[robots[i].ship].position for i in roots]),
                            observer, target, rel, slant, bearing_sigma=float(np.radians(noise.bearing_sigma_deg)),
-                           range_sigma=noise.range_sigma, depth_sigma=noise.depth_sigma)
+                           range_sigma=noise.range_sigma, depth_sigma=noise.depth_sigma,
+                           elevation=fixes.elevations(),
+                           elevation_sigma=float(np.radians(noise.elevation_sigma_deg or 0.0)))
     elif roots:
         coop[roots] = [ships[robots[i].ship].position for i in roots]
     out: list[dict[str, list[float]] | None] = [None] * len(robots)

@@ -22,8 +22,8 @@ from pathlib import Path
 SETTINGS = {
     "mode": str, "seed": int, "policy": str, "margin": float, "scheme": str, "steps": int,
     "q": int, "placement_sigma": float, "bearing_sigma_deg": float, "range_sigma": float,
-    "depth_sigma": float, "robots_per_ship": int, "breaks": int, "verify": bool,
-    "repair": bool, "resolution": float,
+    "depth_sigma": float, "elevation_sigma_deg": float, "robots_per_ship": int, "breaks": int,
+    "verify": bool, "repair": bool, "resolution": float,
 }
 MODES = ("deploy", "estimate")
 #: Setting -> the scene key ``Scene.with_`` changes (the others are not scene keys).
@@ -32,7 +32,7 @@ SCENE_KEYS = {
     "scheme": "sensing.scheme", "steps": "sensing.steps", "q": "sensing.q",
     "placement_sigma": "noise.placement_sigma", "bearing_sigma_deg": "noise.bearing_sigma_deg",
     "range_sigma": "noise.range_sigma", "depth_sigma": "noise.depth_sigma",
-    "breaks": "faults.break",
+    "elevation_sigma_deg": "noise.elevation_sigma_deg", "breaks": "faults.break",
 }
 DEFAULTS = {"mode": "deploy", "verify": True, "repair": False, "resolution": 1.0}
 
@@ -42,7 +42,8 @@ COLUMNS: dict[str, type] = {
     "key": str, "scene": str, "scene_file": str, "scene_sha256": str, "mode": str,
     "seed": int, "policy": str, "margin": float, "scheme": str, "steps": int, "q": int,
     "placement_sigma": float, "bearing_sigma_deg": float, "range_sigma": float,
-    "depth_sigma": float, "robots_per_ship": int, "robots_carried": int, "obstacles": int,
+    "depth_sigma": float, "elevation_sigma_deg": float,  # null: the paper's USBL, no elevation
+    "robots_per_ship": int, "robots_carried": int, "obstacles": int,
     "breaks": int, "verify": bool, "repair": bool, "resolution": float,
     # what the engine made
     "status": str, "frontier_left": int, "robots_dropped": int, "robots_placed": int,
@@ -206,6 +207,8 @@ def scene_columns(scene, task: dict) -> dict:
         "placement_sigma": float(scene.noise.placement_sigma),
         "bearing_sigma_deg": float(scene.noise.bearing_sigma_deg),
         "range_sigma": float(scene.noise.range_sigma), "depth_sigma": float(scene.noise.depth_sigma),
+        "elevation_sigma_deg": None if scene.noise.elevation_sigma_deg is None
+        else float(scene.noise.elevation_sigma_deg),
         "robots_per_ship": task.get("robots_per_ship"), "robots_carried": scene.robot_count,
         "obstacles": len(scene.obstacles), "breaks": scene.faults.break_count,
     }
