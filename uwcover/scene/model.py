@@ -232,9 +232,10 @@ class Noise:
 
 
 #: Frontier choice policies: the paper's four (:func:`uwcover.algorithm.frontier.choose`
-#: documents each rule) and ``volume_greedy``, beyond the paper (the engine's
-#: ``_find_target_greedy`` and README "Placement policies").
-POLICIES = ("first", "random", "nearest_ship", "max_new_volume", "volume_greedy")
+#: documents each rule), and two beyond the paper: ``volume_greedy`` (the engine's
+#: ``_find_target_greedy``) and ``blueprint`` (:mod:`uwcover.algorithm.blueprint`, the
+#: engine's ``_find_site``); README "Placement beyond the paper".
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume", "volume_greedy", "blueprint")
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from typing import Callable
 
 import numpy as np
 
+from uwcover.algorithm.blueprint import Blueprint
 from uwcover.algorithm.coverage import LatticeCoverage, wall_hardness
 from uwcover.algorithm.directions import directions, wall_directions
 from uwcover.algorithm.faults import choose_broken
@@ -117,7 +118,10 @@ class Engine:
         self._samples = unit_ball_samples()
         self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
         self._hardness = None
-        if self.policy == "volume_greedy":
+        self.blueprint: Blueprint | None = None
+        if self.policy == "blueprint":  # its fallback is volume_greedy
+            self.blueprint = blueprint_of(scene)
+        if self.policy in ("volume_greedy", "blueprint"):
             typical = float(np.median([r.r_dc for r in self.robots])) if self.robots else 1.0
             self._hardness = wall_hardness(self.coverage.axes, self.lo, self.hi, typical) ** HARDNESS_POWER
 
@@ -272,6 +276,8 @@ class Engine:
             return None
         if self.policy == "volume_greedy":
             return self._find_target_greedy(ship, r_new, claims)
+        if self.policy == "blueprint":
+            return self._find_site(ship, r_new, claims) or self._find_target_greedy(ship, r_new, claims)
         for node, _, path in self.graph.iter_search(ship.root):
             if node not in self.graph.marked:  # no open frontierPoint
                 continue
@@ -353,6 +359,43 @@ class Engine:
         # The frontierPoint it answers (for Replaced): the nearest one it holds, in truth.
         fp = points[int(np.argmin(np.linalg.norm(points - target, axis=1)))]
         return m.id, path, target - m.est, fp + (m.pos - m.est)
+
+    def _find_site(self, ship: Ship, r_new: float, claims
+                   ) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+        """``blueprint``, beyond the paper: the ship's next robot goes to its site in the plan
+        (:mod:`uwcover.algorithm.blueprint`), hosted by the first robot the directed search
+        from n_1^s reaches that has the site within its reach (r_dc - margin, in localized
+        coordinates), sees it along a clear sonar ray, and the site still has water the
+        network does not cover within the new robot's range. None (and ``volume_greedy``
+        decides) when the plan has no site for this robot or none of that holds: an obstacle
+        the plan knew nothing of, or a site the network already covers."""
+        if self.blueprint is None:
+            return None
+        site = self.blueprint.site_of(ship.idx, ship.dropped)
+        if site is None:
+            return None
+        inset = TOL.wall_inset + self.margin
+        site = np.clip(site, self.lo + inset, self.hi - inset)
+        if self.coverage.uncovered_in_balls(site[None], r_new - self.margin, self._samples,
+                                            claims[1], claims[2])[0] == 0:
+            return None
+        for node, _, path in self.graph.iter_search(ship.root):
+            m = self.robots[node]
+            offset = site - m.est
+            if np.linalg.norm(offset) > m.r_dc - self.margin:
+                continue
+            if not self.sensors.line_of_sight(m.pos[None], (m.pos + offset)[None])[0]:
+                continue
+            # The frontierPoint it answers (for Replaced): the nearest open one, in truth.
+            hosts = [self.robots[n] for n in sorted(self.graph.marked)]
+            points = [(h, self._open_frontier(h, claims)[1]) for h in hosts]
+            points = [(h, p) for h, p in points if len(p)]
+            if not points:
+                return None
+            fps = np.vstack([p + (h.pos - h.est) for h, p in points])
+            fp = fps[int(np.argmin(np.linalg.norm(fps - (m.pos + offset), axis=1)))]
+            return m.id, path, offset, fp
+        return None
 
     def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
         """A pending repair point and how to reach it (:class:`~uwcover.sim.repairs.RepairQueue`)."""
@@ -692,3 +735,22 @@ def run(scene: Scene, on_event: Callable[[Event], None] | None = None) -> Deploy
     """Run Algorithm 1 on ``scene``; every event goes to ``on_event``. Same scene and seed,
     same record."""
     return Engine(scene, on_event).run()
+
+
+_BLUEPRINTS: dict[tuple, Blueprint | None] = {}
+
+
+def blueprint_of(scene: Scene) -> Blueprint | None:
+    """The ``blueprint`` policy's plan for ``scene``: a function of the box, the ships'
+    positions, their robots' ranges in drop order and the margin alone (not of the seed or
+    the obstacles), so it is made once per process for every seed of a study."""
+    from uwcover.algorithm.blueprint import blueprint
+
+    radii = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
+    key = (tuple(scene.workspace.min), tuple(scene.workspace.max),
+           tuple(tuple(ship.position) for ship in scene.ships), tuple(map(tuple, radii)),
+           float(scene.policy.margin))
+    if key not in _BLUEPRINTS:
+        _BLUEPRINTS[key] = blueprint(scene.workspace.min, scene.workspace.max,
+                                     [ship.position for ship in scene.ships], radii, scene.policy.margin)
+    return _BLUEPRINTS[key]

@@ -1,0 +1,267 @@
+"""A blueprint: where each robot of the fleet should go to cover the workspace box, planned
+before the first drop from what the ships know (the box, their own positions and the robots
+they carry, in drop order), and nothing about the obstacles.
+
+It generalises the connected lattice anchored at the first robots: a lattice ignores that
+the robots differ (50, 75 and 100 m in the paper's cycle) and that each must be placed
+within reach of one already there; the blueprint is fitted to exactly this fleet. The
+``blueprint`` policy (:mod:`uwcover.sim.engine`) sends each robot to its site once a placed
+robot of its ship can reach it and that robot's sonar finds the way clear, and falls back to
+``volume_greedy`` where the obstacles (unknown to the plan) spoil a site, so the run still
+ends only when no frontierPoint is left (Theorem 4).
+
+The plan, for a count N of robots (the first robot of every ship at its drop point, then the
+ships' robots in turn, each its own ship's next one):
+
+1. A greedy start: each robot in turn to the sample point that covers the most uncovered
+   samples, among those within reach of an earlier robot of its ship.
+2. Then fewer robots (first 15 % fewer than the greedy needed, then one fewer at a time,
+   or one more at a time if that first count fails): keep the first N, move them to close the gaps (L-BFGS on a
+   smooth penalty: the squared distance by which each sample lies outside every ball, a
+   soft minimum over the balls, plus the squared distance by which each robot lies beyond
+   reach of every earlier robot of its ship), and keep the result if a finer check grid is
+   covered and every robot is in reach. Stop at the first N that fails.
+
+"In reach" is the engine's rule for a link both ways with room for the placement error:
+||c_i - c_j|| <= min(r_i, r_j) - 2 margin.
+A site covers with r - margin, so a robot the placement error moves by up to ``margin``
+still covers its share. Deterministic: no random numbers; the same box, ships and fleet give
+the same sites.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Sample spacing as a fraction of the smallest radius, and the check grid's (finer).
+SAMPLE_FRACTION = 0.16
+CHECK_FRACTION = 0.08
+MAX_SAMPLES = 20_000     # the spacing grows in a large box to keep to this
+MAX_CHECKS = 150_000
+MAX_ROBOTS = 48          # a box that needs more is left to volume_greedy
+#: The smoothing stages of the fit: soft-minimum sharpness [1/m] and reach-penalty weight.
+STAGES = ((0.2, 1.0), (1.0, 10.0), (5.0, 100.0), (20.0, 1000.0))
+MAX_ITERATIONS = 150     # L-BFGS iterations per stage
+GIVE_UP = 4.0            # [m^2] a fit whose first stage ends above this penalty stops there
+#: A fitted plan counts as covering when no check point lies more than this share of the
+#: margin outside every ball (the rest of the margin is what the placement error may take).
+COVER_SLACK = 0.5
+FIRST_CUT = 0.3          # the first count tried: this share below the greedy start's
+REFINE_ROUNDS = 3        # fits per count, each with the check points left outside added
+MAX_NEW_SAMPLES = 2000   # check points added per round
+
+
+@dataclass(frozen=True)
+class Blueprint:
+    """``sites: (n, 3)`` [m] in plan order; ``ship: (n,) int`` whose robot goes there;
+    ``index: (n,) int`` which of that ship's robots (0 is its first, at the drop point);
+    ``radius: (n,)`` [m] its r_dc."""
+
+    sites: np.ndarray
+    ship: np.ndarray
+    index: np.ndarray
+    radius: np.ndarray
+
+    def site_of(self, ship: int, index: int) -> np.ndarray | None:
+        """Where robot ``index`` of ``ship`` should go, or None past the plan."""
+        k = np.flatnonzero((self.ship == ship) & (self.index == index))
+        return self.sites[int(k[0])].copy() if len(k) else None
+
+    @property
+    def robots(self) -> int:
+        return len(self.sites)
+
+
+def plan_order(radii: list[list[float]], count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first ``count`` robots in plan order: every ship's first robot, then the ships'
+    robots in turn (ship 0's second, ship 1's second, ...), skipping a ship with none left.
+    ``radii[s]``: ship s's r_dc in drop order. -> ``ship, index, radius``, ``(count,)`` each."""
+    ship, index, radius = [], [], []
+    for s, rs in enumerate(radii):
+        if rs:
+            ship.append(s), index.append(0), radius.append(rs[0])
+    k = 1
+    while len(ship) < count and any(len(rs) > k for rs in radii):
+        for s, rs in enumerate(radii):
+            if len(rs) > k and len(ship) < count:
+                ship.append(s), index.append(k), radius.append(rs[k])
+        k += 1
+    return np.array(ship, dtype=np.int64), np.array(index, dtype=np.int64), np.array(radius, dtype=float)
+
+
+def grid(lo: np.ndarray, hi: np.ndarray, spacing: float, most: int) -> np.ndarray:
+    """Nodes of a grid over the box, faces, edges and corners included, spacing at least
+    ``spacing`` [m] and at most ``most`` nodes: ``(k, 3)`` [m]."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    while True:
+        n = np.maximum(1, np.ceil((hi - lo) / spacing).astype(int)) + 1
+        if int(np.prod(n)) <= most:
+            break
+        spacing *= 1.1
+    axes = [np.linspace(lo[i], hi[i], n[i]) for i in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def _reach_matrix(ship: np.ndarray, radius: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """``earlier[i, j]``: j is an earlier robot of i's ship; ``limit[i, j]`` their reach [m]:
+    min(r_i, r_j) less the margin twice, once for the engine's own margin and once for the
+    placement errors between plan and network (a host a metre or two off its site must still
+    reach the next site)."""
+    n = len(ship)
+    earlier = (ship[:, None] == ship[None, :]) & (np.arange(n)[None, :] < np.arange(n)[:, None])
+    return earlier, np.minimum(radius[:, None], radius[None, :]) - 2.0 * margin
+
+
+def greedy(lo, hi, roots: np.ndarray, ship: np.ndarray, radius: np.ndarray, margin: float,
+           samples: np.ndarray) -> np.ndarray | None:
+    """Step 1: sites for the robots in plan order (the first robot of each ship at ``roots``
+    ``(s, 3)``), each at the sample point covering the most uncovered samples among those in
+    reach of an earlier robot of its ship, until every sample is covered. -> ``(m, 3)`` [m]
+    for the first m robots, or None if the fleet runs out first."""
+    from scipy.spatial import cKDTree
+
+    n_roots = len(roots)
+    sites = [np.asarray(r, dtype=float) for r in roots]
+    uncovered = np.ones(len(samples), dtype=bool)
+    for c, r in zip(sites, radius[:n_roots]):
+        uncovered &= np.linalg.norm(samples - c, axis=1) > r - margin
+    earlier, limit = _reach_matrix(ship, radius, margin)
+    for i in range(n_roots, len(ship)):
+        if not uncovered.any():
+            return np.array(sites)
+        hosts = np.flatnonzero(earlier[i, :i])
+        d = np.linalg.norm(samples[:, None, :] - np.array(sites)[hosts][None], axis=2)
+        ok = np.flatnonzero((d <= limit[i, hosts]).any(axis=1))
+        if len(ok) == 0:
+            return None
+        left = samples[uncovered]
+        gain = cKDTree(left).query_ball_point(samples[ok], radius[i] - margin, return_length=True)
+        best = samples[ok[int(np.argmax(gain))]]
+        sites.append(best.copy())
+        uncovered &= np.linalg.norm(samples - best, axis=1) > radius[i] - margin
+    return np.array(sites) if not uncovered.any() else None
+
+
+def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float, samples: np.ndarray,
+             earlier: np.ndarray, limit: np.ndarray, lo: np.ndarray, hi: np.ndarray, beta: float,
+             lam: float) -> tuple[float, np.ndarray]:
+    """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened)."""
+    c = np.vstack([fixed, x.reshape(-1, 3)])
+    diff = samples[:, None, :] - c[None]
+    dist = np.sqrt(np.einsum("snk,snk->sn", diff, diff)) + 1e-9
+    d = dist - (radius - margin)
+    m = d.min(axis=1, keepdims=True)
+    w = np.exp(-beta * (d - m))
+    z = w.sum(axis=1, keepdims=True)
+    soft = m[:, 0] - np.log(z[:, 0]) / beta
+    out = np.maximum(soft, 0.0)
+    value = float(out @ out)
+    coef = (2.0 * out)[:, None] * (w / z) / dist
+    grad = -np.einsum("sn,snk->nk", coef, diff)
+    # reach: robot i beyond every earlier robot of its ship
+    dv = c[:, None, :] - c[None]
+    dd = np.sqrt(np.einsum("ijk,ijk->ij", dv, dv)) + 1e-9
+    e = np.where(earlier, dd - limit, np.inf)
+    has = earlier.any(axis=1)
+    if has.any():
+        em = np.where(has, e.min(axis=1), 0.0)
+        we = np.where(earlier, np.exp(-beta * (np.where(earlier, e, 0.0) - em[:, None])), 0.0)
+        ze = np.where(has, we.sum(axis=1), 1.0)
+        se = np.where(has, em - np.log(ze) / beta, 0.0)
+        over = np.maximum(se, 0.0)
+        value += lam * float(over @ over)
+        pull = (2.0 * lam * over)[:, None] * (we / ze[:, None]) / dd
+        g = np.einsum("ij,ijk->ik", pull, dv)
+        grad += g
+        grad -= np.einsum("ij,ijk->jk", pull, dv)
+    free = c[len(fixed):]
+    below, above = np.minimum(free - lo, 0.0), np.maximum(free - hi, 0.0)
+    value += 10.0 * float((below ** 2).sum() + (above ** 2).sum())
+    grad_free = grad[len(fixed):] + 20.0 * (below + above)
+    return value, grad_free.reshape(-1)
+
+
+def fit(fixed: np.ndarray, start: np.ndarray, radius: np.ndarray, ship: np.ndarray, margin: float,
+        samples: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Step 2 for one count: the free sites ``start: (m, 3)`` moved to cover ``samples`` with
+    the robots in reach; the first ``fixed: (s, 3)`` stay. -> all sites ``(s + m, 3)`` [m]."""
+    from scipy.optimize import minimize
+
+    earlier, limit = _reach_matrix(ship, radius, margin)
+    x = np.asarray(start, dtype=float).reshape(-1)
+    for stage, (beta, lam) in enumerate(STAGES):
+        res = minimize(_penalty, x, args=(fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam),
+                       jac=True, method="L-BFGS-B", options={"maxiter": MAX_ITERATIONS})
+        x = res.x
+        # A count the fit can meet reaches a zero penalty within the first, smoothest stage
+        # (measured on the paper's box: 0.00 m^2 where it met the count, 8 m^2 where not).
+        if stage == 0 and res.fun > GIVE_UP:
+            break
+    return np.vstack([fixed, x.reshape(-1, 3)])
+
+
+def gaps(sites: np.ndarray, radius: np.ndarray, margin: float, points: np.ndarray) -> np.ndarray:
+    """How far each of ``points: (k, 3)`` lies outside every ball of radius r - margin [m]
+    (negative inside): ``(k,)``."""
+    worst = np.full(len(points), np.inf)
+    for c, r in zip(sites, radius):
+        worst = np.minimum(worst, np.linalg.norm(points - c, axis=1) - (r - margin))
+    return worst
+
+
+def in_reach(sites: np.ndarray, radius: np.ndarray, ship: np.ndarray, margin: float,
+             lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Every site in the box and in reach (:func:`_reach_matrix`, exactly) of an earlier robot
+    of its ship (a ship's first robot excepted)."""
+    if np.any(sites < lo - 1e-9) or np.any(sites > hi + 1e-9):
+        return False
+    earlier, limit = _reach_matrix(ship, radius, margin)
+    dd = np.linalg.norm(sites[:, None] - sites[None], axis=2)
+    return bool(np.all(((dd <= limit) & earlier).any(axis=1) | ~earlier.any(axis=1)))
+
+
+def blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Blueprint | None:
+    """The plan for ships at ``roots: (s, 3)`` [m] carrying robots of r_dc ``radii[s]`` [m] in
+    drop order, over the box ``lo, hi``: the fewest robots this planner finds (steps 1 and 2
+    of the module's docstring), or None when the greedy start needs more robots than the
+    fleet has or than :data:`MAX_ROBOTS`."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    roots = np.asarray(roots, dtype=float).reshape(-1, 3)
+    smallest = min(min(rs) for rs in radii if rs)
+    samples = grid(lo, hi, SAMPLE_FRACTION * smallest, MAX_SAMPLES)
+    checks = grid(lo, hi, CHECK_FRACTION * smallest, MAX_CHECKS)
+    total = min(sum(len(rs) for rs in radii), MAX_ROBOTS)
+    ship, index, radius = plan_order(radii, total)
+    n_roots = int((index == 0).sum())
+    start = greedy(lo, hi, roots, ship, radius, margin, samples)
+    if start is None:
+        return None
+    def attempt(n: int, init: np.ndarray) -> np.ndarray | None:
+        trial, points = init[:n], samples
+        for _ in range(REFINE_ROUNDS):  # the check points the fit left out join its samples
+            trial = fit(roots, trial[n_roots:], radius[:n], ship[:n], margin, points, lo, hi)
+            if not in_reach(trial, radius[:n], ship[:n], margin, lo, hi):
+                return None
+            out = gaps(trial, radius[:n], margin, checks)
+            if out.max() <= COVER_SLACK * margin:
+                return trial
+            worst = np.argsort(-out)[:MAX_NEW_SAMPLES]
+            points = np.vstack([points, checks[worst[out[worst] > 0]]])
+        return None
+
+    # The greedy start is a fifth or so above what the fit reaches: try that far down first,
+    # then one robot fewer at a time; if the first try fails, one more at a time up to it.
+    best, n = start, max(n_roots + 1, int(round(len(start) * (1.0 - FIRST_CUT))))
+    trial = attempt(n, start)
+    while trial is None and n < len(start) - 1:
+        n += 1
+        trial = attempt(n, start)
+    while trial is not None:
+        best = trial
+        if n - 1 <= n_roots:
+            break
+        n -= 1
+        trial = attempt(n, best)
+    n = len(best)
+    return Blueprint(best, ship[:n], index[:n], radius[:n])
