@@ -107,8 +107,10 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
     recorder = _recorder(scene, record)
     try:
         world = World(scene)
+        if scene.policy.frontier == "blueprint":
+            say("planning the blueprint (the box and the fleet; once per process)")
+        t0 = time.perf_counter()  # the engine's time includes a blueprint's planning
         engine = Engine(scene, recorder, sensors=Sensors(world, scene.noise, np.random.default_rng(scene.seed)))
-        t0 = time.perf_counter()
         dep = engine.run()
         result = RunResult(scene, dep, engine_s=time.perf_counter() - t0, literal=literal)
         say(summary(dep, result.engine_s))

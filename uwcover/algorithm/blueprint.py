@@ -113,7 +113,7 @@ def _reach_matrix(ship: np.ndarray, radius: np.ndarray, margin: float) -> tuple[
     return earlier, np.minimum(radius[:, None], radius[None, :]) - 2.0 * margin
 
 
-def greedy(lo, hi, roots: np.ndarray, ship: np.ndarray, radius: np.ndarray, margin: float,
+def greedy(roots: np.ndarray, ship: np.ndarray, radius: np.ndarray, margin: float,
            samples: np.ndarray) -> np.ndarray | None:
     """Step 1: sites for the robots in plan order (the first robot of each ship at ``roots``
     ``(s, 3)``), each at the sample point covering the most uncovered samples among those in
@@ -234,7 +234,7 @@ def blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Bluepri
     total = min(sum(len(rs) for rs in radii), MAX_ROBOTS)
     ship, index, radius = plan_order(radii, total)
     n_roots = int((index == 0).sum())
-    start = greedy(lo, hi, roots, ship, radius, margin, samples)
+    start = greedy(roots, ship, radius, margin, samples)
     if start is None:
         return None
     def attempt(n: int, init: np.ndarray) -> np.ndarray | None:
