@@ -109,3 +109,23 @@ def test_a_site_inside_an_unknown_obstacle_falls_back_to_volume_greedy(plan):
     assert all(np.linalg.norm(np.asarray(r.position) - site) > 12.0 for r in dep.placed())
     verdict = verify.check(dep, scene, resolution=2.0, los=False)
     assert verdict.passed, verdict.summary()
+
+
+def test_without_a_plan_blueprint_is_volume_greedy_robot_for_robot(monkeypatch):
+    # A fleet the plan cannot serve (here: none made) leaves every choice to the fallback, so
+    # the run is volume_greedy's, position for position.
+    import uwcover.sim.engine as engine
+    from tests.conftest import small_scene
+
+    monkeypatch.setattr(engine, "blueprint_of", lambda scene: None)
+    planned = run(small_scene(policy={"frontier": "blueprint"}))
+    greedy = run(small_scene(policy={"frontier": "volume_greedy"}))
+    assert len(planned.placed()) == len(greedy.placed()) > 5
+    np.testing.assert_array_equal(planned.positions(), greedy.positions())
+
+
+def test_no_plan_when_no_robot_can_reach_another():
+    # Reach is min(r_i, r_j) - 2 margin: 4 m robots with a 3 m margin reach nothing.
+    from uwcover.algorithm.blueprint import blueprint
+
+    assert blueprint([0, 0, 0], [50, 50, 50], [[25, 25, 0]], [[4.0] * 10], 3.0) is None
