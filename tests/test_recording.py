@@ -12,7 +12,7 @@ import pytest
 import rerun as rr
 
 from tests.recording_cases import F32, change_times, check_batches, hand_made_run, record, state_at
-from tests.rrd import chunks_by_entity, rows, step_rows, unpack
+from tests.rrd import chunks_by_entity, column, rows, step_rows, unpack
 from uwcover import events as ev
 from uwcover.geometry.shapes import combined_mesh
 from uwcover.scene import parse_scene
@@ -38,6 +38,7 @@ def test_documented_entities_exist(run):
     expected |= {moving_path(r) for r in (1, 2, 4)}
     missing = expected - set(ent)
     assert not missing, f"missing entities {sorted(missing)}"
+    assert "world/blueprint" not in ent  # only a blueprint run has a plan
     # Robots that never moved have no steps; no entity is left empty.
     assert moving_path(0) not in ent and moving_path(3) not in ent
     assert all(sum(c.num_rows for c in chunks) > 0 for chunks in ent.values())
@@ -293,3 +294,26 @@ def test_engine_run_round_trips(tmp_path):
     assert cov == pytest.approx([e for e in events if isinstance(e, ev.Arrived)][-1].coverage_estimate)
     last = rows(ent["log"], "TextLog:text")[-1][1][0]
     assert last.startswith(f"finished: {dep.status}")
+
+
+def test_a_blueprint_run_records_its_planned_sites(tmp_path):
+    """``world/blueprint``: one static row, the plan's sites value for value, labelled
+    ship.index; runs of the other policies have no such entity (the hand-made run's check)."""
+    from uwcover.sim.engine import run as engine_run
+
+    scene = parse_scene({
+        "name": "planned", "seed": 1,
+        "workspace": {"min": [0, 0, 0], "max": [100, 100, 100]},
+        "ships": [{"name": "p1", "position": [30, 30, 0], "robots": 12}],
+        "sensing": {"steps": 18}, "policy": {"frontier": "blueprint"},
+    })
+    events: list = []
+    path = tmp_path / "planned.rrd"
+    with Recorder(scene, rrd=path, recording_id="planned") as rec:
+        engine_run(scene, lambda e: (events.append(e), rec(e)))
+    planned = [e for e in events if isinstance(e, ev.Planned)]
+    assert len(planned) == 1 and isinstance(events[0], ev.Planned) and len(planned[0].sites) >= 2
+    ent = chunks_by_entity(path)
+    assert ent["world/blueprint"] and all(c.is_static for c in ent["world/blueprint"])
+    np.testing.assert_allclose(column(ent["world/blueprint"], "Points3D:positions"), planned[0].sites, atol=F32)
+    assert column(ent["world/blueprint"], "Points3D:labels")[:2] == ["0.0", "0.1"]

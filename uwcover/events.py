@@ -12,6 +12,17 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class Planned:
+    """The ``blueprint`` policy's plan, before the first drop: robot ``index[k]`` of ship
+    ``ship[k]`` (0 its first) is meant for ``sites[k]``."""
+
+    t: float
+    sites: np.ndarray           # (n, 3) [m]
+    ship: np.ndarray            # (n,) int
+    index: np.ndarray           # (n,) int
+
+
+@dataclass(frozen=True)
 class Dropped:
     """A ship dropped robot ``robot`` (global id) at ``position`` (the ship, z = 0)."""
 
@@ -117,5 +128,5 @@ class Finished:
     extra: dict = field(default_factory=dict)
 
 
-Event = Union[Dropped, TargetChosen, Step, Arrived, FrontierChanged, EdgeAdded, GraphsMerged,
+Event = Union[Planned, Dropped, TargetChosen, Step, Arrived, FrontierChanged, EdgeAdded, GraphsMerged,
               Broken, Replaced, Finished]

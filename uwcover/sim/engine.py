@@ -40,7 +40,7 @@ from uwcover.algorithm.spatial import HashGrid
 from uwcover.algorithm.motion import trajectory
 from uwcover.deployment import Deployment
 from uwcover.events import (Arrived, Broken, Dropped, EdgeAdded, Event, Finished, FrontierChanged,
-                            GraphsMerged, Replaced, Step, TargetChosen)
+                            GraphsMerged, Planned, Replaced, Step, TargetChosen)
 from uwcover.scene import Scene
 from uwcover.sim.repairs import RepairQueue
 from uwcover.sim.schedule import ARRIVE, BREAK, READY, STEP, Schedule
@@ -131,6 +131,9 @@ class Engine:
         """Process events until the run is over, or until the next one lies after ``until``
         [s] of simulated time; return the record of the state reached. Same scene and seed,
         same record."""
+        if self.blueprint is not None and self.steps == 0:
+            bp = self.blueprint
+            self.emit(Planned(self.t, bp.sites.copy(), bp.ship.copy(), bp.index.copy()))
         while True:
             upcoming = self.schedule.next_time()
             if until is not None and upcoming is not None and upcoming > until:

@@ -34,6 +34,9 @@ shows.
                                             TargetChosen waypoints (eqs. 10-13 follow them in
                                             straight lines), one segment per leg; Points3D,
                                             the chosen targets
+    ``world/blueprint``                     Points3D, static, with ``policy.frontier =
+                                            "blueprint"`` only: the planned sites, coloured
+                                            by ship, labelled ship.index
     ``world/sonar``                         LineStrips3D, with ``sonar_rays=True`` only: the
                                             newest placed robot's sonar rays that found free
                                             space, from its position to each frontierPoint its
@@ -141,6 +144,7 @@ FRONTIER = "world/frontier"
 GRAPH = "world/graph"
 ROUTES = "world/routes"
 SONAR = "world/sonar"
+BLUEPRINT = "world/blueprint"
 LOG = "log"
 VERDICT = "world/verify/summary"
 ONE_WAY = "world/verify/links/one_way"
@@ -441,6 +445,7 @@ class Recorder:
         self._rays: tuple[np.ndarray, np.ndarray] | None = None  # its origin and ray ends
         self._closed = False
         self._handlers: dict[type, Callable] = {
+            ev.Planned: self._planned,
             ev.Dropped: self._dropped, ev.TargetChosen: self._target, ev.Arrived: self._arrived,
             ev.GraphsMerged: self._merged, ev.Broken: self._broken_event,
             ev.Replaced: self._replaced, ev.Finished: self._finished,
@@ -716,6 +721,12 @@ class Recorder:
             labels=[sh.name for sh in ships]), static=True)
 
     # -- events ---------------------------------------------------------------------------
+
+    def _planned(self, e: ev.Planned) -> None:
+        self.stream.log(BLUEPRINT, rr.Points3D(
+            _f32(e.sites), radii=TARGET_RADIUS, colors=_u32([_rgba(ship_color(int(k))) for k in e.ship]),
+            labels=[f"{int(s)}.{int(i)}" for s, i in zip(e.ship, e.index)]), static=True)
+        self._text(f"blueprint: {len(e.sites)} sites planned over the box before the first drop")
 
     def _dropped(self, e: ev.Dropped) -> None:
         self._drops += 1
