@@ -1,4 +1,5 @@
-"""The error every reader of a user's file raises: one line naming the file, the key, the problem."""
+"""The error every reader of a user's file raises (one line naming the file, the key, the
+problem), and how a command's process ends on a Ctrl-C once its work is done."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from uwcover.algorithm.blueprint import Blueprint
+from uwcover.algorithm.blueprint import Blueprint, blueprint
 from uwcover.algorithm.coverage import LatticeCoverage, wall_hardness
 from uwcover.algorithm.directions import directions, wall_directions
 from uwcover.algorithm.faults import choose_broken
@@ -119,6 +119,7 @@ class Engine:
         self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
         self._hardness = None
         self.blueprint: Blueprint | None = None
+        self._planned_told = False  # the Planned event goes out once, before the first drop
         if self.policy == "blueprint":  # its fallback is volume_greedy
             self.blueprint = blueprint_of(scene)
         if self.policy in ("volume_greedy", "blueprint"):
@@ -131,8 +132,8 @@ class Engine:
         """Process events until the run is over, or until the next one lies after ``until``
         [s] of simulated time; return the record of the state reached. Same scene and seed,
         same record."""
-        if self.blueprint is not None and self.steps == 0:
-            bp = self.blueprint
+        if self.blueprint is not None and not self._planned_told:
+            bp, self._planned_told = self.blueprint, True
             self.emit(Planned(self.t, bp.sites.copy(), bp.ship.copy(), bp.index.copy()))
         while True:
             upcoming = self.schedule.next_time()
@@ -747,8 +748,6 @@ def blueprint_of(scene: Scene) -> Blueprint | None:
     """The ``blueprint`` policy's plan for ``scene``: a function of the box, the ships'
     positions, their robots' ranges in drop order and the margin alone (not of the seed or
     the obstacles), so it is made once per process for every seed of a study."""
-    from uwcover.algorithm.blueprint import blueprint
-
     radii = [[spec.r_dc for spec in ship.robots] for ship in scene.ships]
     key = (tuple(scene.workspace.min), tuple(scene.workspace.max),
            tuple(tuple(ship.position) for ship in scene.ships), tuple(map(tuple, radii)),
