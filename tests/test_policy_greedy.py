@@ -64,8 +64,10 @@ def test_same_seed_same_deployment(open_runs):
     assert [r.position for r in again.robots] == [r.position for r in dep.robots]
 
 
-def test_narrow_passage_is_verified_connected_and_hole_free():
-    scene = load_scene(ROOT / "scenes/narrow-passage.toml").with_(seed=0, policy="volume_greedy")
+@pytest.mark.parametrize("policy", ["volume_greedy", "blueprint"])
+def test_narrow_passage_is_verified_connected_and_hole_free(policy):
+    # blueprint's plan knows nothing of the wall; what it cannot reach, its fallback must.
+    scene = load_scene(ROOT / "scenes/narrow-passage.toml").with_(seed=0, policy=policy)
     res = pipeline.deploy(scene, resolution=2.0)
     assert res.verdict.passed, res.verdict.summary()
     assert {res.verdict.checks[c].status for c in ("coverage", "los_coverage", "downlink")} == {"pass"}
