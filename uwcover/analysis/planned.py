@@ -260,12 +260,13 @@ class _Network:
                 for i in range(len(self.out)) for j in sorted(self.out[i])]
 
 
-def plan(scene: Scene, *, resolution: float = 2.0,
+def plan(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
          progress: Callable[[str], None] | None = None) -> PlannedPlacement:
     """Place ``scene``'s fleet with full knowledge of its workspace and obstacles (see the
     module docstring), hole-free at ``resolution`` [m] where the fleet can reach: the best
     of the greedy runs with :data:`SETTINGS` (fewest check points left uncovered, then fewest
-    robots).
+    robots), then, with ``fit``, with fewer robots where the continuous fit of
+    :mod:`uwcover.analysis.fitted` finds them.
 
     Raises ``ValueError`` on a resolution that is not a positive number."""
     if not (resolution > 0 and math.isfinite(resolution)):
@@ -283,7 +284,17 @@ def plan(scene: Scene, *, resolution: float = 2.0,
                       lambda text: say(f"planning {n}/{len(SETTINGS)}: {text}"))
         if best is None or (got.uncovered, got.robots) < (best.uncovered, best.robots):
             best = got
-    return best
+    if not fit or best.uncovered:
+        return best
+    from uwcover.analysis.fitted import refine
+
+    checks = cell_centres(world.lo, world.hi, resolution)
+    if not world.empty:
+        checks = checks[~world.inside(checks)]
+    fitted = refine(scene, world, best.deployment, checks, lambda text: say(f"fewer robots: {text}"))
+    if fitted is None:
+        return best
+    return PlannedPlacement(fitted, tuple(s.dropped for s in fitted.ships), 0, float(resolution))
 
 
 def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarity: float,
