@@ -219,6 +219,21 @@ def test_the_verifier_never_passes_an_invalid_file_nor_crashes(good, tmp_path_fa
         assert len(out.err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("name", ["a\x85b", "a\nb", "a\u2028b", "a\x1bb"])
+def test_a_scene_name_with_line_breaks_or_control_characters_is_refused_in_one_line(good, name, capsys):
+    # Found by the test above: a scene path holding U+0085 (a line break to str.splitlines)
+    # printed as two lines. Each such character is written as its escape.
+    from uwcover_verify.cli import main
+
+    folder, doc = good
+    f = folder / "renamed.json"
+    f.write_text(json.dumps({**doc, "scene": name}))
+    assert main([str(f), "--resolution", "4", "--no-los", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.endswith("\n")
+    assert name.encode("unicode_escape").decode("ascii") in err
+
+
 def test_verify_internal_errors_are_3_with_the_traceback_saved(good, monkeypatch, capsys):
     import uwcover_verify.cli as verify_cli
 

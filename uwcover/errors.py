@@ -20,7 +20,15 @@ class InputError(ValueError):
         self.key = key
         self.problem = problem
         where = f"{self.path}: {key}: " if key else f"{self.path}: "
-        super().__init__(where + problem)
+        super().__init__(one_line(where + problem))
+
+
+def one_line(text: str) -> str:
+    """``text`` with every character that is not printable (line breaks of any kind, a file
+    name's control bytes) written as its Python escape, so a message stays on one line."""
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in text)
 
 
 def settle_late_interrupts() -> None:
