@@ -114,3 +114,22 @@ def test_ctrl_c_while_the_process_closes_ends_it_at_once_without_a_traceback(com
     assert proc.returncode == 130
     assert time.perf_counter() - t0 < 5.0  # not after the lingering thread's 30 s
     assert out.strip()  # what the command printed before it closed still reaches the reader
+
+
+LINGER_AND_TAKE_IT = LINGER.replace('sys.stderr.write("closing\\n"); sys.stderr.flush()',
+                                    'import signal; signal.pthread_kill(threading.get_ident(), signal.SIGINT)')
+
+
+def test_ctrl_c_that_the_kernel_hands_to_another_thread_while_the_process_closes_ends_it_too():
+    # A process-wide signal goes to any thread that does not block it. Here it lands, for
+    # sure, in the thread the closing interpreter waits to join; the main thread, where
+    # Python runs signal handlers, would notice only once that thread ends (30 s here).
+    assert "pthread_kill" in LINGER_AND_TAKE_IT
+    code = f"import sys\n{LINGER_AND_TAKE_IT}\nfrom uwcover.cli import main\nsys.exit(main())"
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code, "--version"], capture_output=True, text=True,
+                          env=ENV, cwd=ROOT, timeout=25)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert proc.returncode == 130
+    assert time.perf_counter() - t0 < 10.0
+    assert proc.stdout.startswith("uwcover ")

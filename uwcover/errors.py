@@ -56,3 +56,27 @@ def settle_late_interrupts() -> None:
         os._exit(130)
 
     signal.signal(signal.SIGINT, _end)
+    # The handler runs in the main thread only, and while the main thread waits to join
+    # another thread, the kernel may hand the signal to that thread: the handler then waits
+    # for the join. Python's own low-level handler also writes the signal's number to the
+    # wakeup fd, from whichever thread took it; a daemon thread reading that fd ends the
+    # process at once.
+    try:
+        wake, tell = os.pipe()
+        os.set_blocking(tell, False)
+        signal.set_wakeup_fd(tell, warn_on_full_buffer=False)
+    except (OSError, ValueError):  # no pipe to spare: the handler above still works
+        return
+
+    def _watch() -> None:
+        while True:
+            try:
+                got = os.read(wake, 64)
+            except OSError:
+                return
+            if not got:
+                return
+            if signal.SIGINT in got:
+                _end(signal.SIGINT, None)
+
+    threading.Thread(target=_watch, name="uwcover-late-interrupt", daemon=True).start()
