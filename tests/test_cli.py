@@ -87,7 +87,7 @@ def test_missing_scene_and_unknown_policy_exit_2(tmp_path):
 
 
 def test_estimate_prints_the_robot_count_table(capsys):
-    assert main(["estimate", str(ROOT / "scenes" / "paper-open.toml"), "--seeds", "2"]) == 0
+    assert main(["estimate", str(ROOT / "scenes" / "paper-open.toml"), "--seeds", "2", "--no-plan"]) == 0
     out = capsys.readouterr().out.splitlines()
     row = out[-1].split()
     assert row[0] == "first" and row[1] == "2"

@@ -46,8 +46,9 @@ def figure(lines: list[str], label: str) -> str:
 
 def test_estimate_json_and_table(tmp_path, capsys):
     js = tmp_path / "e.json"
+    # --no-fit: the greedy alone (the fit takes 100 s here; tests/test_fitted.py tests it).
     assert main(["estimate", str(SCENES / "paper-open.toml"), "--seeds", "2", "--policy", "first",
-                 "--json", str(js)]) == 0
+                 "--no-fit", "--json", str(js)]) == 0
     lines = capsys.readouterr().out.splitlines()
     doc = json.loads(js.read_text())
     (p,) = doc["policies"]
@@ -66,6 +67,7 @@ def test_estimate_json_and_table(tmp_path, capsys):
     assert lim["bounds"]["free_volume_m3"] == 8.0e6 and lim["bounds"]["free_volume_exact"]
     planned = lim["planned"]
     assert planned["verdict"] == "pass" and planned["uncovered_check_points"] == 0
+    assert planned["method"] == "greedy"
     assert sum(planned["robots_per_ship"]) == planned["robots"] <= 23  # measured 21
     assert figure(lines, "planned placement (full map)") == str(planned["robots"])
     assert f"{planned['robots']}   verifier PASS at 2 m, covering thickness" in text

@@ -1,13 +1,11 @@
 """The planned placement's continuous fit (uwcover.analysis.fitted): fewer robots than the
 greedy on boxes where the greedy is known to spend more, the verifier's PASS on the result,
-and the geometric kernels it stands on, each on one box obstacle with exact answers."""
+the greedy's plan kept where there are obstacles, and the host chains with exact answers."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import uwcover_verify as verify
-from tests.obstacles import box_world
 from tests.scene_files import to_toml, tiny_doc
 from uwcover.analysis import fitted
 from uwcover.analysis.planned import plan
@@ -48,44 +46,42 @@ def test_the_fit_is_deterministic(tmp_path):
     assert a.deployment.to_json() == b.deployment.to_json()
 
 
-def test_clearance_is_the_signed_distance_to_the_box_and_its_gradient():
-    world = box_world()   # the box [40, 60]^3
-    sd, unit = world.clearance(np.array([[70.0, 50.0, 50.0], [50.0, 50.0, 57.0], [50.0, 30.0, 50.0]]))
-    assert sd == pytest.approx([10.0, -3.0, 10.0], abs=1e-4)
-    assert unit[0] == pytest.approx([1.0, 0.0, 0.0], abs=1e-6)
-    assert unit[1] == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)   # inside: out through the top face
-    assert unit[2] == pytest.approx([0.0, -1.0, 0.0], abs=1e-6)
-
-
-def test_a_sight_line_grazing_rock_counts_as_blocked_in_the_fit():
-    world = box_world()
-    a = np.array([[30.0, 50.0, 62.0], [30.0, 50.0, 65.0], [30.0, 50.0, 50.0]])
-    b = a + [40.0, 0.0, 0.0]
-    # 2 m above the top face: clear, but closer than GRAZE (3 m); 5 m: clear both ways;
-    # through the box: blocked both ways.
-    assert world.segments_clear(a, b).tolist() == [True, True, False]
-    assert fitted._clear_wide(world, a, b).tolist() == [False, True, False]
-
-
-def test_a_robot_does_not_count_for_a_point_behind_rock():
-    world = box_world()
-    robot, r = np.array([[20.0, 50.0, 50.0]]), np.array([50.0])
-    points = np.array([[65.0, 50.0, 50.0],     # behind the box, in range
-                       [20.0, 80.0, 50.0],     # in sight, in range
-                       [20.0, 50.0, 120.0]])   # out of range: the ball says so already
-    assert fitted._blocked_offset(world, points, robot, r)[:, 0].tolist() == [50.0, 0.0, 0.0]
+def test_with_obstacles_the_greedy_plan_stands(tmp_path):
+    doc = tiny_doc("rock", robots=20, obstacles=[{"type": "box", "min": [70.0, 70.0, 70.0], "max": [90.0, 90.0, 90.0]}])
+    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [140.0, 140.0, 140.0]}
+    doc["ships"] = [{"name": "p1", "position": [20.0, 20.0, 0.0], "robots": 20, "manifest": "paper"}]
+    path = tmp_path / "rock.toml"
+    path.write_text(to_toml(doc))
+    scene = load(path)
+    greedy = plan(scene, resolution=4.0, fit=False).deployment
+    assert fitted.refine(scene, greedy, np.zeros((1, 3))) is None
+    assert plan(scene, resolution=4.0).deployment.to_json() == greedy.to_json()
 
 
 def test_hosts_follow_directed_links_over_robots_placed_before():
-    world = box_world()
     sites = np.array([[10.0, 10.0, 0.0], [10.0, 10.0, 45.0], [10.0, 10.0, 90.0], [10.0, 90.0, 90.0]])
     radius = np.array([50.0, 50.0, 50.0, 50.0])
     ship = np.zeros(4, dtype=np.int64)
     roots = np.array([True, False, False, False])
-    got = fitted.hosts(world, sites[:3], radius[:3], ship[:3], roots[:3])
+    got = fitted.hosts(sites[:3], radius[:3], ship[:3], roots[:3])
     assert got == [(-1, []), (0, [0]), (1, [0, 1])]
     # The fourth is 80 m from the third: no robot placed before it reaches it.
-    assert fitted.hosts(world, sites, radius, ship, roots) is None
+    assert fitted.hosts(sites, radius, ship, roots) is None
     # With a 100 m range the third reaches it (its chain runs through the first two).
     radius[2] = 100.0
-    assert fitted.hosts(world, sites, radius, ship, roots)[3] == (2, [0, 1, 2])
+    assert fitted.hosts(sites, radius, ship, roots)[3] == (2, [0, 1, 2])
+
+
+def test_the_estimate_reports_the_fitted_plan_and_how_it_was_made(tmp_path, capsys):
+    import json
+
+    from uwcover.cli import main
+
+    box_scene(tmp_path, 140.0)
+    js = tmp_path / "e.json"
+    assert main(["estimate", str(tmp_path / "box.toml"), "--seeds", "1", "--policy", "first",
+                 "--resolution", "3", "--json", str(js)]) == 0
+    planned = json.loads(js.read_text())["obstacles_removed"]["planned"]
+    assert planned["method"] == "greedy + fit" and planned["robots"] <= 7 and planned["verdict"] == "pass"
+    line = [x for x in capsys.readouterr().out.splitlines() if "planned placement" in x][0]
+    assert line.split()[4] == str(planned["robots"]) and line.endswith("greedy + fit")

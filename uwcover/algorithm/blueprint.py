@@ -31,7 +31,6 @@ the same sites.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -146,16 +145,12 @@ def greedy(roots: np.ndarray, ship: np.ndarray, radius: np.ndarray, margin: floa
 
 def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float, samples: np.ndarray,
              earlier: np.ndarray, limit: np.ndarray, lo: np.ndarray, hi: np.ndarray, beta: float,
-             lam: float, offset: np.ndarray | None = None,
-             repel: Callable[[np.ndarray], tuple[float, np.ndarray]] | None = None) -> tuple[float, np.ndarray]:
-    """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened); see
-    :func:`fit` for ``offset`` and ``repel``."""
+             lam: float) -> tuple[float, np.ndarray]:
+    """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened)."""
     c = np.vstack([fixed, x.reshape(-1, 3)])
     diff = samples[:, None, :] - c[None]
     dist = np.sqrt(np.einsum("snk,snk->sn", diff, diff)) + 1e-9
     d = dist - (radius - margin)
-    if offset is not None:
-        d = d + offset
     m = d.min(axis=1, keepdims=True)
     w = np.exp(-beta * (d - m))
     z = w.sum(axis=1, keepdims=True)
@@ -184,32 +179,24 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
     below, above = np.minimum(free - lo, 0.0), np.maximum(free - hi, 0.0)
     value += 10.0 * float((below ** 2).sum() + (above ** 2).sum())
     grad_free = grad[len(fixed):] + 20.0 * (below + above)
-    if repel is not None:
-        v, g = repel(free)
-        value += v
-        grad_free = grad_free + g
     return value, grad_free.reshape(-1)
 
 
 def fit(fixed: np.ndarray, start: np.ndarray, radius: np.ndarray, ship: np.ndarray, margin: float,
-        samples: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, offset: np.ndarray | None = None,
-        reach: tuple[np.ndarray, np.ndarray] | None = None,
-        repel: Callable[[np.ndarray], tuple[float, np.ndarray]] | None = None) -> np.ndarray:
+        samples: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+        reach: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Step 2 for one count: the free sites ``start: (m, 3)`` moved to cover ``samples`` with
     the robots in reach; the first ``fixed: (s, 3)`` stay. -> all sites ``(s + m, 3)`` [m].
 
-    For a planner that knows the obstacles (:mod:`uwcover.analysis.fitted`): ``offset:
-    (samples, s + m)`` [m] is added to each sample's distance outside each ball (a sample a
-    robot cannot see gets r or more, so that robot does not count for it); ``reach`` replaces
-    the pairs ``(earlier, limit)`` (``(n, n)`` bool and [m]) that may link; ``repel(free:
-    (m, 3)) -> (value, (m, 3) gradient)`` adds a penalty on the free sites (inside rock)."""
+    ``reach`` replaces the engine's pairs ``(earlier, limit)`` (``(n, n)`` bool: i may be
+    placed within ``limit[i, j]`` [m] of j) for a planner with another link rule
+    (:mod:`uwcover.analysis.fitted`: one-way links, no placement error)."""
     from scipy.optimize import minimize
 
     earlier, limit = _reach_matrix(ship, radius, margin) if reach is None else reach
     x = np.asarray(start, dtype=float).reshape(-1)
     for stage, (beta, lam) in enumerate(STAGES):
-        res = minimize(_penalty, x, args=(fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam,
-                                          offset, repel),
+        res = minimize(_penalty, x, args=(fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam),
                        jac=True, method="L-BFGS-B", options={"maxiter": MAX_ITERATIONS})
         x = res.x
         # A count the fit can meet reaches a zero penalty within the first, smoothest stage

@@ -37,7 +37,7 @@ class Planned:
 
     def to_json(self) -> dict:
         p = self.placement
-        return {"robots": p.robots, "robots_per_ship": list(p.per_ship),
+        return {"robots": p.robots, "robots_per_ship": list(p.per_ship), "method": p.method,
                 "verdict": "pass" if self.passed else "fail", "failed_checks": list(self.failed_checks),
                 "resolution_m": p.resolution, "uncovered_check_points": p.uncovered,
                 "covering_thickness": self.thickness}
@@ -55,11 +55,12 @@ class Limits:
                 "planned": None if self.planned is None else self.planned.to_json()}
 
 
-def limits(scene: Scene, *, resolution: float | None = None, planned: bool = True,
+def limits(scene: Scene, *, resolution: float | None = None, planned: bool = True, fit: bool = True,
            progress: Callable[[str], None] | None = None) -> Limits:
     """The bounds of ``scene``'s workspace, obstacles and fleet, and its planned placement
-    checked by ``uwcover_verify.check`` at ``resolution`` [m] (default
-    :func:`default_resolution`). Raises ``ValueError`` on a bad resolution."""
+    (with the continuous fit unless not ``fit``) checked by ``uwcover_verify.check`` at
+    ``resolution`` [m] (default :func:`default_resolution`). Raises ``ValueError`` on a bad
+    resolution."""
     bounds = volume_bounds(scene)
     if not planned:
         return Limits(bounds, None)
@@ -68,7 +69,7 @@ def limits(scene: Scene, *, resolution: float | None = None, planned: bool = Tru
         raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
     import uwcover_verify as verify
 
-    placement = plan(scene, resolution=h, progress=progress)
+    placement = plan(scene, resolution=h, fit=fit, progress=progress)
     if progress:
         progress(f"verifying the planned placement at {h:g} m")
     verdict = verify.check(placement.deployment, scene, resolution=h)

@@ -73,6 +73,7 @@ class PlannedPlacement:
     per_ship: tuple[int, ...]
     uncovered: int
     resolution: float
+    method: str = "greedy"       # or "greedy + fit" (:mod:`uwcover.analysis.fitted`)
 
     @property
     def robots(self) -> int:
@@ -265,8 +266,8 @@ def plan(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
     """Place ``scene``'s fleet with full knowledge of its workspace and obstacles (see the
     module docstring), hole-free at ``resolution`` [m] where the fleet can reach: the best
     of the greedy runs with :data:`SETTINGS` (fewest check points left uncovered, then fewest
-    robots), then, with ``fit``, with fewer robots where the continuous fit of
-    :mod:`uwcover.analysis.fitted` finds them.
+    robots), then, with ``fit`` and no obstacles, with fewer robots where the continuous fit
+    of :mod:`uwcover.analysis.fitted` finds them.
 
     Raises ``ValueError`` on a resolution that is not a positive number."""
     if not (resolution > 0 and math.isfinite(resolution)):
@@ -284,17 +285,15 @@ def plan(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
                       lambda text: say(f"planning {n}/{len(SETTINGS)}: {text}"))
         if best is None or (got.uncovered, got.robots) < (best.uncovered, best.robots):
             best = got
-    if not fit or best.uncovered:
+    if not fit or best.uncovered or scene.obstacles:
         return best
     from uwcover.analysis.fitted import refine
 
     checks = cell_centres(world.lo, world.hi, resolution)
-    if not world.empty:
-        checks = checks[~world.inside(checks)]
-    fitted = refine(scene, world, best.deployment, checks, lambda text: say(f"fewer robots: {text}"))
+    fitted = refine(scene, best.deployment, checks, lambda text: say(f"fewer robots: {text}"))
     if fitted is None:
         return best
-    return PlannedPlacement(fitted, tuple(s.dropped for s in fitted.ships), 0, float(resolution))
+    return PlannedPlacement(fitted, tuple(s.dropped for s in fitted.ships), 0, float(resolution), "greedy + fit")
 
 
 def _greedy(scene: Scene, world: World, resolution: float, spacing: float, rarity: float,

@@ -22,6 +22,9 @@ def add_parsers(sub) -> None:
                      "(default 2 m, coarser for sides over 200 m)")
     est.add_argument("--no-plan", action="store_true",
                      help="skip the planned placement (print the volume bounds only)")
+    est.add_argument("--no-fit", action="store_true",
+                     help="plan by greedy set cover alone, without the continuous fit that "
+                     "saves robots in open water (about 100 s on the paper's box)")
     est.set_defaults(func=guarded(_estimate))
 
     stats = sub.add_parser("stats", help="robots moved and mission time over seeds (Section 4)",
@@ -114,7 +117,8 @@ def _estimate(args: argparse.Namespace) -> int:
     found = {}
     for key, case in cases:
         try:
-            found[key] = limits(case, resolution=args.resolution, planned=not args.no_plan, progress=say)
+            found[key] = limits(case, resolution=args.resolution, planned=not args.no_plan,
+                                fit=not args.no_fit, progress=say)
         except PlanTooLarge as err:
             raise InputError(scene.path, "", f"{err}; run with --no-plan") from None
         except ValueError as err:  # a check grid the verifier refuses (too many voxels)
@@ -173,6 +177,7 @@ def _limit_lines(lim, width: int = 34) -> list[str]:
         left = p.placement.uncovered
         lines.append(f"{'planned placement (full map)':<{width}} {p.placement.robots:>4}   verifier "
                      f"{verdict} at {p.placement.resolution:g} m, covering thickness {p.thickness:.2f}"
+                     + f", {p.placement.method}"
                      + (f"; {left:,} check points out of reach of its sites" if left else ""))
     return lines
 

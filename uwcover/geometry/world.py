@@ -97,22 +97,6 @@ class World:
         counts the overlap as outside."""
         return self.occupancy(points).any(axis=0)
 
-    def clearance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distance [m] from each point to the nearest obstacle surface (negative
-        inside rock) and its gradient, the unit vector away from the nearest surface point.
-        ``points: (n, 3)`` -> ``(n,)``, ``(n, 3)``; ``inf`` and zeros with no obstacles."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        if self.empty or len(pts) == 0:
-            return np.full(len(pts), np.inf), np.zeros_like(pts)
-        query = o3d.core.Tensor(np.ascontiguousarray(self._local(pts)))
-        near = self._all.compute_closest_points(query)["points"].numpy().astype(np.float64) + self.origin
-        away = pts - near
-        dist = np.linalg.norm(away, axis=1)
-        # The sign by per-obstacle occupancy, not the combined mesh's ray parity (overlaps).
-        sign = np.where(self.inside(pts), -1.0, 1.0)
-        unit = np.divide(away, dist[:, None], out=np.zeros_like(away), where=dist[:, None] > 0)
-        return sign * dist, sign[:, None] * unit
-
     def clip_into_workspace(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The point of segment a -> b farthest along it that is still in the workspace box,
         for ``a`` inside. ``a, b: (3,)`` [m] -> ``(3,)``. A ``b`` outside by rounding only
