@@ -46,7 +46,7 @@ def figure(lines: list[str], label: str) -> str:
 
 def test_estimate_json_and_table(tmp_path, capsys):
     js = tmp_path / "e.json"
-    # --no-fit: the greedy alone (the fit takes 100 s here; tests/test_fitted.py tests it).
+    # --no-fit: the greedy alone (the fit takes about 85 s here; tests/test_fitted.py tests it).
     assert main(["estimate", str(SCENES / "paper-open.toml"), "--seeds", "2", "--policy", "first",
                  "--no-fit", "--json", str(js)]) == 0
     lines = capsys.readouterr().out.splitlines()

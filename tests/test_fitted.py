@@ -59,17 +59,21 @@ def test_with_obstacles_the_greedy_plan_stands(tmp_path):
 
 
 def test_hosts_follow_directed_links_over_robots_placed_before():
+    from tests.obstacles import scene_of
+    from uwcover.geometry.world import World
+
+    world = World(scene_of())
     sites = np.array([[10.0, 10.0, 0.0], [10.0, 10.0, 45.0], [10.0, 10.0, 90.0], [10.0, 90.0, 90.0]])
     radius = np.array([50.0, 50.0, 50.0, 50.0])
     ship = np.zeros(4, dtype=np.int64)
     roots = np.array([True, False, False, False])
-    got = fitted.hosts(sites[:3], radius[:3], ship[:3], roots[:3])
+    got = fitted.hosts(world, sites[:3], radius[:3], ship[:3], roots[:3])
     assert got == [(-1, []), (0, [0]), (1, [0, 1])]
     # The fourth is 80 m from the third: no robot placed before it reaches it.
-    assert fitted.hosts(sites, radius, ship, roots) is None
+    assert fitted.hosts(world, sites, radius, ship, roots) is None
     # With a 100 m range the third reaches it (its chain runs through the first two).
     radius[2] = 100.0
-    assert fitted.hosts(sites, radius, ship, roots)[3] == (2, [0, 1, 2])
+    assert fitted.hosts(world, sites, radius, ship, roots)[3] == (2, [0, 1, 2])
 
 
 def test_the_estimate_reports_the_fitted_plan_and_how_it_was_made(tmp_path, capsys):

@@ -23,15 +23,15 @@ greedy's plan stands.
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import Callable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from uwcover._version import __version__
 from uwcover.algorithm.blueprint import fit, grid
+from uwcover.analysis.planned import _covered, _Network
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
+from uwcover.geometry.world import World
 from uwcover.scene import Scene
 from uwcover.tol import TOL
 
@@ -41,63 +41,30 @@ MARGIN = 0.5             # [m] the fit covers and links with r less this; the ex
 ROUNDS = 3               # fits per count, each with the check points left uncovered added
 MAX_NEW_SAMPLES = 2000   # check points added per round
 MAX_ROBOTS = 48          # a greedy plan with more is kept as it is (the fit's cost)
-SHRINK = 1e-9            # ranges shrink by this in the exact test, as the greedy's do
 
 
-def covered(sites: np.ndarray, radius: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Whether some robot at ``sites: (n, 3)`` [m] with range ``radius: (n,)`` [m] holds
-    each of ``points: (k, 3)`` (range shrunk by :data:`SHRINK`): ``(k,) bool``."""
-    out = np.zeros(len(points), dtype=bool)
-    tree = cKDTree(points)
-    for c, r in zip(sites, radius):
-        out[np.asarray(tree.query_ball_point(c, r * (1 - SHRINK)), dtype=np.int64)] = True
-    return out
-
-
-def _links(sites: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """``(n, n) bool``: a's range reaches b (the link rule, in open water)."""
-    link = np.linalg.norm(sites[:, None] - sites[None], axis=2) <= radius[:, None] * (1 - SHRINK)
-    np.fill_diagonal(link, False)
-    return link
-
-
-def _reached(link: np.ndarray, root: int, before: int) -> dict[int, int]:
-    """Robots among the first ``before`` that ``root`` reaches along ``link``, each with its
-    parent (-1 for the root), breadth first."""
-    parent, queue = {root: -1}, deque([root])
-    while queue:
-        i = queue.popleft()
-        for k in np.flatnonzero(link[i, :before]):
-            if int(k) not in parent:
-                parent[int(k)] = i
-                queue.append(int(k))
-    return parent
-
-
-def hosts(sites: np.ndarray, radius: np.ndarray, ship: np.ndarray,
+def hosts(world: World, sites: np.ndarray, radius: np.ndarray, ship: np.ndarray,
           roots: np.ndarray) -> list[tuple[int, list[int]]] | None:
     """For each robot in order, its host and the chain of robots from its ship's first robot
-    to the host, along directed links over robots placed before it (fewest hops, then the
-    lowest robot): ``[(host, chain)]``, ``(-1, [])`` for a first robot (``roots: (n,) bool``);
-    None if some robot has no host."""
-    link = _links(sites, radius)
-    first = {int(ship[k]): k for k in range(len(sites)) if roots[k]}
+    to the host, along directed links (the greedy's :class:`~uwcover.analysis.planned._Network`
+    rule, in ``world``) over robots placed before it, fewest hops: ``[(host, chain)]``,
+    ``(-1, [])`` for a first robot (``roots: (n,) bool``); None if some robot has no host."""
+    net = _Network(world)
+    first: dict[int, int] = {}
     out: list[tuple[int, list[int]]] = []
-    for j in range(len(sites)):
+    for j, (pos, r, s) in enumerate(zip(sites, radius, ship)):
+        net.add(pos, float(r), int(s))
         if roots[j]:
+            first[int(s)] = j
             out.append((-1, []))
             continue
-        parent = _reached(link, first[int(ship[j])], j)
-        chains = {}
-        for i in (i for i in parent if link[i, j]):
-            chain = [i]
-            while parent[chain[-1]] >= 0:
-                chain.append(parent[chain[-1]])
-            chains[i] = chain[::-1]
-        if not chains:
+        _, parent = net.search(first[int(s)])
+        if j not in parent:
             return None
-        best = min(chains, key=lambda i: (len(chains[i]), i))
-        out.append((best, chains[best]))
+        chain = [parent[j]]
+        while parent[chain[-1]] >= 0:
+            chain.append(parent[chain[-1]])
+        out.append((chain[0], chain[::-1]))
     return out
 
 
@@ -120,6 +87,7 @@ def refine(scene: Scene, deployment: Deployment, checks: np.ndarray,
     lo = np.array(scene.workspace.min, dtype=float)
     hi = np.array(scene.workspace.max, dtype=float)
     samples = grid(lo, hi, SAMPLE_FRACTION * float(radius.min()), MAX_SAMPLES)
+    world = World(scene)
 
     def attempt(keep: np.ndarray, what: str) -> np.ndarray | None:
         trial, points = sites[keep], samples
@@ -132,10 +100,10 @@ def refine(scene: Scene, deployment: Deployment, checks: np.ndarray,
             trial = fit(trial[:n_roots], trial[n_roots:], r, s, MARGIN, points, lo, hi, reach=(earlier, limit))
             # The box is a soft penalty in the fit: a robot a hair outside goes onto the wall.
             trial[n_roots:] = np.clip(trial[n_roots:], lo + TOL.wall_inset, hi - TOL.wall_inset)
-            if hosts(trial, r, s, roots) is None:
+            if hosts(world, trial, r, s, roots) is None:
                 say(f"{what}, fit {k + 1}/{ROUNDS}: a robot cut off")
                 return None
-            missed = np.flatnonzero(~covered(trial, r, checks))
+            missed = np.flatnonzero(~_covered(world, trial, r, checks))
             say(f"{what}, fit {k + 1}/{ROUNDS}: {len(missed):,} check points uncovered")
             if len(missed) == 0:
                 return trial
@@ -170,15 +138,15 @@ def refine(scene: Scene, deployment: Deployment, checks: np.ndarray,
     if saved == 0:
         return None
     rows = np.flatnonzero(keep)
-    return _deployment(scene, deployment, sites[keep], ship[keep], index[keep], radius[keep],
+    return _deployment(scene, world, deployment, sites[keep], ship[keep], index[keep], radius[keep],
                        [recs[k] for k in rows])
 
 
-def _deployment(scene: Scene, greedy: Deployment, sites: np.ndarray, ship: np.ndarray, index: np.ndarray,
+def _deployment(scene: Scene, world: World, greedy: Deployment, sites: np.ndarray, ship: np.ndarray, index: np.ndarray,
                 radius: np.ndarray, recs: list[RobotRecord]) -> Deployment:
     """The fitted robots as a deployment file, with the greedy's scene and bookkeeping."""
     records = []
-    for j, (host, chain) in enumerate(hosts(sites, radius, ship, index == 1)):
+    for j, (host, chain) in enumerate(hosts(world, sites, radius, ship, index == 1)):
         pos = [float(v) for v in sites[j]]
         path = [[float(v) for v in sites[k]] for k in chain] + [pos]
         records.append(RobotRecord(
@@ -186,13 +154,13 @@ def _deployment(scene: Scene, greedy: Deployment, sites: np.ndarray, ship: np.nd
             speed=recs[j].speed, status="placed", estimate=None, target=pos,
             path=path if host >= 0 else [pos], host=None if host < 0 else int(host),
             hops=0 if host < 0 else len(chain)))
-    link = _links(sites, radius)
-    d = np.linalg.norm(sites[:, None] - sites[None], axis=2)
-    edges = [[int(a), int(b), float(d[a, b])] for a, b in zip(*np.nonzero(link))]
+    net = _Network(world)
+    for pos, r, s in zip(sites, radius, ship):
+        net.add(pos, float(r), int(s))
     counts = [int((ship == k).sum()) for k in range(len(scene.ships))]
     return Deployment(
         robots=records, scene=greedy.scene, scene_sha256=greedy.scene_sha256, seed=None,
         engine_version=f"uwcover.analysis.fitted {__version__}",
         ships=[ShipRecord(s.name, [float(v) for v in s.position], len(s.robots), counts[k])
                for k, s in enumerate(scene.ships)],
-        edges=edges, status="external", policy="planned")
+        edges=net.edges(), status="external", policy="planned")

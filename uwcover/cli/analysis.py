@@ -24,7 +24,7 @@ def add_parsers(sub) -> None:
                      help="skip the planned placement (print the volume bounds only)")
     est.add_argument("--no-fit", action="store_true",
                      help="plan by greedy set cover alone, without the continuous fit that "
-                     "saves robots in open water (about 100 s on the paper's box)")
+                     "saves robots in open water (about 85 s on the paper's box)")
     est.set_defaults(func=guarded(_estimate))
 
     stats = sub.add_parser("stats", help="robots moved and mission time over seeds (Section 4)",
