@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uwcover.algorithm import portable
+
 #: Sample spacing as a fraction of the smallest radius, and the check grid's (finer).
 SAMPLE_FRACTION = 0.16
 CHECK_FRACTION = 0.08
@@ -146,38 +148,38 @@ def greedy(roots: np.ndarray, ship: np.ndarray, radius: np.ndarray, margin: floa
 def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float, samples: np.ndarray,
              earlier: np.ndarray, limit: np.ndarray, lo: np.ndarray, hi: np.ndarray, beta: float,
              lam: float) -> tuple[float, np.ndarray]:
-    """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened)."""
+    """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened). Built
+    from :mod:`.portable`'s kernels, so its bits do not depend on the CPU or BLAS."""
     c = np.vstack([fixed, x.reshape(-1, 3)])
     diff = samples[:, None, :] - c[None]
-    dist = np.sqrt(np.einsum("snk,snk->sn", diff, diff)) + 1e-9
+    dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
     d = dist - (radius - margin)
     m = d.min(axis=1, keepdims=True)
-    w = np.exp(-beta * (d - m))
+    w = portable.exp(-beta * (d - m))
     z = w.sum(axis=1, keepdims=True)
-    soft = m[:, 0] - np.log(z[:, 0]) / beta
+    soft = m[:, 0] - portable.log(z[:, 0]) / beta
     out = np.maximum(soft, 0.0)
-    value = float(out @ out)
+    value = portable.dot(out, out)
     coef = (2.0 * out)[:, None] * (w / z) / dist
-    grad = -np.einsum("sn,snk->nk", coef, diff)
+    grad = -(coef[:, :, None] * diff).sum(axis=0)
     # reach: robot i beyond every earlier robot of its ship
     dv = c[:, None, :] - c[None]
-    dd = np.sqrt(np.einsum("ijk,ijk->ij", dv, dv)) + 1e-9
+    dd = np.sqrt((dv * dv).sum(axis=2)) + 1e-9
     e = np.where(earlier, dd - limit, np.inf)
     has = earlier.any(axis=1)
     if has.any():
         em = np.where(has, e.min(axis=1), 0.0)
-        we = np.where(earlier, np.exp(-beta * np.where(earlier, e - em[:, None], np.inf)), 0.0)
+        we = np.where(earlier, portable.exp(-beta * np.where(earlier, e - em[:, None], 0.0)), 0.0)
         ze = np.where(has, we.sum(axis=1), 1.0)
-        se = np.where(has, em - np.log(ze) / beta, 0.0)
+        se = np.where(has, em - portable.log(ze) / beta, 0.0)
         over = np.maximum(se, 0.0)
-        value += lam * float(over @ over)
-        pull = (2.0 * lam * over)[:, None] * (we / ze[:, None]) / dd
-        g = np.einsum("ij,ijk->ik", pull, dv)
-        grad += g
-        grad -= np.einsum("ij,ijk->jk", pull, dv)
+        value += lam * portable.dot(over, over)
+        pull = ((2.0 * lam * over)[:, None] * (we / ze[:, None]) / dd)[:, :, None] * dv
+        grad += pull.sum(axis=1)
+        grad -= pull.sum(axis=0)
     free = c[len(fixed):]
     below, above = np.minimum(free - lo, 0.0), np.maximum(free - hi, 0.0)
-    value += 10.0 * float((below ** 2).sum() + (above ** 2).sum())
+    value += 10.0 * (portable.dot(below.ravel(), below.ravel()) + portable.dot(above.ravel(), above.ravel()))
     grad_free = grad[len(fixed):] + 20.0 * (below + above)
     return value, grad_free.reshape(-1)
 
@@ -190,18 +192,20 @@ def fit(fixed: np.ndarray, start: np.ndarray, radius: np.ndarray, ship: np.ndarr
 
     ``reach`` replaces the engine's pairs ``(earlier, limit)`` (``(n, n)`` bool: i may be
     placed within ``limit[i, j]`` [m] of j) for a planner with another link rule
-    (:mod:`uwcover.analysis.fitted`: one-way links, no placement error)."""
-    from scipy.optimize import minimize
+    (:mod:`uwcover.analysis.fitted`: one-way links, no placement error).
 
+    The minimiser is :func:`.portable.lbfgs`, not scipy's L-BFGS-B (which calls BLAS), so
+    the same inputs give the same sites on every machine and thread count."""
     earlier, limit = _reach_matrix(ship, radius, margin) if reach is None else reach
     x = np.asarray(start, dtype=float).reshape(-1)
     for stage, (beta, lam) in enumerate(STAGES):
-        res = minimize(_penalty, x, args=(fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam),
-                       jac=True, method="L-BFGS-B", options={"maxiter": MAX_ITERATIONS})
-        x = res.x
+        def fun(v: np.ndarray, beta: float = beta, lam: float = lam) -> tuple[float, np.ndarray]:
+            return _penalty(v, fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam)
+
+        x, value = portable.lbfgs(fun, x, max_iterations=MAX_ITERATIONS)
         # A count the fit can meet reaches a zero penalty within the first, smoothest stage
         # (measured on the paper's box: 0.00 m^2 where it met the count, 8 m^2 where not).
-        if stage == 0 and res.fun > GIVE_UP:
+        if stage == 0 and value > GIVE_UP:
             break
     return np.vstack([fixed, x.reshape(-1, 3)])
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from uwcover.scene.model import POLICIES
+from uwcover.tol import nearest
 
 
 
@@ -100,7 +101,7 @@ def choose(policy: str, candidates: np.ndarray, *, rng: np.random.Generator,
     in the host's direction order) picked by ``policy``.
 
     ``first``: the first candidate (the paper's literal reading); ``random``: uniform;
-    ``nearest_ship``: closest to ``ship``; ``max_new_volume``: highest ``scores``. Ties go to
+    ``nearest_ship``: closest to ``ship`` (lengths within :attr:`~uwcover.tol.Tolerance.tie` are equal); ``max_new_volume``: highest ``scores``. Ties go to
     the lower index, so the choice is deterministic. (``volume_greedy`` is not a choice among
     one host's frontierPoints: the engine's ``_find_target_greedy`` reads it.)
     """
@@ -109,7 +110,7 @@ def choose(policy: str, candidates: np.ndarray, *, rng: np.random.Generator,
     if policy == "random":
         return int(rng.integers(len(candidates)))
     if policy == "nearest_ship":
-        return int(np.argmin(np.linalg.norm(candidates - ship, axis=1)))
+        return nearest(np.linalg.norm(candidates - ship, axis=1))
     if policy == "max_new_volume":
         return int(np.argmax(scores))
     raise ValueError(f"unknown frontier policy {policy!r}; expected one of {', '.join(POLICIES)}")

@@ -16,6 +16,8 @@ from __future__ import annotations
 from collections import deque
 from typing import Iterator
 
+from uwcover.tol import length_bin
+
 
 class Components:
     """Union-find over node ids: the undirected components of a graph that only grows."""
@@ -110,12 +112,13 @@ class TraversableGraph:
                 for nxt, w in self.succ[node].items():
                     if nxt in best:
                         continue
-                    # The shorter path [m] wins; at equal lengths, the smaller list of ids.
+                    # The shorter path [m] wins; at equal lengths (one tie bin), the smaller
+                    # list of ids.
                     new, old = length + w, layer.get(nxt)
-                    if old is None or new < old[1] or (new == old[1] and path + [nxt] < old[2]):
+                    if old is None or (length_bin(new), path + [nxt]) < (length_bin(old[1]), old[2]):
                         layer[nxt] = (hops, new, path + [nxt])
             best.update(layer)
-            frontier = sorted(layer, key=lambda k: (layer[k][1], k))
+            frontier = sorted(layer, key=lambda k: (length_bin(layer[k][1]), k))
             for k in frontier:
                 yield k, hops, layer[k][2]
 

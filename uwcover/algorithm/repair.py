@@ -13,6 +13,8 @@ from typing import Callable
 
 import numpy as np
 
+from uwcover.tol import TOL, nearest
+
 Clear = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -27,7 +29,7 @@ def toward(p: np.ndarray, r_new: float, est: np.ndarray, pos: np.ndarray, span: 
     ok = (dist - step < r_new) & clear(pos, pos + (gap if see else offsets))
     if not ok.any():
         return None
-    best = int(np.flatnonzero(ok)[np.argmin((dist - step)[ok])])
+    best = int(np.flatnonzero(ok)[nearest((dist - step)[ok])])
     return best, offsets[best]
 
 
@@ -66,8 +68,9 @@ def advance(p: np.ndarray, est: np.ndarray, pos: np.ndarray, span: np.ndarray, d
         ok = clear(np.broadcast_to(pos[k], ends.shape), ends)
         if ok.any():
             d = np.linalg.norm(cand[keep][ok] - p, axis=1)
-            j = int(np.argmin(d))
-            best, best_d = (k, span[k] * dirs[keep][ok][j]), float(d[j])
+            j = nearest(d)
+            if d[j] < best_d - TOL.tie or best is None:  # a later host must be nearer by a tie bin
+                best, best_d = (k, span[k] * dirs[keep][ok][j]), float(d[j])
     return best
 
 

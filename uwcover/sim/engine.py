@@ -46,7 +46,7 @@ from uwcover.sim.repairs import RepairQueue
 from uwcover.sim.schedule import ARRIVE, BREAK, READY, STEP, Schedule
 from uwcover.sim.sensors import Sensors
 from uwcover.sim.state import FixLog, Robot, Ship, deployment_of
-from uwcover.tol import TOL
+from uwcover.tol import TOL, nearest, score_key
 
 
 # volume_greedy's three constants were chosen on paper-open, seeds 0-15 (robots placed until
@@ -349,8 +349,8 @@ class Engine:
                 continue
             targets, held = targets[held > 0], held[held > 0]
             share = self.coverage.uncovered_in_balls(targets, r_new, self._samples, claims[1], claims[2])
-            gain = self.coverage.uncovered_in_balls(targets, r_new * GAIN_CORE, self._samples, claims[1],
-                                                    claims[2], weights=self._hardness)
+            gain = score_key(self.coverage.uncovered_in_balls(targets, r_new * GAIN_CORE, self._samples, claims[1],
+                                                              claims[2], weights=self._hardness))
             tail = share.max() < TAIL_SHARE * len(self._samples)
             first, second = (held, gain) if tail else (gain, held)
             k = int(np.lexsort((-second, -first))[0])
@@ -361,7 +361,7 @@ class Engine:
             return None
         m, path, target = best
         # The frontierPoint it answers (for Replaced): the nearest one it holds, in truth.
-        fp = points[int(np.argmin(np.linalg.norm(points - target, axis=1)))]
+        fp = points[nearest(np.linalg.norm(points - target, axis=1))]
         return m.id, path, target - m.est, fp + (m.pos - m.est)
 
     def _find_site(self, ship: Ship, r_new: float, claims
@@ -397,7 +397,7 @@ class Engine:
             if not points:
                 return None
             fps = np.vstack([p + (h.pos - h.est) for h, p in points])
-            fp = fps[int(np.argmin(np.linalg.norm(fps - (m.pos + offset), axis=1)))]
+            fp = fps[nearest(np.linalg.norm(fps - (m.pos + offset), axis=1))]
             return m.id, path, offset, fp
         return None
 
