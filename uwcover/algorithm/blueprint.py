@@ -26,7 +26,9 @@ ships' robots in turn, each its own ship's next one):
 ||c_i - c_j|| <= min(r_i, r_j) - 2 margin.
 A site covers with r - margin, so a robot the placement error moves by up to ``margin``
 still covers its share. Deterministic: no random numbers; the same box, ships and fleet give
-the same sites.
+the same sites, to the bit, on every CPU, BLAS kernel and thread count (the fit runs on
+:mod:`.portable`). The fit is not robust to its inputs' last bits (a nonconvex problem: a
+box corner moved by 1e-9 relative gives other sites), so that is what must hold.
 """
 from __future__ import annotations
 
