@@ -11,8 +11,8 @@ from uwcover import bundled
 from uwcover.cli import scenes as scenes_cli
 from uwcover.scene import load_scene
 
-EXPECTED = ["cave", "georgia", "harbour", "kelp", "narrow-passage", "paper", "paper-open", "rocks",
-            "seabed", "shallow", "wreck"]
+EXPECTED = ["cave", "cove", "georgia", "harbour", "kelp", "narrow-passage", "paper", "paper-open",
+            "rocks", "seabed", "shallow", "wreck"]
 
 
 def test_a_checkout_reads_its_scenes_folder_in_place():
@@ -25,7 +25,7 @@ def test_a_checkout_reads_its_scenes_folder_in_place():
 
 @pytest.mark.parametrize("name", ["nope", "meshes/rock", "../pyproject", "", "paper.sweep.toml.toml"])
 def test_unknown_names_list_the_known_ones(name):
-    with pytest.raises(LookupError, match=r"no bundled scene .*; bundled scenes: cave, georgia, harbour,"):
+    with pytest.raises(LookupError, match=r"no bundled scene .*; bundled scenes: cave, cove, georgia, harbour,"):
         bundled.resolve(name)
 
 

@@ -164,10 +164,15 @@ def test_collada_vertices_merged_and_unit_honoured(tmp_path):
     box.apply_translation([100.0, 200.0, 300.0])
     path = _dae(tmp_path, box, unit=0.01)
     raw = trimesh.load(path, force="mesh")
+    assert "<up_axis>Y_UP</up_axis>" in path.read_text()  # what trimesh writes
     mesh = obstacle_meshes(scene_of(MeshFile(path, 1.0, (10.0, 20.0, 30.0))))[0]
     assert mesh.is_volume and len(mesh.vertices) == 8
-    assert np.allclose(mesh.bounds, [[10.0, 20.0, 30.0], [12.0, 24.0, 36.0]])
+    # Y_UP: the file's (x, y, z) is the scene's (x, -z, -y): x 0..2, y -6..0, z -4..0 m.
+    assert np.allclose(mesh.bounds, [[10.0, 14.0, 26.0], [12.0, 20.0, 30.0]], rtol=0, atol=1e-9)
     assert mesh.volume == pytest.approx(48.0, rel=1e-9)
+    # Read in the scene's own frame instead, it keeps the file's numbers.
+    same = obstacle_meshes(scene_of(MeshFile(path, 1.0, (10.0, 20.0, 30.0), up_axis="Z_DOWN")))[0]
+    assert np.allclose(same.bounds, [[10.0, 20.0, 30.0], [12.0, 24.0, 36.0]], rtol=0, atol=1e-9)
     # Without a unit element the file is in metres.
     plain = _dae(tmp_path, trimesh.creation.box(extents=[2.0, 2.0, 2.0]), name="m.dae")
     text = plain.read_text()

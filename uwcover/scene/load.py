@@ -29,6 +29,7 @@ from uwcover.scene.model import (
     GridCrop,
     Heightfield,
     MESH_CLOSE_MODES,
+    MESH_UP_AXES,
     MeshFile,
     Noise,
     Obstacle,
@@ -76,7 +77,8 @@ OBSTACLE_KEYS = {
     "sphere": {"type", "center", "radius"},
     "box": {"type", "min", "max"},
     "cylinder": {"type", "center", "radius", "height", "axis"},
-    "mesh": {"type", "file", "scale", "translate", "close", "pitch", "thickness"},
+    "mesh": {"type", "file", "scale", "translate", "rotate", "up_axis", "close", "pitch",
+             "thickness", "fill_holes"},
     "heightfield": {"type", "file", "cell", "origin", "key", "values", "variable", "crop",
                     "resample", "projection", "crs"},
 }
@@ -594,21 +596,59 @@ def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
 
 
 def _mesh_obstacle(r: _Reader, o: dict, key: str) -> MeshFile:
-    """A mesh obstacle: its file, scale, translation and how an open mesh is closed (``pitch``
-    only with ``close = "voxel"``, ``thickness`` only with ``"surface"``, each required there)."""
+    """A mesh obstacle: its file, how it is placed (``up_axis``, ``scale``, ``rotate``,
+    ``translate``) and how an open mesh is closed (``pitch`` only with ``close = "voxel"`` or
+    ``"below"``, ``thickness`` only with ``"surface"``, each required there; ``fill_holes``
+    only with ``"below"``)."""
     path = _mesh_file(r, o, key)
     close = r.string(o, "close", key, default="none", choices=MESH_CLOSE_MODES)
-    needs = {"pitch": "voxel", "thickness": "surface"}
+    needs = {"pitch": ("voxel", "below"), "thickness": ("surface",)}
     sizes = {}
-    for name, mode in needs.items():
-        if close == mode:
+    for name, modes in needs.items():
+        if close in modes:
             sizes[name] = r.number(o, name, key, positive=True)
         elif name in o:
-            raise r.fail(f"{key}.{name}", f'applies only to close = "{mode}" (this mesh has '
+            raise r.fail(f"{key}.{name}", f"applies only to {_modes(modes)} (this mesh has "
                          f'close = "{close}")')
-    return MeshFile(path=path, scale=r.number(o, "scale", key, default=1.0, positive=True),
+    if "fill_holes" in o and close != "below":
+        raise r.fail(f"{key}.fill_holes", f'applies only to close = "below" (this mesh has '
+                     f'close = "{close}")')
+    return MeshFile(path=path, scale=_mesh_scale(r, o, key),
                     translate=r.vector(o, "translate", key, default=(0.0, 0.0, 0.0)),
-                    close=close, pitch=sizes.get("pitch"), thickness=sizes.get("thickness"))
+                    close=close, pitch=sizes.get("pitch"), thickness=sizes.get("thickness"),
+                    up_axis=r.string(o, "up_axis", key, choices=MESH_UP_AXES)
+                    if "up_axis" in o else None,
+                    rotate=_mesh_rotate(r, o, key),
+                    fill_holes=r.boolean(o, "fill_holes", key, default=False))
+
+
+def _modes(modes: tuple[str, ...]) -> str:
+    return " or ".join(f'close = "{m}"' for m in modes)
+
+
+def _mesh_scale(r: _Reader, o: dict, key: str) -> float | tuple[float, float, float]:
+    """``scale``: one factor, or one per scene axis ([sx, sy, sz], as a Gazebo ``<scale>``)."""
+    value = o.get("scale", 1.0)
+    if not isinstance(value, list):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise r.fail(f"{key}.scale", f"must be a number or a list of 3 numbers [sx, sy, sz], "
+                         f"got {_typename(value)}")
+        return r.number(o, "scale", key, default=1.0, positive=True)
+    factors = r.vector(o, "scale", key)
+    for a, f in enumerate(factors):
+        if f <= 0:
+            raise r.fail(f"{key}.scale[{a}]", f"must be > 0, got {f:g}")
+    return factors
+
+
+def _mesh_rotate(r: _Reader, o: dict, key: str) -> tuple[float, float, float]:
+    """``rotate``: three angles [deg], each in -360..360."""
+    angles = r.vector(o, "rotate", key, default=(0.0, 0.0, 0.0))
+    for a, angle in enumerate(angles):
+        if abs(angle) > 360.0:
+            raise r.fail(f"{key}.rotate[{a}]", f"an angle in degrees must lie in -360..360, "
+                         f"got {angle:g}")
+    return angles
 
 
 def _mesh_file(r: _Reader, o: dict, key: str) -> Path:

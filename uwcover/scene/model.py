@@ -77,24 +77,42 @@ class Cylinder:
 
 @dataclass(frozen=True)
 class MeshFile:
-    """A triangle mesh from a file (STL/OBJ/PLY/OFF/GLB/DAE), scaled, closed, then translated.
+    """A triangle mesh from a file (STL/OBJ/PLY/OFF/GLB/DAE), placed, closed, then translated.
+
+    Placement, in this order (scenes/README.md, "Placing a mesh"): the file's own frame is
+    mapped to the scene's by ``up_axis`` (which axis of the file points up, toward the sea
+    surface: ``"Z_UP"``, ``"Y_UP"``, ``"X_UP"``, or ``"Z_DOWN"``, the scene's own frame;
+    ``None``: the file says, a COLLADA file by its ``<up_axis>``, every other format
+    ``"Z_DOWN"``); ``scale`` (a float, or (sx, sy, sz) along the scene's axes) about the file's
+    origin; ``rotate`` (rx, ry, rz) [deg], about the scene's x, then y, then z axes (fixed
+    axes) through the file's origin; then ``close``; ``translate`` [m] last.
 
     ``close`` says what to do with a mesh that is not a closed solid: ``"none"`` (refuse it),
-    ``"voxel"`` (remesh the filled voxels at ``pitch`` [m]), ``"hull"`` (its convex hull) or
-    ``"surface"`` (keep the sheet as a closed shell ``thickness`` [m] thick). ``pitch`` and
-    ``thickness`` are in scene metres (after ``scale``)."""
+    ``"voxel"`` (remesh the filled voxels at ``pitch`` [m]), ``"hull"`` (its convex hull),
+    ``"surface"`` (keep the sheet as a closed shell ``thickness`` [m] thick) or ``"below"`` (a
+    terrain sheet: its top surface, sampled at ``pitch`` [m], is a seabed, solid down to below
+    the workspace floor; ``fill_holes``: fill the columns inside its outline that it does not
+    cover from their neighbours instead of refusing them). ``pitch`` and ``thickness`` are in
+    scene metres (after ``scale``)."""
 
     path: Path
-    scale: float = 1.0
+    scale: float | Vec3 = 1.0
     translate: Vec3 = (0.0, 0.0, 0.0)
     close: str = "none"
     pitch: float | None = None
     thickness: float | None = None
+    up_axis: str | None = None
+    rotate: Vec3 = (0.0, 0.0, 0.0)
+    fill_holes: bool = False
     kind: str = field(default="mesh", init=False)
 
 
 #: The ``close`` modes of a mesh obstacle (scenes/README.md).
-MESH_CLOSE_MODES = ("none", "voxel", "hull", "surface")
+MESH_CLOSE_MODES = ("none", "voxel", "hull", "surface", "below")
+#: A mesh file's up axis (``up_axis``): which of its axes points up, toward the sea surface.
+#: ``Z_DOWN`` is the scene's own frame (z grows with depth); the COLLADA names are its
+#: ``<up_axis>`` values.
+MESH_UP_AXES = ("Z_UP", "Y_UP", "X_UP", "Z_DOWN")
 
 
 #: Grid files a heightfield reads: georeferenced rasters that give their own grid (GeoTIFF,
