@@ -1,6 +1,6 @@
 """Raster seabeds in scenes: the heightfield keys of the format (values, variable, crop,
 resample, projection, crs), their refusals, the shipped real site scenes/georgia.toml, and the
-scene written for a site by ``python -m uwcover.geometry.heightfield``."""
+scene written for a site by ``uwcover site`` (more of it: tests/test_site.py)."""
 from __future__ import annotations
 
 import tomllib
@@ -20,13 +20,9 @@ pytest.importorskip("pyproj")
 
 from rasterio.transform import Affine  # noqa: E402
 
-from uwcover.geometry.heightfield import (  # noqa: E402
-    load_depth_grid,
-    main,
-    seabed_grid,
-    site_scene,
-    surface_depth,
-)
+from uwcover.cli import main  # noqa: E402
+from uwcover.geometry.heightfield import load_depth_grid, seabed_grid, surface_depth  # noqa: E402
+from uwcover.sites.writer import site_scene  # noqa: E402
 from uwcover.geometry.shapes import obstacle_meshes  # noqa: E402
 
 # A metric seabed under tests/scene_files.py's 200 m workspace: nodes every 20 m from (0, 0)
@@ -250,15 +246,15 @@ def test_site_command_writes_a_scene_that_loads(tmp_path, capsys):
     ds.to_netcdf(tmp_path / "gebco_site.nc")
     out = tmp_path / "scenes" / "mysite.toml"
     out.parent.mkdir()
-    assert main([str(tmp_path / "gebco_site.nc"), "--site", "-123.95", "49.05", "--size", "300",
-                 "--out", str(out)]) == 0
+    assert main(["site", str(tmp_path / "gebco_site.nc"), "--site", "-123.95", "49.05", "--size",
+                 "300", "--robots", "30", "--out", str(out)]) == 0
     scene = load_scene(out)
     assert scene.name == "mysite" and scene.obstacles[0].path == tmp_path / "gebco_site.nc"
     assert scene.workspace.max[2] == 130.0  # 120 m + 5 m, up to a multiple of 10
     (w0, w1) = np.array(scene.workspace.max[:2]) - np.array(scene.workspace.min[:2])
     assert (w0, w1) == pytest.approx((300.0, 300.0), abs=0.11)
     # Errors: one line on stderr, status 2.
-    assert main([str(tmp_path / "gebco_site.nc"), "--site", "-124.5", "49.05"]) == 2
+    assert main(["site", str(tmp_path / "gebco_site.nc"), "--site", "-124.5", "49.05"]) == 2
     assert "leaves the grid" in capsys.readouterr().err
     with pytest.raises(InputError, match="on land or nodata"):
         ds["elevation"][:] = 10.0

@@ -1,4 +1,4 @@
-"""Bathymetry readers (read_grid in uwcover/geometry/heightfield.py): GeoTIFF, netCDF and XYZ
+"""Bathymetry readers (read_grid in uwcover/sites/read.py): GeoTIFF, netCDF and XYZ
 files of one grid give one seabed; orientation, projection to metres, nodata and land, crop,
 resample; every bad file is one InputError naming the option at fault."""
 from __future__ import annotations
@@ -19,12 +19,8 @@ pyproj = pytest.importorskip("pyproj")
 
 from rasterio.transform import Affine  # noqa: E402
 
-from uwcover.geometry.heightfield import (  # noqa: E402
-    LAND_DEPTH,
-    Crop,
-    describe,
-    read_grid,
-)
+from uwcover.sites.grid import LAND_DEPTH, describe  # noqa: E402
+from uwcover.sites.read import Crop, read_grid  # noqa: E402
 
 GEOD = pyproj.Geod(ellps="WGS84")
 

@@ -1,4 +1,4 @@
-"""The ``uwcover`` command: run, verify, estimate, stats, plot, sweep, report.
+"""The ``uwcover`` command: run, verify, estimate, stats, plot, sweep, report, site.
 
 Argument parsing and printing only; the work is done by :mod:`uwcover.pipeline` and
 :mod:`uwcover.analysis`. One module per command, each with ``add_parser(sub)``.
@@ -94,7 +94,7 @@ def scene_path(arg: str | Path) -> Path:
 
 
 def parser() -> argparse.ArgumentParser:
-    from uwcover.cli import analysis, plot, run, sweep
+    from uwcover.cli import analysis, plot, run, site, sweep
 
     p = argparse.ArgumentParser(prog="uwcover", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"uwcover {__version__}")
@@ -104,6 +104,7 @@ def parser() -> argparse.ArgumentParser:
     analysis.add_parsers(sub)
     plot.add_parser(sub)
     sweep.add_parser(sub)
+    site.add_parser(sub)
     if importlib.util.find_spec("uwcover.cli.scenes") is not None:
         from uwcover.cli import scenes
 
