@@ -1,11 +1,12 @@
-# `make run`: the main job. `make test`: the tests. Both create .venv on first use.
+# `make run`: the main job. `make test`: the tests. `make test-portable`: the reproducibility
+# tests again under other BLAS settings. All create .venv on first use.
 # Open3D comes from the cpu extra (open3d-cpu on Linux x86_64); see pyproject.toml.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench docs clean
+.PHONY: run test test-portable bench docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,9 +18,27 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/uwcover run scenes/paper.toml --out runs/paper; s=$$?; [ $$s -le 1 ] || exit $$s
 
+# One pytest worker per core. --dist loadscope keeps each module's tests on one worker: a
+# module's fixtures (a Dask cluster, a built wheel and venv, an engine run) are made once, not
+# once per worker. The 20 slowest tests are listed: where to look when the suite slows down.
+# The tests start many Python processes: where the environment forbids bytecode files
+# (PYTHONDONTWRITEBYTECODE=1, as on CI's machine) each one compiled uwcover's modules again.
+# (__pycache__ is ignored by git and left out of the sdist.)
 test: $(STAMP)
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist loadscope --durations=20
+
+# The stored fixtures and the planners promise the same numbers for any BLAS kernel and thread
+# count: `make test` ran them as this machine picks; here once on OpenBLAS's generic x86-64
+# kernel with one thread, once on the default kernel with two. One pytest process each, so the
+# thread count is the one named.
+PORTABLE := tests/test_fixtures.py tests/test_blueprint.py tests/test_planned.py tests/test_fitted.py \
+            tests/test_portable.py tests/test_ties.py
+test-portable: $(STAMP)
+	@echo "== portable 1/2: OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=1 (generic kernel, 1 thread)"
+	OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -p no:cacheprovider $(PORTABLE)
+	@echo "== portable 2/2: OPENBLAS_NUM_THREADS=2 (default kernel, 2 threads)"
+	env -u OPENBLAS_CORETYPE OPENBLAS_NUM_THREADS=2 $(BIN)/python -m pytest -q -p no:cacheprovider $(PORTABLE)
 
 bench: $(STAMP)
 	$(BIN)/python bench/engine.py

@@ -18,6 +18,34 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 
 
+_TOKEN = pytest.StashKey[str]()
+
+
+def pytest_configure(config):
+    # The session's mark (tests/processes.py) goes into os.environ before collection, so the
+    # modules that copy os.environ at import (tests/test_exit_codes.py's ENV) pass it on too.
+    # Each xdist worker marks its own session.
+    from tests import processes
+
+    config.stash[_TOKEN] = processes.mark_session()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_process_outlives_the_session(pytestconfig):
+    """Fails the run (an error at teardown of this worker's last test, exit status 1) when a
+    process the tests started is still running at the end, after killing it: a leaked viewer
+    or Dask worker would outlive `make test`, parented to init, and hold its port and files."""
+    from tests import processes
+
+    yield
+    left = processes.started_here(pytestconfig.stash[_TOKEN])
+    if left:
+        names = [processes.describe(p) for p in left]
+        processes.kill_all(left)
+        pytest.fail("still running at the end of the session (started by any test of this worker, "
+                    "not only the last; killed now):\n  " + "\n  ".join(names), pytrace=False)
+
+
 @pytest.fixture(scope="session")
 def paper_scene():
     return load_scene(SCENES / "paper.toml")

@@ -124,7 +124,14 @@ def mutate(doc: dict, dotted: str, value) -> dict:
     return doc
 
 
-DELETE = object()
+class _Delete:
+    # Test ids print it: a bare object()'s address differs in each xdist worker, and workers
+    # that collect different ids refuse to run.
+    def __repr__(self) -> str:
+        return "DELETE"
+
+
+DELETE = _Delete()
 
 
 def with_obstacle(obstacle: dict, ships=None) -> dict:

@@ -15,7 +15,7 @@ PAPER = ROOT / "scenes" / "paper.toml"
 
 def _cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "uwcover", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd or ROOT)
+                          text=True, cwd=cwd or ROOT, timeout=300)
 
 
 def test_run_writes_the_deployment_and_prints_the_summary(tmp_path, capsys):

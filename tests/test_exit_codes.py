@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.processes import spawned
 from tests.scene_files import tiny_doc, to_toml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,12 +77,17 @@ def test_a_bug_is_3_with_one_line_and_the_traceback_in_a_file(tiny, tmp_path):
 
 def test_ctrl_c_is_130_without_a_traceback(tiny, tmp_path):
     # A run long enough to interrupt: a bigger scene at 1 m voxels.
-    proc = subprocess.Popen([sys.executable, "-m", "uwcover", "run", str(ROOT / "scenes" / "paper.toml"),
-                             "--out", str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=ENV, cwd=ROOT)
-    time.sleep(3.0)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    with spawned([sys.executable, "-m", "uwcover", "run", str(ROOT / "scenes" / "paper.toml"),
+                  "--out", str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                 text=True, env={**ENV, "PYTHONUNBUFFERED": "1"}, cwd=ROOT) as proc:
+        # Interrupt once the engine has printed its summary, while the run verifies. A fixed
+        # delay lands wherever a busy machine (parallel tests) has got to: in Python's start
+        # (killed by SIGINT, no 130), in Open3D's import ("ImportError: initialization
+        # failed", exit 3), or while the recorder starts (a 60 s hang).
+        ready, _, _ = select.select([proc.stdout], [], [], 120)
+        assert ready and proc.stdout.readline(), "the run printed nothing within 120 s"
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
     assert "Traceback" not in err
     assert proc.returncode == 130, err[-500:]
     assert err.strip().endswith("interrupted")
@@ -104,12 +111,12 @@ threading.Thread(target=_linger).start()
 @pytest.mark.parametrize("command", [["--version"], ["verify", "--version"], ["scenes"]])
 def test_ctrl_c_while_the_process_closes_ends_it_at_once_without_a_traceback(command):
     code = f"import sys\n{LINGER}\nfrom uwcover.cli import main\nsys.exit(main())"
-    proc = subprocess.Popen([sys.executable, "-c", code, *command], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
-    assert proc.stderr.readline() == "closing\n"
-    t0 = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=20)
+    with spawned([sys.executable, "-c", code, *command], stdout=subprocess.PIPE,
+                 stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT) as proc:
+        assert proc.stderr.readline() == "closing\n"
+        t0 = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
     assert "Traceback" not in err, err
     assert proc.returncode == 130
     assert time.perf_counter() - t0 < 5.0  # not after the lingering thread's 30 s

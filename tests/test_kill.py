@@ -7,6 +7,8 @@ import importlib.util
 import sys
 from pathlib import Path
 
+from tests.processes import ended_children
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -23,5 +25,8 @@ def test_killed_runs_never_damage_the_previous_run(tmp_path):
     scene = tmp_path / "tiny.toml"
     scene.write_text(bench.TINY)
     lines: list[str] = []
-    problems = bench.kill_trials(6, tmp_path, scene, seed=3, log=lines.append)
+    # The trials leave a run behind when one fails (a timeout, an error between Popen and
+    # communicate): it is killed here, not at the end of the session.
+    with ended_children():
+        problems = bench.kill_trials(6, tmp_path, scene, seed=3, log=lines.append)
     assert problems == [], "\n".join(lines + problems)

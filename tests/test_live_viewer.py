@@ -6,6 +6,7 @@ tests read back with Rerun's chunk reader. Every test that could hang runs under
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import signal
 import socket
@@ -20,13 +21,27 @@ import numpy as np
 import pytest
 import rerun as rr
 
+from tests.processes import end_group
 from tests.recording_cases import F32, check_batches, hand_made_run
 from tests.rrd import chunks_by_entity, rows, step_rows
 from uwcover import events as ev
 from uwcover.errors import InputError
 from uwcover.sinks.recording import Recorder, grpc_address, moving_path
 
-RERUN = Path(sys.executable).parent / "rerun"
+
+def _viewer_binary() -> Path:
+    """The viewer executable of rerun-sdk itself, where its ``rerun`` script finds it. The script
+    runs it as a child: killing the script would leave the server running (the viewer that
+    "goes away" would not go, and would outlive the tests)."""
+    spec = importlib.util.find_spec("rerun_cli")
+    here = Path(spec.origin).parent if spec and spec.origin else Path("/nonexistent")
+    for name in ("Rerun.app/Contents/MacOS/Rerun", "rerun.exe"):
+        if (here / name).is_file():
+            return here / name
+    return here / "rerun"
+
+
+RERUN = _viewer_binary()
 needs_rerun = pytest.mark.skipif(not RERUN.exists(), reason="the rerun binary of rerun-sdk is not installed")
 
 
@@ -60,10 +75,11 @@ def viewer(tmp_path: Path):
     """A headless Rerun gRPC server on a free port that saves what it receives:
     yields ``(port, saved_file, process)``."""
     port, saved = free_port(), tmp_path / "received.rrd"
+    # Its own process group: whatever it starts is killed with it at the end.
     proc = subprocess.Popen([str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port),
                              "--save", str(saved)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "RERUN_APP_ONLY": "true"})
+                            env={**os.environ, "RERUN_APP_ONLY": "true"}, start_new_session=True)
     try:
         deadline = time.monotonic() + 30
         while True:
@@ -81,8 +97,8 @@ def viewer(tmp_path: Path):
             try:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+                pass
+        end_group(proc)
 
 
 def received(saved: Path, want: str, timeout: float = 20.0) -> dict[str, list]:

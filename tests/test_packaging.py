@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -32,11 +33,29 @@ def _env() -> dict[str, str]:
     return env
 
 
+#: What a clone does not have: history, environments, outputs and build leftovers.
+NOT_IN_A_CLONE = {".git", ".venv", "runs", "build", "dist", ".pytest_cache", ".hypothesis", ".import_linter_cache"}
+
+
+def _checkout_copy(where: Path) -> Path:
+    """The checkout as a clone would have it, at ``where``. The build runs there, not in the
+    checkout: its sdist step rewrites uwcover.egg-info in the source tree, which a test in
+    another xdist worker may be reading (pytester lists the entry points of sys.path)."""
+    def skip(folder: str, names: list[str]) -> set[str]:
+        if Path(folder) != ROOT:
+            return set()
+        return {n for n in names if n in NOT_IN_A_CLONE or n.endswith(".egg-info")
+                or (ROOT / n / "pyvenv.cfg").exists()}
+
+    return Path(shutil.copytree(ROOT, where, ignore=skip))
+
+
 @pytest.fixture(scope="session")
 def dist(tmp_path_factory) -> dict[str, Path]:
     """``python -m build``: the sdist, then the wheel built from the sdist."""
     out = tmp_path_factory.mktemp("dist")
-    done = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(ROOT)],
+    src = _checkout_copy(tmp_path_factory.mktemp("checkout") / "uwcover")
+    done = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(src)],
                           capture_output=True, text=True, env=_env(), timeout=300)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     (sdist,) = out.glob("uwcover-*.tar.gz")

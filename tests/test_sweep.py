@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from tests.conftest import ROOT, SCENES
+from tests.processes import ended_children, spawned
 from uwcover.cli import main
 from uwcover.errors import InputError
 from uwcover.sweep import execute, studies
@@ -50,18 +51,23 @@ def same_rows(a: list[dict], b: list[dict]) -> None:
 def cluster():
     """A local cluster of 2 workers, started with OMP_NUM_THREADS=4 in this process's
     environment (the workers must get 1 all the same)."""
-    saved = os.environ.get("OMP_NUM_THREADS")
-    os.environ["OMP_NUM_THREADS"] = "4"
-    try:
-        where = local_cluster(2)
-    finally:
-        if saved is None:
-            os.environ.pop("OMP_NUM_THREADS")
-        else:
-            os.environ["OMP_NUM_THREADS"] = saved
-    where.client.wait_for_workers(2)
-    yield where
-    where.close()
+    # ended_children: the nannies and workers end even when the cluster does not come up
+    # or does not close.
+    with ended_children():
+        saved = os.environ.get("OMP_NUM_THREADS")
+        os.environ["OMP_NUM_THREADS"] = "4"
+        try:
+            where = local_cluster(2)
+        finally:
+            if saved is None:
+                os.environ.pop("OMP_NUM_THREADS")
+            else:
+                os.environ["OMP_NUM_THREADS"] = saved
+        try:
+            where.client.wait_for_workers(2, timeout=120)
+            yield where
+        finally:
+            where.close()
 
 
 # -- the sweep file -----------------------------------------------------------------------
@@ -107,7 +113,7 @@ def test_an_unknown_scene_file_is_named(tmp_path):
 def test_a_malformed_sweep_file_exits_2_with_one_line(tmp_path, axes, key):
     path = sweep_file(tmp_path, axes)
     proc = subprocess.run([sys.executable, "-m", "uwcover", "sweep", str(path), "--out", str(tmp_path / "r.parquet")],
-                          capture_output=True, text=True, cwd=ROOT)
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"uwcover: {path}: {key}: "), proc.stderr
@@ -147,17 +153,34 @@ def test_rows_stream_to_parts_and_join_into_one_parquet_file(tmp_path):
     assert table.column_names == list(COLUMNS) and table.column("error").null_count == 3
 
 
+# From the fourth task on, each waits before it runs: the sweep cannot end before the test has
+# seen three rows and interrupted it. Without it, on a busy machine (parallel tests) all twelve
+# tasks could end between two looks at the folder, and the sweep exited 0.
+HOLD_AFTER_THREE = """
+import time
+import uwcover.sweep.execute as execute
+_run_task, _calls = execute.run_task, []
+def run_task(task):
+    _calls.append(task)
+    if len(_calls) > 3:
+        time.sleep(60)
+    return _run_task(task)
+execute.run_task = run_task
+"""
+
+
 def test_an_interrupted_sweep_resumes_with_no_row_twice_and_none_missing(tmp_path):
     path = sweep_file(tmp_path, 'seed = {start = 0, count = 12}\nresolution = 4.0')
     out = tmp_path / "r.parquet"
-    proc = subprocess.Popen([sys.executable, "-m", "uwcover", "sweep", str(path), "--out", str(out),
-                             "--workers", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    parts = tmp_path / "r.parquet.parts"
-    deadline = time.monotonic() + 60
-    while len(list(parts.glob("part-*.parquet"))) < 3 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    code = f"import sys\n{HOLD_AFTER_THREE}\nfrom uwcover.cli import main\nsys.exit(main())"
+    with spawned([sys.executable, "-c", code, "sweep", str(path), "--out", str(out), "--workers", "0"],
+                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT) as proc:
+        parts = tmp_path / "r.parquet.parts"
+        deadline = time.monotonic() + 60
+        while len(list(parts.glob("part-*.parquet"))) < 3 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in err, err
     first = pq.read_table(parts).column("key").to_pylist()
     assert 3 <= len(first) < 12 and not out.exists()
