@@ -7,9 +7,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from uwcover.algorithm.frontier import choose
-from uwcover.algorithm.graph import TraversableGraph
 from uwcover.algorithm.repair import toward
 from uwcover.tol import TOL, length_bin, length_bins, nearest, score_key
+
+from tests.test_graph import _graph
 
 
 def test_nearest_takes_the_first_of_lengths_within_a_tie_bin():
@@ -44,15 +45,6 @@ def test_nearest_ship_choice_in_a_mirror_symmetric_case_is_the_first_candidate()
     rng = np.random.default_rng(0)
     assert choose("nearest_ship", cands, rng=rng, ship=ship) == 0
     assert choose("nearest_ship", cands[::-1], rng=rng, ship=ship) == 0
-
-
-def _graph(edges):
-    g = TraversableGraph()
-    for node in {e[0] for e in edges} | {e[1] for e in edges}:
-        g.add_node(node)
-    for s, d, w in edges:
-        g.add_edge(s, d, w)
-    return g
 
 
 def test_paths_equal_but_for_rounding_go_through_the_lower_ids():
