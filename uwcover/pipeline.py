@@ -34,6 +34,9 @@ POINTS_PER_HOLE = 64
 #: Verify-and-repair rounds of a default run, at most; a run stops earlier when it is
 #: verified, when the fleet is spent or when no robot can be sent.
 DEFAULT_REPAIR_ROUNDS = 10
+#: Points of reachable water handed to the repair with the hole points, about (see
+#: :func:`water_points`).
+WATER_POINTS = 8000
 #: What ``literal`` turns off: every departure from the paper's Algorithm 1 that the engine
 #: makes by default (the verifier-driven repair is turned off too).
 LITERAL = {"sensing.wall_probes": False, "policy.correct_arrival": False, "faults.relink": False}
@@ -118,6 +121,8 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         if verify:
             result.verdict = _verify(result, say, resolution, progress)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
+            line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
+            water_cache: dict = {}  # the reachable water's blocks, the same for every round
             while repair and not result.verdict.passed:
                 if len(result.rounds) >= repair_rounds:
                     result.stopped = f"{repair_rounds} repair rounds done"
@@ -125,21 +130,27 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                 if all(s.dropped >= s.robots for s in result.deployment.ships):
                     result.stopped = "the fleet is spent"
                     break
-                # Geometric holes first (Theorem 4); then the holes behind obstacles.
-                see = not any(h.reachable for h in result.verdict.holes.holes)
-                points = hole_points(result.verdict, line_of_sight=see)
+                # Geometric holes first (Theorem 4); then the holes behind obstacles (which
+                # hold the geometric ones: water no sphere holds no robot sees). When no robot
+                # can be sent to the geometric holes, the line-of-sight round tries them too.
+                see = line_of_sight or not any(h.reachable for h in result.verdict.holes.holes)
+                points, weights = hole_points(result.verdict, line_of_sight=see, weights=True)
                 if len(points) == 0:
                     result.stopped = "no reachable hole to send a robot to"
                     break
+                water = water_points(result.verdict, points, max_range(scene), cache=water_cache)
                 dropped = _dropped(result.deployment)
                 t0 = time.perf_counter()
-                result.deployment = engine.repair(points, see=see)
+                result.deployment = engine.repair(points, see=see, water=water, weights=weights)
                 result.engine_s += time.perf_counter() - t0
                 sent = _dropped(result.deployment) - dropped
                 result.rounds.append(RepairRound(len(points), see, sent))
                 kind = "line-of-sight holes" if see else "holes"
                 say(f"repair round {len(result.rounds)}: {len(points)} points in {kind}, {sent} robots sent")
                 if sent == 0:
+                    if not see and result.verdict.los_holes is not None:
+                        line_of_sight = True
+                        continue
                     result.stopped = "no robot can reach the holes left"
                     break
                 result.verdict = _verify(result, say, resolution, progress)
@@ -185,16 +196,18 @@ def _verify(result: RunResult, say: Log, resolution: float, progress=None):
     return verdict
 
 
-def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE) -> np.ndarray:
+def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE,
+                weights: bool = False):
     """Points for the repair loop: for each reachable hole (geometric, or line-of-sight
     ones), largest first, up to ``per_hole`` of its voxel centres, the one nearest its
     centroid first, then spread over the hole (farthest-point order, so a thin shadow sheet
-    gets points along its length). ``(k, 3) float`` [m]."""
+    gets points along its length). ``(k, 3) float`` [m]; with ``weights``, also the water
+    each point stands for, ``(k,) float`` [m^3] (its hole's volume shared by its points)."""
     hs = verdict.los_holes if line_of_sight else verdict.holes
     if hs is None:
-        return np.zeros((0, 3))
+        return (np.zeros((0, 3)), np.zeros(0)) if weights else np.zeros((0, 3))
     centres = hs.centres
-    points = []
+    points, shares = [], []
     for k, hole in enumerate(hs.holes):
         if not hole.reachable:
             continue
@@ -205,7 +218,57 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
             picked.append(int(np.argmax(far)))
             far = np.minimum(far, np.linalg.norm(mine - mine[picked[-1]], axis=1))
         points.extend(mine[picked])
-    return np.array(points, dtype=float).reshape(-1, 3)
+        if weights:
+            shares.extend([hole.volume_m3 / len(picked)] * len(picked))
+    out = np.array(points, dtype=float).reshape(-1, 3)
+    return (out, np.array(shares, dtype=float)) if weights else out
+
+
+def max_range(scene: Scene) -> float:
+    """The largest r_dc [m] of the scene's robots (0 without robots)."""
+    return max((spec.r_dc for ship in scene.ships for spec in ship.robots), default=0.0)
+
+
+def water_points(verdict, points: np.ndarray, within: float, limit: int = WATER_POINTS,
+                 cache: dict | None = None):
+    """Reachable water for the repair, from the verifier's reachable robot positions
+    (``verdict.reach``): the grid cut into blocks of k voxels per axis, one point per piece
+    of reachable water in a block, and which pieces touch
+    (:meth:`uwcover_verify.reach.ReachMap.blocks`: the water between two points, however it
+    winds, not a straight line), k the smallest that leaves at most about ``limit`` points
+    within ``within`` [m] of ``points (p, 3)`` [m], and only those. ``cache``: a dict kept
+    over the rounds of one run (the reachable positions do not change). Returns a
+    :class:`~uwcover.algorithm.repair.Water`, or ``None`` when the verdict has no map of the
+    reachable positions or the grid is too large for one (the repair then keeps to straight
+    segments between its candidates)."""
+    from uwcover.algorithm.repair import Water
+
+    reach = getattr(verdict, "reach", None)
+    if reach is None or not len(points):
+        return None
+    from scipy.spatial import cKDTree
+
+    cache = {} if cache is None else cache
+    tree = cKDTree(np.asarray(points, dtype=float).reshape(-1, 3))
+    total = cache.get("count")
+    if total is None:
+        total = cache["count"] = reach.count()
+    step = max(2, int(round((total / max(limit, 1)) ** (1 / 3))))
+    while True:
+        if step not in cache:
+            cache[step] = reach.blocks(step)
+        cells, pairs = cache[step]
+        if not len(cells):
+            return None
+        centres = reach.grid.centres(cells)
+        near, _ = tree.query(centres, distance_upper_bound=within)
+        keep = np.isfinite(near)
+        if keep.sum() <= 1.5 * limit:
+            break
+        step += 1
+    renum = np.cumsum(keep) - 1
+    pairs = pairs[keep[pairs].all(axis=1)] if len(pairs) else pairs
+    return Water(centres[keep], renum[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.int64))
 
 
 def outcome(result: RunResult) -> str:

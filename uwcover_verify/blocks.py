@@ -20,7 +20,11 @@ few numbers per piece. Nothing else crosses a slab face:
   which along x is the whole grid's C order.
 - Reachability: a free component is reachable when it holds a drop point's seed voxel; a
   hole is reachable when its free component is (any of its voxels names it). Seed voxels
-  need the 3 x 3 x 3 cells around a point, found on a small window of their own.
+  need the 3 x 3 x 3 cells around a point (more with a body wider than a cell), found on a
+  small window of their own. With a body the robot positions (:mod:`verify.reach`: free
+  voxels at least the erosion radius from every obstacle, decided per centre) are labelled
+  and joined across faces the same way, and kept one bit a voxel
+  (:class:`verify.reach.ReachMap`, relabelled slab by slab once the joins are known).
 
 Peak memory is about 20 bytes per slab voxel plus the hole voxels listed (16 bytes each)
 plus Open3D's scene; the default slab, :data:`DEFAULT_BLOCK_VOXELS`, keeps the paper scene
@@ -41,7 +45,7 @@ from uwcover_verify.cover import covered_mask, sphere_columns
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid
 from uwcover_verify.holes import HoleSet, label, make_holes
-from uwcover_verify.reach import seed_cells_near
+from uwcover_verify.reach import ReachMap, erosion_radius, robot_positions, seed_cells_near
 from uwcover_verify.sight import SightStats, robots_touching, seen_mask
 
 # 2^24 cells (16.8 M): about 350 MB of working arrays per slab.
@@ -75,6 +79,11 @@ class Scan:
     los_only_voxels: int              # covered and free but seen by no robot
     sight: SightStats | None
     timings: dict = field(default_factory=dict)
+    # Robot positions (free space eroded by the body, verify.reach) a drop point reaches, and
+    # the erosion radius [m]; the map of them, one bit a voxel.
+    robot_voxels: int = 0
+    erosion_m: float = 0.0
+    reach: ReachMap | None = None
 
 
 class _Pieces:
@@ -195,7 +204,7 @@ def _face_joins(a: np.ndarray, base_a: int, b: np.ndarray, base_b: int) -> np.nd
 
 def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray,
          ships: np.ndarray, *, los: bool = True, block_voxels: int = DEFAULT_BLOCK_VOXELS,
-         cull: bool = True,
+         cull: bool = True, body_radius: float = 0.0,
          progress: Callable[[str, float], None] | None = None) -> Scan:
     """Free space, coverage, line of sight, reachability and holes over ``grid``, slab by
     slab (see the module docstring).
@@ -203,6 +212,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     ``centers (n, 3)`` [m], ``radii (n,)`` [m]: the placed robots; ``ships (m, 3)`` [m]: the
     drop points. ``block_voxels``: cells per slab at most (at least one x layer is taken).
     ``cull``: line-of-sight culling (:mod:`verify.sight`), same answer either way.
+    ``body_radius`` [m]: the robot's, for the reachable positions (:mod:`verify.reach`): a
+    free component is reachable water when it holds a drop point's seed among the robot
+    positions, and those the seed reaches are kept in ``reach``.
     """
     say = progress or (lambda stage, fraction: None)
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
@@ -217,8 +229,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         clock[0] = now
 
     say("reachability", 0.0)
-    ship_cells = seed_cells_near(grid, obstacles, ships)
-    robot_cells = seed_cells_near(grid, obstacles, centers)
+    erosion = erosion_radius(body_radius, grid.spacing)
+    ship_cells = seed_cells_near(grid, obstacles, ships, erosion)
+    robot_cells = seed_cells_near(grid, obstacles, centers, erosion)
     lap("reachability_s")
     parts = slabs(grid, block_voxels)
     # Robots whose sphere may hold a cell of slab [x0, x1): the grid's own (widened) range.
@@ -226,10 +239,14 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                   dtype=np.int64).reshape(-1, 2)
     touches = robots_touching(obstacles, centers, radii) if los else None
     free_p = _Pieces(grid, holes=False)
+    # Robot positions: their own pieces when the body erodes the free space, else the free ones.
+    body_p = _Pieces(grid, holes=False) if erosion > 0 else free_p
+    reach_map = ReachMap(grid, body_radius, erosion)
+    ship_body = np.full(len(ship_cells), -1, dtype=np.int64)
     hole_p = _Pieces(grid, holes=True)
     los_p = _Pieces(grid, holes=True) if los else None
     ship_free = np.full(len(ship_cells), -1, dtype=np.int64)
-    robot_free = np.full(len(robot_cells), -1, dtype=np.int64)
+    robot_free = np.full(len(robot_cells), -1, dtype=np.int64)  # robot positions' pieces
     free_voxels = los_only = 0
     sight = SightStats() if los else None
     quiet: set[int] = set()
@@ -256,11 +273,23 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         lap("coverage_s")
         free_lab, nf = label(free)
         fbase = free_p.add(free_lab, nf, x0)
-        for cells, out in ((ship_cells, ship_free), (robot_cells, robot_free)):
+        if erosion > 0:
+            lap("labels_s")
+            body = robot_positions(win, obstacles, free, erosion)
+            lap("reachability_s")
+            body_lab, nb = label(body)
+            bbase = body_p.add(body_lab, nb, x0)
+        else:
+            body, body_lab, bbase = free, free_lab, fbase
+        reach_map.add(x0, body, bbase)
+        for cells, out, lab, base in ((ship_cells, ship_free, free_lab, fbase),
+                                      (robot_cells, robot_free, body_lab, bbase),
+                                      (ship_cells, ship_body, body_lab, bbase)):
             inside = np.flatnonzero((cells[:, 0] >= x0) & (cells[:, 0] < x1))
             if len(inside):
                 c = cells[inside]
-                out[inside] = fbase + free_lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64) - 1
+                out[inside] = base + lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64) - 1
+        del body, body_lab
         hole_lab, nh = label(free & ~covered)
         hole_p.add(hole_lab, nh, x0, free_lab, fbase)
         del hole_lab
@@ -288,11 +317,23 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     if free_p.n:
         np.add.at(free_counts, free_comp, np.concatenate(free_p.counts))
     reach = np.zeros(k, dtype=bool)
+    # A ship's seed is a robot position; the free component holding it is reachable water.
     seeded = ship_free[ship_free >= 0]
     reach[free_comp[seeded]] = True
+    if erosion > 0:
+        body_comp, kb = body_p.components()
+        body_counts = np.zeros(kb, dtype=np.int64)
+        if body_p.n:
+            np.add.at(body_counts, body_comp, np.concatenate(body_p.counts))
+        body_reach = np.zeros(kb, dtype=bool)
+        body_reach[body_comp[ship_body[ship_body >= 0]]] = True
+    else:
+        body_comp, body_counts, body_reach = free_comp, free_counts, reach
+    reach_map.finish(body_comp, body_reach)
+    # A robot is reachable when the robot position standing for it is (its seed, as a ship's).
     robot_reachable = np.zeros(len(robot_cells), dtype=bool)
     ok = robot_free >= 0
-    robot_reachable[ok] = reach[free_comp[robot_free[ok]]]
+    robot_reachable[ok] = body_reach[body_comp[robot_free[ok]]]
     lap("reachability_s")
     holes = hole_p.hole_set(free_comp, reach)
     los_holes = los_p.hole_set(free_comp, reach) if los else None
@@ -301,4 +342,5 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                 reachable_voxels=int(free_counts[reach].sum()), pockets=int(np.count_nonzero(~reach)),
                 ship_cells=ship_cells, robot_cells=robot_cells, robot_reachable=robot_reachable,
                 holes=holes, los_holes=los_holes, los_only_voxels=los_only, sight=sight,
-                timings=timings)
+                timings=timings, robot_voxels=int(body_counts[body_reach].sum()), erosion_m=erosion,
+                reach=reach_map)

@@ -4,10 +4,15 @@ What fails the verdict (``enforced``), and why:
 
 - ``coverage``, ``los_coverage``: a *reachable* hole component larger than ``hole_tolerance``
   [m^3] (default 0: any hole). Holes in pockets no ship's robot can reach are reported, not
-  failed: Algorithm 1 cannot close them.
-- ``reachability``: a placed robot sits in free water no ship can reach, or a ship's drop
-  point has no free voxel (then nothing would count as reachable and every hole would be
-  excused, so this must fail).
+  failed: Algorithm 1 cannot close them. Unobservable water (reachable water that no
+  reachable robot position sees within the fleet's largest r_dc along a clear segment,
+  :func:`verify.sight.unobservable_cells`, shown by an exhaustive search) is set apart from
+  the holes before they are judged: reported (``Verdict.unobservable``, the JSON's
+  ``unobservable``), never failed.
+- ``reachability``: a placed robot is no reachable robot position (free space eroded by the
+  scene's ``sensing.body_radius``, flooded from the drop points: :mod:`verify.reach`), or a
+  ship's drop point has no free voxel (then nothing would count as reachable and every hole
+  would be excused, so this must fail).
 - ``downlink``: a placed robot no first robot (``index == 1``) reaches by directed links
   (Theorems 1 and 3 promise it).
 - ``uplink``: a robot with no directed route back to a first robot. Reported always; enforced
@@ -54,9 +59,11 @@ import numpy as np
 from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import make_grid
+from uwcover_verify.holes import split
 from uwcover_verify.links import find_links, hops_from
 from uwcover_verify.localization import localization_check
 from uwcover_verify.paths import path_failures
+from uwcover_verify.sight import unobservable_cells
 from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
 
 Progress = Callable[[str, float], None]
@@ -66,7 +73,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
           certify_eps: float | None = None, hole_tolerance: float = 0.0,
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
-          cull: bool = True) -> Verdict:
+          cull: bool = True, body_radius: float | None = None) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -77,7 +84,9 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     ``block_voxels``: the voxel checks run in slabs of at most this many voxels (whole x
     layers, at least one), which bounds memory; the verdict is the same for any value
     (:mod:`verify.blocks`). ``cull``: cast only the line-of-sight rays that could be blocked;
-    the verdict is the same either way (:mod:`verify.sight`).
+    the verdict is the same either way (:mod:`verify.sight`). ``body_radius`` [m]: the
+    robot's size for the reachable positions (:mod:`verify.reach`), default the scene's
+    ``sensing.body_radius``.
     Raises ``ValueError`` on a bad parameter.
     """
     if not hole_tolerance >= 0:
@@ -86,6 +95,10 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
         raise ValueError(f"max_loc_error must be >= 0 m, got {max_loc_error!r}")
     if not (isinstance(block_voxels, (int, np.integer)) and block_voxels >= 1):
         raise ValueError(f"block_voxels must be a whole number >= 1, got {block_voxels!r}")
+    if body_radius is None:
+        body_radius = float(getattr(getattr(scene, "sensing", None), "body_radius", 0.0))
+    if not body_radius >= 0:
+        raise ValueError(f"body_radius must be >= 0 m, got {body_radius!r}")
     say = progress or (lambda stage, fraction: None)
     timings: dict[str, float] = {}
     clock = [time.perf_counter()]
@@ -105,19 +118,36 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     obstacles = Obstacles.from_scene(scene)
     ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
     found = scan(grid, obstacles, positions, radii, ships, los=los, block_voxels=block_voxels,
-                 cull=cull, progress=say)
+                 cull=cull, body_radius=body_radius, progress=say)
     timings.update(found.timings)
     clock[0] = time.perf_counter()
 
+    # Unobservable water: hole voxels of reachable water that are no robot position and that
+    # no reachable position sees within the fleet's largest range (verify.sight). Set apart
+    # from the holes: reported, never failed.
+    say("observability", 0.0)
+    r_max = max((float(r.r_dc) for r in deployment.robots if r.r_dc is not None), default=0.0)
+    holes, los_holes = found.holes, found.los_holes
+    unseen = [hs for hs in (holes, los_holes) if hs is not None]
+    observe = _observability(found, unseen, r_max, obstacles)
+    apart = observe.pop("apart")
+    if apart is not None:
+        holes, unobs = split(holes, apart(holes))
+        if los_holes is not None:
+            los_holes, unobs = split(los_holes, apart(los_holes))
+    else:
+        unobs = split(holes, np.zeros(len(holes.cells), dtype=bool))[1]
+    lap("observability_s")
+
     checks: dict[str, CheckResult] = {}
     vv = grid.voxel_volume
-    holes = found.holes
     checks["coverage"] = _hole_check("coverage", "geometric coverage (Theorem 4)", holes,
-                                     found.free_voxels, vv, hole_tolerance)
-    los_holes = found.los_holes
+                                     found.free_voxels, vv, hole_tolerance,
+                                     apart=0 if apart is None else int(apart(found.holes).sum()))
     if los:
         result = _hole_check("los_coverage", "line-of-sight coverage", los_holes,
-                             found.free_voxels, vv, hole_tolerance)
+                             found.free_voxels, vv, hole_tolerance,
+                             apart=0 if apart is None else int(apart(found.los_holes).sum()))
         result.figures["rays_cast"] = found.sight.rays
         result.figures["robots_without_rays"] = found.sight.robots_without_rays
         result.figures["los_only_hole_volume_m3"] = float(found.los_only_voxels * vv)
@@ -126,7 +156,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
         checks["los_coverage"] = CheckResult("los_coverage", "not_applicable",
                                              note="not run (los=False)")
 
-    checks["reachability"] = _reach_check(found, scene, ids, positions, vv)
+    checks["reachability"] = _reach_check(found, scene, ids, positions, vv, body_radius)
 
     say("connectivity", 0.0)
     links = find_links(positions, radii, obstacles)
@@ -177,34 +207,82 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
               "connectivity": 26, "los": bool(los), "hole_tolerance_m3": float(hole_tolerance),
               "max_loc_error_m": float(max_loc_error), "require_uplink": bool(require_uplink),
               "certify_eps_m": None if certify_eps is None else float(certify_eps)}
+    inputs["body_radius_m"] = float(body_radius)
+    unobservable = dict(observe, body_radius_m=float(body_radius), erosion_m=float(found.erosion_m),
+                        voxels=int(len(unobs.cells)), volume_m3=float(len(unobs.cells) * vv),
+                        components=len(unobs.holes))
     return Verdict(checks=checks, inputs=inputs, grid=grid, holes=holes, los_holes=los_holes,
                    links=links, robot_ids=ids, positions=positions, path_failures=failures[1],
-                   timings=timings, blocks=len(found.slabs))
+                   timings=timings, blocks=len(found.slabs), unobservable=unobs,
+                   observability=unobservable, reach=found.reach)
 
 
-def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: float) -> CheckResult:
+def _observability(found: Scan, unseen: list, r_max: float, obstacles) -> dict:
+    """The search for unobservable water (:func:`verify.sight.unobservable_cells`) over the
+    hole voxels of ``unseen`` (hole sets) that lie in reachable water and are no reachable
+    robot position. Returns the figures and ``apart``: ``None`` when nothing is unobservable,
+    else a function giving, for a hole set, which of its voxels are."""
+    figures = {"range_m": float(r_max), "candidate_voxels": 0, "not_shown_voxels": 0, "rays_cast": 0}
+    if found.erosion_m <= 0 or not unseen:
+        # Every voxel of reachable water is then a reachable position: a robot there sees it.
+        return dict(figures, apart=None)
+    cand = []
+    for hs in unseen:
+        reach = np.array([h.reachable for h in hs.holes], dtype=bool)
+        if len(hs.cells):
+            cand.append(hs.cells[reach[hs.component]])
+    cells = np.unique(np.concatenate(cand), axis=0) if cand else np.zeros((0, 3), dtype=np.int64)
+    if len(cells):
+        cells = cells[~found.reach.contains(cells)]
+    figures["candidate_voxels"] = int(len(cells))
+    if not len(cells):
+        return dict(figures, apart=None)
+    result = unobservable_cells(found.reach, cells, r_max, obstacles)
+    figures["not_shown_voxels"], figures["rays_cast"] = int(result.not_shown), int(result.rays)
+    shown = cells[result.unobservable].astype(np.int64)
+    if not len(shown):
+        return dict(figures, apart=None)
+    nx, ny, nz = found.grid.shape
+    keys = np.sort((shown[:, 0] * ny + shown[:, 1]) * nz + shown[:, 2])
+
+    def apart(hs) -> np.ndarray:
+        c = hs.cells.astype(np.int64)
+        k = (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2]
+        at = np.clip(np.searchsorted(keys, k), 0, len(keys) - 1)
+        return keys[at] == k
+
+    return dict(figures, apart=apart)
+
+
+def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: float,
+                apart: int = 0) -> CheckResult:
+    """``apart``: voxels of this check's holes set apart as unobservable (not in ``hs``)."""
     failing = [h for h in hs.holes if h.reachable and h.volume_m3 > tol]
     reach_v, unreach_v = hs.volume(True), hs.volume(False)
     free_v = free_voxels * vv
+    unobs_v = apart * vv
     figures = {"free_volume_m3": free_v,
-               "covered_fraction": 1.0 - (reach_v + unreach_v) / free_v if free_v > 0 else 1.0,
+               "covered_fraction": 1.0 - (reach_v + unreach_v + unobs_v) / free_v if free_v > 0 else 1.0,
                "hole_components": len(hs.holes),
                "hole_voxels": int(len(hs.cells)),
                "hole_volume_m3": reach_v + unreach_v,
                "reachable_hole_volume_m3": reach_v,
                "unreachable_hole_volume_m3": unreach_v,
                "largest_reachable_hole_m3": max((h.volume_m3 for h in hs.holes if h.reachable), default=0.0),
-               "failing_holes": len(failing)}
+               "failing_holes": len(failing),
+               "unobservable_volume_m3": unobs_v}
     where = [dict(h.to_json(), fails=(h.reachable and h.volume_m3 > tol)) for h in hs.holes]
     note = (f"{figures['covered_fraction'] * 100:.4f} % of {free_v:,.0f} m^3 free covered; "
             f"{len(hs.holes)} holes, {reach_v:,.1f} m^3 reachable, {unreach_v:,.1f} m^3 unreachable")
+    if apart:
+        note += f", {unobs_v:,.1f} m^3 unobservable (not failed)"
     if failing:
         note += f"; {len(failing)} above {tol:g} m^3 (largest {failing[0].volume_m3:,.1f} m^3 at " \
                 f"({', '.join(f'{v:.1f}' for v in failing[0].centroid)}))"
     return CheckResult(name, "fail" if failing else "pass", figures, where, note=note)
 
 
-def _reach_check(found: Scan, scene, ids, positions, vv) -> CheckResult:
+def _reach_check(found: Scan, scene, ids, positions, vv, body_radius: float) -> CheckResult:
     where = []
     for k, s in enumerate(scene.ships):
         if found.ship_cells[k][0] < 0:
@@ -220,9 +298,14 @@ def _reach_check(found: Scan, scene, ids, positions, vv) -> CheckResult:
     figures = {"free_volume_m3": free_v, "reachable_volume_m3": reach_v,
                "unreachable_volume_m3": free_v - reach_v, "unreachable_pockets": pockets_total,
                "ships_without_free_drop_point": sum(1 for w in where if "ship" in w),
-               "robots_unreachable": sum(1 for w in where if "robot" in w)}
+               "robots_unreachable": sum(1 for w in where if "robot" in w),
+               "body_radius_m": float(body_radius), "erosion_m": float(found.erosion_m),
+               "robot_positions_volume_m3": float(found.robot_voxels) * vv}
     note = (f"{reach_v:,.0f} m^3 reachable from the drop points, {free_v - reach_v:,.0f} m^3 in "
             f"{pockets_total} sealed pockets")
+    if found.erosion_m > 0:
+        note += (f"; a {body_radius:g} m body reaches {figures['robot_positions_volume_m3']:,.0f} m^3 "
+                 f"(free space eroded by {found.erosion_m:.3g} m)")
     if where:
         note += f"; {len(where)} problems ({where[0]['problem']})"
     return CheckResult("reachability", "fail" if where else "pass", figures, where, note=note)

@@ -106,6 +106,9 @@ def parser(prog: str = "verify") -> argparse.ArgumentParser:
     size.add_argument("--max-memory", type=_max_memory, default=None, metavar="SIZE",
                       help="choose the slab size so the run stays under about SIZE (say 4G); "
                       "same verdict")
+    p.add_argument("--body-radius", type=_nonnegative, default=None, metavar="M",
+                   help="the robot's radius [m] for the reachable positions (default: the scene's "
+                        "sensing.body_radius)")
     p.add_argument("--require-uplink", action="store_true",
                    help="fail when a robot has no directed route back to a first robot")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
@@ -266,7 +269,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
         verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
                         hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
                         progress=progress if show else None, require_uplink=args.require_uplink,
-                        block_voxels=block_voxels)
+                        block_voxels=block_voxels, body_radius=args.body_radius)
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise

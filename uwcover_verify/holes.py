@@ -137,3 +137,61 @@ def make_holes(grid: Grid, counts: np.ndarray, sums: np.ndarray, lo_idx: np.ndar
                   bbox_min=tuple(float(v) for v in bmin[k]), bbox_max=tuple(float(v) for v in bmax[k]),
                   reachable=bool(reach[k])) for k in order]
     return holes, rank
+
+
+def split(hs: HoleSet, apart: np.ndarray) -> tuple[HoleSet, HoleSet]:
+    """``hs`` cut in two by ``apart (len(hs.cells),) bool``: the holes of the other voxels and
+    the components of the voxels set apart (unobservable water), each labelled again under
+    26-connectivity, with the figures :func:`make_holes` gives (a piece keeps its hole's
+    ``reachable``). Cells stay in ``hs``'s order (C order), so the answer depends on the cells
+    alone, not on how the grid was scanned. ``hs`` itself when nothing is set apart."""
+    apart = np.asarray(apart, dtype=bool)
+    empty = HoleSet(hs.grid, [], np.zeros((0, 3), dtype=np.int32), np.zeros(0, dtype=np.int32))
+    if not apart.any():
+        return hs, empty
+    reach = np.array([h.reachable for h in hs.holes], dtype=bool)
+    return (_regroup(hs.grid, hs.cells[~apart], reach[hs.component[~apart]]),
+            _regroup(hs.grid, hs.cells[apart], reach[hs.component[apart]]))
+
+
+def _regroup(grid: Grid, cells: np.ndarray, reach: np.ndarray) -> HoleSet:
+    """The 26-connected components of sparse ``cells (n, 3)`` in C order, as a HoleSet;
+    ``reach (n,) bool`` per cell (equal within a component)."""
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    n = len(cells)
+    if not n:
+        return HoleSet(grid, [], np.zeros((0, 3), dtype=np.int32), np.zeros(0, dtype=np.int32))
+    nx, ny, nz = grid.shape
+    c = cells.astype(np.int64)
+    flat = (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2]
+    order = np.argsort(flat, kind="stable")
+    sflat = flat[order]
+    src, dst = [], []
+    for off in [(a, b, d) for a in (-1, 0, 1) for b in (-1, 0, 1) for d in (-1, 0, 1)
+                if (a, b, d) > (0, 0, 0)]:
+        nb = c + np.array(off)
+        ok = np.all((nb >= 0) & (nb < np.array(grid.shape)), axis=1)
+        key = (nb[:, 0] * ny + nb[:, 1]) * nz + nb[:, 2]
+        at = np.clip(np.searchsorted(sflat, key), 0, n - 1)
+        hit = ok & (sflat[at] == key)
+        src.append(np.flatnonzero(hit))
+        dst.append(order[at[hit]])
+    src, dst = np.concatenate(src), np.concatenate(dst)
+    graph = sparse.coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n))
+    k, lab = csgraph.connected_components(graph, directed=False)
+    lab = lab.astype(np.int64)
+    counts = np.bincount(lab, minlength=k)
+    sums = np.stack([np.bincount(lab, weights=c[:, a], minlength=k) for a in range(3)], axis=1)
+    lo = np.full((k, 3), np.iinfo(np.int64).max, dtype=np.int64)
+    hi = np.full((k, 3), -1, dtype=np.int64)
+    for a in range(3):
+        np.minimum.at(lo[:, a], lab, c[:, a])
+        np.maximum.at(hi[:, a], lab, c[:, a] + 1)
+    first = np.full(k, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(first, lab, flat)
+    comp_reach = np.zeros(k, dtype=bool)
+    comp_reach[lab] = reach
+    holes, rank = make_holes(grid, counts, sums, lo, hi, first, comp_reach)
+    return HoleSet(grid, holes, cells.astype(np.int32), rank[lab].astype(np.int32))

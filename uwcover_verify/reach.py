@@ -1,51 +1,163 @@
-"""Free space a robot dropped by a ship can reach: flood fill from the drop points.
+"""Where a robot dropped by a ship can be: free space eroded by the robot's body, flooded
+from the drop points.
 
-A pocket of free water no path from any ship enters (a cavity sealed by rock) cannot be
-covered by Algorithm 1, whose robots travel from the ships; its holes are reported apart.
+A robot is a ball of radius ``b`` (the scene's ``sensing.body_radius``). A voxel is a
+*robot position* when its centre is free and at least ``t`` from every obstacle surface,
+the erosion radius
+
+    t = max(0, b - rho),    rho = half the voxel diagonal,
+
+and the *reachable positions* are the robot positions 26-connected to a drop point's (the
+ship's seed voxel, :func:`seed_cells_near`). Erosion by ``b`` itself would be wrong in the
+dangerous direction: a slit a robot just fits through (width 2b plus a little) holds centres
+at least ``b`` from both walls only in a band thinner than a voxel, which the voxel centres
+may miss, and the slit would be sealed. With ``t = b - rho`` it never is: along any path of
+the robot's centre that keeps ``b`` from the obstacles, the voxel centre nearest each point
+lies within ``rho`` of it, so at least ``b - rho = t`` from every surface, and as the point
+moves those nearest centres step to 26-neighbours. So every passage a robot can travel keeps
+a 26-connected chain of robot positions; only slits narrower than ``2 t`` are sure to be
+sealed. When ``b <= rho`` (a 0.5 m body on 1 m voxels) the grid cannot resolve the body:
+``t = 0`` and the reachable positions are the free voxels of the free components that hold
+a drop point, as without a body. Distances come from Open3D (float32); a centre within
+float32's reach of ``t`` counts as a robot position (the slack of :attr:`verify.geometry.Obstacles.cull_slack`), again the
+side that seals nothing a robot could pass.
+
+Water (free voxels) is *reachable* when its free component holds a drop point's seed, as
+before: holes in sealed pockets are reported apart. Reachable water that is no robot
+position (within ``t`` of a rock, or behind a slit narrower than the robot) is judged by what
+the reachable positions can see (:func:`verify.sight.unobservable_cells`).
+
 :func:`reachable_space` floods the whole grid at once; :mod:`verify.blocks` does the same
-slab by slab.
+slab by slab, and :class:`ReachMap` keeps the reachable positions of every slab, one bit a
+voxel.
 """
 from __future__ import annotations
+
+import math
+import weakref
 
 import numpy as np
 
 from uwcover_verify.grid import Grid
 from uwcover_verify.holes import label
 
+# Clearance queries per Open3D call (12 B each in, 4 B out).
+CLEARANCE_CHUNK = 2_000_000
+# ReachMap.blocks works on whole-grid arrays (about 14 B a voxel): grids up to this size.
+BLOCKS_MAX_VOXELS = 1 << 27
+_DISTANCE_SCENES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
-def seed_cells(grid: Grid, free: np.ndarray, points: np.ndarray) -> np.ndarray:
+
+def erosion_radius(body_radius: float, spacing) -> float:
+    """The erosion radius ``t = max(0, b - rho)`` [m] of a body of radius ``body_radius`` [m]
+    on voxels of edges ``spacing (3,)`` [m] (``rho``: half the voxel diagonal); see the module
+    docstring."""
+    rho = 0.5 * float(np.linalg.norm(np.asarray(spacing, dtype=float)))
+    return max(0.0, float(body_radius) - rho)
+
+
+def _distance_scene(obstacles):
+    """One Open3D scene of every obstacle triangle, for distance queries (local frame)."""
+    rs = _DISTANCE_SCENES.get(obstacles)
+    if rs is None:
+        from uwcover.geometry._open3d import o3d
+
+        rs = o3d.t.geometry.RaycastingScene()
+        for v, f in zip(obstacles.vertices, obstacles.faces):
+            rs.add_triangles(o3d.core.Tensor(np.ascontiguousarray(v - obstacles.origin, dtype=np.float32)),
+                             o3d.core.Tensor(np.ascontiguousarray(f, dtype=np.uint32)))
+        _DISTANCE_SCENES[obstacles] = rs
+    return rs
+
+
+def clear_of(obstacles, points: np.ndarray, t: float) -> np.ndarray:
+    """Whether each point lies at least ``t`` [m] from every obstacle surface, up to
+    float32's reach (a point that close to ``t`` counts as clear): ``(n, 3)`` [m] ->
+    ``(n,) bool``. The answer for a point depends on that point alone."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.ones(len(points), dtype=bool)
+    if t <= 0 or not len(obstacles) or not len(points):
+        return out
+    # Only points within t of an obstacle's bounding box can be closer than t to it.
+    near = np.zeros(len(points), dtype=bool)
+    for lo, hi in obstacles.boxes:
+        near |= np.all((points >= lo - t) & (points <= hi + t), axis=1)
+    idx = np.flatnonzero(near)
+    if not len(idx):
+        return out
+    from uwcover.geometry._open3d import o3d
+
+    rs = _distance_scene(obstacles)
+    bound = t - obstacles.cull_slack
+    for s in range(0, len(idx), CLEARANCE_CHUNK):
+        part = idx[s:s + CLEARANCE_CHUNK]
+        q = o3d.core.Tensor(np.ascontiguousarray(obstacles.local(points[part])))
+        out[part] = rs.compute_distance(q).numpy().astype(np.float64) >= bound
+    return out
+
+
+def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
+    """The robot positions of ``grid`` (a Grid or a Window): free voxels whose centres lie at
+    least ``t`` from every obstacle surface, ``grid.shape`` bool. ``free`` itself when
+    ``t == 0``. Each voxel's answer depends on its centre alone, so a slab gets the whole
+    grid's."""
+    if t <= 0:
+        return free
+    out = free.copy()
+    flat = np.flatnonzero(free)
+    if len(flat):
+        nx, ny, nz = grid.shape
+        c, k = np.divmod(flat, nz)
+        i, j = np.divmod(c, ny)
+        pts = np.stack([grid.axis(0)[i], grid.axis(1)[j], grid.axis(2)[k]], axis=1)
+        out.reshape(-1)[flat] = clear_of(obstacles, pts, t)
+    return out
+
+
+def seed_reach(grid, t: float) -> int:
+    """How far [cells] :func:`seed_cells` looks around a point: 1 (the 3 x 3 x 3 cells about
+    it), more when the erosion radius is wider than a cell, so that a drop point beside a
+    rock still finds the robot positions a robot dropped there reaches."""
+    return 1 + int(math.ceil(t / float(np.min(grid.spacing)))) if t > 0 else 1
+
+
+def seed_cells(grid: Grid, free: np.ndarray, points: np.ndarray, reach: int = 1) -> np.ndarray:
     """The free voxel standing for each point: ``points (m, 3)`` [m] -> ``(m, 3) int64``.
 
     The voxel holding the point when its centre is free, else the free voxel of the 3 x 3 x 3
-    around it whose centre is nearest the point (a drop point just above a rock, a robot
-    beside one). Rows of ``-1`` when none of them is free. ``free``: ``grid.shape`` bool.
+    around it (``(2 reach + 1)^3`` with ``reach``) whose centre is nearest the point (a drop
+    point just above a rock, a robot beside one). Rows of ``-1`` when none of them is free.
+    ``free``: ``grid.shape`` bool (or the robot positions).
     """
-    return _seeds(grid, lambda p, cells: free[cells[:, 0], cells[:, 1], cells[:, 2]], points)
+    return _seeds(grid, lambda p, cells: free[cells[:, 0], cells[:, 1], cells[:, 2]], points, reach=reach)
 
 
-def seed_cells_near(grid: Grid, obstacles, points: np.ndarray) -> np.ndarray:
-    """:func:`seed_cells` without a free-space array: the free space around each point is
-    built on a window of the 3 x 3 columns about it (whole columns, so each voxel gets the
-    answer :meth:`verify.geometry.Obstacles.solid_grid` gives on the whole grid)."""
+def seed_cells_near(grid: Grid, obstacles, points: np.ndarray, t: float = 0.0) -> np.ndarray:
+    """:func:`seed_cells` without a free-space array: the free space (robot positions, with an
+    erosion radius ``t`` > 0) around each point is built on a window of the columns about it
+    (whole columns, so each voxel gets the answer :meth:`verify.geometry.Obstacles.solid_grid`
+    and :func:`robot_positions` give on the whole grid)."""
     nx, ny, _ = grid.shape
+    k = seed_reach(grid, t)
 
     def free_of(cell: np.ndarray, cells: np.ndarray) -> np.ndarray:
         i, j = int(cell[0]), int(cell[1])
-        win = grid.window(max(0, i - 1), min(nx, i + 2), max(0, j - 1), min(ny, j + 2))
-        free = ~obstacles.solid_grid(win)
+        win = grid.window(max(0, i - k), min(nx, i + k + 1), max(0, j - k), min(ny, j + k + 1))
+        free = robot_positions(win, obstacles, ~obstacles.solid_grid(win), t)
         c = cells - win.offset
         return free[c[:, 0], c[:, 1], c[:, 2]]
 
-    return _seeds(grid, None, points, free_of)
+    return _seeds(grid, None, points, free_of, reach=k)
 
 
-def _seeds(grid: Grid, is_free, points: np.ndarray, free_of=None) -> np.ndarray:
+def _seeds(grid: Grid, is_free, points: np.ndarray, free_of=None, reach: int = 1) -> np.ndarray:
     """The rule of :func:`seed_cells`. ``is_free(point_index, cells (q, 3)) -> (q,) bool``;
     or ``free_of(cell, cells)``, asked once per point about the cells around ``cell``."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     base = grid.cell_of(points)
     out = np.full((len(points), 3), -1, dtype=np.int64)
-    offsets = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)])
+    span = range(-reach, reach + 1)
+    offsets = np.array([(a, b, c) for a in span for b in span for c in span])
     shape = np.asarray(grid.shape)
     for m, (p, cell) in enumerate(zip(points, base)):
         near = cell + offsets
@@ -62,7 +174,8 @@ def _seeds(grid: Grid, is_free, points: np.ndarray, free_of=None) -> np.ndarray:
 
 
 def reachable_space(grid: Grid, free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-    """Free voxels 26-connected to a seed voxel: ``grid.shape`` bool.
+    """Voxels of ``free`` 26-connected to a seed voxel: ``grid.shape`` bool. ``free`` is the
+    free space (reachable water) or the robot positions (reachable positions).
 
     ``seeds: (m, 3) int`` voxel indices (rows of -1 are ignored).
     """
@@ -73,3 +186,142 @@ def reachable_space(grid: Grid, free: np.ndarray, seeds: np.ndarray) -> np.ndarr
     lut[labels[seeds[:, 0], seeds[:, 1], seeds[:, 2]]] = True
     lut[0] = False
     return lut[labels]
+
+
+def _distinct(a: np.ndarray) -> np.ndarray:
+    """The distinct values of ``a (n,) int``, sorted (a sort, cheaper here than a hash)."""
+    a = np.sort(a)
+    return a[np.concatenate([[True], a[1:] != a[:-1]])] if len(a) else a
+
+
+class ReachMap:
+    """The reachable positions of a whole grid, one bit a voxel, built slab by slab.
+
+    :mod:`verify.blocks` adds each slab's robot positions (packed) with the global id of
+    its first piece, then, once every piece's component is known, :meth:`finish` says
+    which are reachable; :meth:`packed` relabels each slab (``scipy.ndimage.label`` gives the
+    same labels to the same mask) and keeps the reachable voxels. The whole grid's answer,
+    for any slab size.
+    """
+
+    def __init__(self, grid: Grid, body_radius: float, erosion: float):
+        self.grid = grid
+        self.body_radius = float(body_radius)
+        self.erosion = float(erosion)
+        self._slabs: list[tuple[int, np.ndarray, int]] = []    # x0, packed positions, base
+        self._comp = self._reach = None
+        self._packed: np.ndarray | None = None
+
+    def add(self, x0: int, positions: np.ndarray, base: int) -> None:
+        self._slabs.append((x0, np.packbits(positions, axis=2), base))
+
+    def finish(self, comp: np.ndarray, reach: np.ndarray) -> None:
+        """``comp (pieces,)``: each piece's component; ``reach (components,) bool``."""
+        self._comp, self._reach = comp, reach
+
+    def packed(self) -> np.ndarray:
+        """Reachable positions, ``(nx, ny, ceil(nz / 8)) uint8`` (``numpy.packbits`` along z)."""
+        if self._packed is None:
+            nx, ny, nz = self.grid.shape
+            out = np.zeros((nx, ny, (nz + 7) // 8), dtype=np.uint8)
+            for x0, bits, base in self._slabs:
+                pos = np.unpackbits(bits, axis=2, count=nz).astype(bool)
+                lab, n = label(pos)
+                if n:
+                    ok = np.zeros(n + 1, dtype=bool)
+                    ok[1:] = self._reach[self._comp[base + np.arange(n)]]
+                    out[x0:x0 + len(bits)] = np.packbits(ok[lab], axis=2)
+            self._packed = out
+            self._slabs = []  # the packed map holds all that is needed now
+        return self._packed
+
+    def contains(self, cells: np.ndarray) -> np.ndarray:
+        """Whether each cell ``(n, 3) int`` (inside the grid) is a reachable position."""
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+        p = self.packed()
+        byte = p[cells[:, 0], cells[:, 1], cells[:, 2] >> 3]
+        return ((byte >> (7 - (cells[:, 2] & 7)).astype(np.uint8)) & 1).astype(bool)
+
+    def cells(self, step: int = 1, offset=0) -> np.ndarray:
+        """The reachable positions on the sub-lattice of every ``step``-th cell per axis from
+        ``offset`` (one int, or one per axis): ``(m, 3) int64`` grid indices, in C order."""
+        nx, ny, nz = self.grid.shape
+        ox, oy, oz = (np.broadcast_to(np.asarray(offset, dtype=np.int64), (3,)) % step).tolist()
+        p = self.packed()
+        out = []
+        for i in range(ox, nx, step):
+            layer = np.unpackbits(p[i], axis=1, count=nz).astype(bool)[oy::step, oz::step]
+            j, k = np.nonzero(layer)
+            if len(j):
+                out.append(np.stack([np.full(len(j), i), j * step + oy, k * step + oz], axis=1))
+        return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
+
+    def blocks(self, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """The reachable positions as a coarse graph: the grid cut into blocks of ``step``
+        cells per axis, each block's reachable positions split into their 26-connected pieces
+        *within the block*, one node per piece (its voxel nearest the block's centre), and an
+        edge between two pieces of neighbouring blocks that touch (two 26-neighbouring voxels).
+        Two voxels are joined through the reachable positions exactly when their pieces are
+        joined through the edges. Returns ``(cells (n, 3) int64, pairs (e, 2) int64)``, the
+        nodes' voxels in the order of their pieces' labels and the edges between them.
+
+        Works on the whole grid at once (a few bytes a voxel): for grids past
+        :data:`BLOCKS_MAX_VOXELS` it returns no nodes."""
+        from scipy import ndimage
+
+        grid = self.grid
+        if grid.size > BLOCKS_MAX_VOXELS:
+            return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 2), dtype=np.int64)
+        nx, ny, nz = grid.shape
+        pos = np.unpackbits(self.packed(), axis=2, count=nz).astype(bool)
+        axes = [np.arange(n) // step for n in grid.shape]
+        pieces = np.zeros(grid.shape, dtype=np.int32)
+        base = 0
+        structure = np.ones((3, 3, 3), dtype=bool)
+        # Blocks of one parity class (block index mod 2 per axis) never touch, so one labelling
+        # of all of them splits each block on its own.
+        for px in (0, 1):
+            for py in (0, 1):
+                for pz in (0, 1):
+                    mask = pos & ((axes[0] % 2) == px)[:, None, None] & ((axes[1] % 2) == py)[None, :, None] \
+                        & ((axes[2] % 2) == pz)[None, None, :]
+                    lab, n = ndimage.label(mask, structure=structure)
+                    pieces[mask] = lab[mask] + base
+                    base += n
+        del pos
+        keys = []
+        for d, ax in [((a, b, c), ax) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+                      if (a, b, c) > (0, 0, 0) for ax in range(3) if (a, b, c)[ax]]:
+            # Pairs (u, u + d) in two blocks cross a block face along some axis ``ax`` with
+            # d[ax] != 0: only u on the last (d[ax] = 1) or first (-1) layer of a block there.
+            src, dst = [], []
+            for a, (o, n) in enumerate(zip(d, grid.shape)):
+                if a == ax:
+                    first = step - 1 if o > 0 else step
+                    src.append(slice(first, n - max(0, o), step))
+                    dst.append(slice(first + o, n - max(0, o) + o, step))
+                else:
+                    src.append(slice(max(0, -o), n - max(0, o)))
+                    dst.append(slice(max(0, o), n - max(0, -o)))
+            a, b = pieces[tuple(src)], pieces[tuple(dst)]
+            m = (a > 0) & (b > 0) & (a != b)
+            lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
+            key = lo * (base + 1) + hi
+            # Neighbouring voxels of one face give the same pair: drop repeats in a row first.
+            if len(key):
+                key = key[np.concatenate([[True], key[1:] != key[:-1]])]
+            keys.append(_distinct(key))
+        keys = _distinct(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
+        pairs = np.stack([keys // (base + 1) - 1, keys % (base + 1) - 1], axis=1)
+        if not base:
+            return np.zeros((0, 3), dtype=np.int64), pairs
+        # Each piece's voxel nearest its block's centre (squared offset, in cells).
+        off = [((np.arange(n) % step) - (step - 1) / 2.0) ** 2 for n in grid.shape]
+        dist = (off[0][:, None, None] + off[1][None, :, None] + off[2][None, None, :]).astype(np.float32)
+        cells = np.array(ndimage.minimum_position(dist, labels=pieces, index=np.arange(1, base + 1)),
+                         dtype=np.int64).reshape(-1, 3)
+        return cells, pairs
+
+    def count(self) -> int:
+        """Reachable positions in all."""
+        return int(np.unpackbits(self.packed()).sum()) if self.grid.size else 0

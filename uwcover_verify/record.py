@@ -17,6 +17,7 @@ import rerun.blueprint as rrb
 MAX_VOXEL_BOXES = 50_000
 HOLE = 0xE6301FFF          # reachable hole
 UNREACHABLE = 0x8C8C8CFF   # hole in a sealed pocket
+UNOBSERVABLE = 0x5B8FD9FF  # water no reachable robot position sees (reported, never failed)
 LOS_HOLE = 0xF2A516FF
 ONE_WAY = 0xF28C28FF
 BLOCKED = 0xD62728FF
@@ -34,13 +35,13 @@ def _colors(n: int, rgba: int) -> np.ndarray:
     return np.full(n, rgba, dtype=np.uint32)
 
 
-def _log_holes(rec: rr.RecordingStream, path: str, hs, color: int) -> None:
+def _log_holes(rec: rr.RecordingStream, path: str, hs, color: int, tag: str = "") -> None:
     if hs is None or not hs.holes:
         return
     bmin = np.array([h.bbox_min for h in hs.holes])
     bmax = np.array([h.bbox_max for h in hs.holes])
     colors = np.array([color if h.reachable else UNREACHABLE for h in hs.holes], dtype=np.uint32)
-    labels = [f"{h.volume_m3:.1f} m^3" + ("" if h.reachable else " (unreachable)") for h in hs.holes]
+    labels = [f"{h.volume_m3:.1f} m^3" + tag + ("" if h.reachable else " (unreachable)") for h in hs.holes]
     rec.log(f"{path}/components", rr.Boxes3D(mins=_f32(bmin), sizes=_f32(bmax - bmin), colors=colors,
                                              labels=labels))
     if len(hs.cells) <= MAX_VOXEL_BOXES:
@@ -56,11 +57,14 @@ def _strips(positions: np.ndarray, pairs: np.ndarray) -> np.ndarray:
 
 
 def log_verdict(rec: rr.RecordingStream, verdict, prefix: str = "verify") -> None:
-    """Log ``verdict`` under ``prefix`` at the stream's current time: holes and line-of-sight
-    holes (component boxes; voxel boxes for small sets), one-way and blocked links, robots no
-    first robot reaches, unsafe path segments, and the summary as a text log."""
+    """Log ``verdict`` under ``prefix`` at the stream's current time: holes, line-of-sight
+    holes and unobservable water (component boxes; voxel boxes for small sets), one-way and
+    blocked links, robots no first robot reaches, unsafe path segments, and the summary as a
+    text log."""
     _log_holes(rec, f"{prefix}/holes", verdict.holes, HOLE)
     _log_holes(rec, f"{prefix}/los_holes", verdict.los_holes, LOS_HOLE)
+    _log_holes(rec, f"{prefix}/unobservable", getattr(verdict, "unobservable", None), UNOBSERVABLE,
+               " unobservable")
     pos = verdict.positions
     one_way = verdict.links.one_way()
     if len(one_way):

@@ -366,3 +366,115 @@ def _split(col: np.ndarray, klo: np.ndarray, khi: np.ndarray, lo: np.ndarray, hi
     gaps = (np.concatenate([colm[gap], col[tail]]), np.concatenate([g0[gap], last0[tail]]),
             np.concatenate([g1[gap], khi[tail]]))
     return pieces, gaps
+
+
+# -- unobservable water -----------------------------------------------------------------------
+
+#: Rays the search for observers may cast in one verification, at most. Water whose search
+#: is not finished within it is *not shown* unobservable, and counts as observable.
+OBSERVE_RAYS = 200_000_000
+# Observer-candidate pairs handled at once (about 60 B each).
+OBSERVE_BATCH = 2_000_000
+# The first shell of offsets tried (the 26 neighbours), then shells this many times larger.
+OBSERVE_GROWTH = 8
+
+
+@dataclass
+class Observability:
+    """What :func:`unobservable_cells` found: ``unobservable (n,) bool`` over the cells asked
+    (shown: no reachable position within range sees it), ``not_shown`` cells whose search the
+    ray budget stopped (they count as observable), the rays cast and the range [m]."""
+
+    unobservable: np.ndarray
+    not_shown: int = 0
+    rays: int = 0
+    range_m: float = 0.0
+
+
+def observer_offsets(spacing, r_max: float) -> np.ndarray:
+    """Every cell offset ``(m, 3) int64`` whose centre lies within ``r_max`` [m] of a cell's
+    centre (``|offset * spacing|^2 <= r_max^2``, float64), the cell itself left out, nearest
+    first (ties in C order of the offset)."""
+    s = np.asarray(spacing, dtype=np.float64)
+    k = [int(np.floor(r_max / s[a])) for a in range(3)]
+    axes = [np.arange(-k[a], k[a] + 1, dtype=np.int64) for a in range(3)]
+    out, dist = [], []
+    r2 = r_max * r_max
+    for i in axes[0]:
+        j, l = np.meshgrid(axes[1], axes[2], indexing="ij")
+        d2 = (i * s[0]) ** 2 + (j * s[1]) ** 2 + (l * s[2]) ** 2
+        keep = d2 <= r2
+        if i == 0:
+            keep &= (j != 0) | (l != 0)
+        out.append(np.stack([np.full(int(keep.sum()), i), j[keep], l[keep]], axis=1))
+        dist.append(d2[keep])
+    off = np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
+    d2 = np.concatenate(dist) if dist else np.zeros(0)
+    order = np.lexsort((off[:, 2], off[:, 1], off[:, 0], d2))
+    return off[order]
+
+
+def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, *,
+                       budget: int | None = None) -> Observability:
+    """Which of ``cells (n, 3) int`` no reachable robot position sees within ``r_max`` [m].
+
+    ``reach``: a :class:`verify.reach.ReachMap`. A cell is *observable* when some reachable
+    position's centre ``c`` within ``r_max`` of its centre ``p`` has a clear segment to it
+    (the line-of-sight rule: one occlusion ray from ``c`` toward ``p``, ``tfar`` =
+    :data:`SIGHT_TFAR`). The search is exhaustive: every reachable position within range is
+    tried, nearest first, in shells (the 26 neighbours, then shells :data:`OBSERVE_GROWTH`
+    times larger, at most :data:`OBSERVE_BATCH` offsets), and a cell stops at its first
+    clear ray; a cell is *unobservable* only
+    when every reachable position within range has been tried and every ray was blocked (or
+    there is none). When the next batch of rays would pass ``budget`` (default
+    :data:`OBSERVE_RAYS`), the cells still open
+    are not shown unobservable (``not_shown``) and count as observable. Deterministic: the
+    cells, the shells and the budget are those of the whole grid, whatever the slabs.
+    """
+    budget = OBSERVE_RAYS if budget is None else budget
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+    n = len(cells)
+    result = Observability(np.zeros(n, dtype=bool), range_m=float(r_max))
+    if not n:
+        return result
+    grid = reach.grid
+    shape = np.asarray(grid.shape, dtype=np.int64)
+    offsets = observer_offsets(grid.spacing, r_max) if r_max > 0 else np.zeros((0, 3), dtype=np.int64)
+    open_ = np.arange(n)                       # cells whose search goes on
+    start, size = 0, 26
+    rays = 0
+    stopped = False
+    while len(open_) and start < len(offsets) and not stopped:
+        chunk = offsets[start:start + size]
+        seen = np.zeros(len(open_), dtype=bool)
+        per = max(1, OBSERVE_BATCH // len(chunk))
+        for b0 in range(0, len(open_), per):
+            mine = np.arange(b0, min(len(open_), b0 + per))
+            who = np.repeat(mine, len(chunk))
+            obs = cells[open_[who]] + np.tile(chunk, (len(mine), 1))
+            ok = np.all((obs >= 0) & (obs < shape), axis=1)
+            who, obs = who[ok], obs[ok]
+            ok = reach.contains(obs)
+            who, obs = who[ok], obs[ok]
+            if not len(who):
+                continue
+            if rays + len(who) > budget:   # not finished: these cells are not shown unobservable
+                stopped = True
+                break
+            c = grid.centres(obs)
+            p = grid.centres(cells[open_[who]])
+            r = np.empty((len(who), 6), dtype=np.float32)
+            r[:, :3] = obstacles.local(c)
+            r[:, 3:] = (p - c).astype(np.float32)
+            clear = ~obstacles.occluded(r, tfar=SIGHT_TFAR)
+            rays += len(who)
+            seen[np.unique(who[clear])] = True
+        open_ = open_[~seen]
+        start += len(chunk)
+        size = min(size * OBSERVE_GROWTH, OBSERVE_BATCH)
+    result.rays = rays
+    if stopped:
+        result.not_shown = int(len(open_))
+        return result
+    result.unobservable[open_] = True
+    return result

@@ -56,7 +56,8 @@ class Verdict:
     """Everything the verifier found.
 
     The arrays are there for plots and recordings: ``holes`` / ``los_holes`` (voxels and
-    components), ``links`` (indices into ``robot_ids`` / ``positions`` of placed robots).
+    components), ``unobservable`` (the water set apart from them), ``links`` (indices into
+    ``robot_ids`` / ``positions`` of placed robots).
     """
 
     checks: dict[str, CheckResult]
@@ -71,6 +72,12 @@ class Verdict:
     timings: dict = field(default_factory=dict)
     # Slabs the voxel checks ran in (verify.blocks); not in the JSON: any count gives the same verdict.
     blocks: int = 1
+    # Unobservable water (reachable water no reachable robot position sees within range,
+    # verify.sight): its components, and the search's figures. Reported, never failed.
+    unobservable: HoleSet | None = None
+    observability: dict = field(default_factory=dict)
+    # The reachable robot positions, one bit a voxel (verify.reach.ReachMap); not in the JSON.
+    reach: object | None = None
 
     @property
     def passed(self) -> bool:
@@ -87,9 +94,13 @@ class Verdict:
         return [name for name, c in self.checks.items() if c.failed]
 
     def to_json(self) -> dict:
-        return {"schema": SCHEMA, "passed": self.passed, "failed": self.failed_checks,
-                "inputs": self.inputs,
-                "checks": {name: c.to_json() for name, c in self.checks.items()}}
+        out = {"schema": SCHEMA, "passed": self.passed, "failed": self.failed_checks,
+               "inputs": self.inputs,
+               "checks": {name: c.to_json() for name, c in self.checks.items()}}
+        if self.unobservable is not None:
+            where = [h.to_json() for h in self.unobservable.holes]
+            out["unobservable"] = dict(self.observability, where=where[:MAX_WHERE], where_total=len(where))
+        return out
 
     def summary(self) -> str:
         """A readable multi-line summary: the verdict, then one line per check, then the
@@ -106,7 +117,15 @@ class Verdict:
                 status = "fail (reported, not enforced)"
             lines.append(f"  {name:<{width}}  {status:<4}  {c.note}")
             lines.extend(f"  {'':<{width}}        {line}" for line in c.lines)
-        for title, hs in (("holes", self.holes), ("line-of-sight holes", self.los_holes)):
+        un = self.observability
+        if un.get("volume_m3"):
+            lines.append(f"  unobservable: {un['volume_m3']:,.1f} m^3 in {un['components']} components that no "
+                         f"reachable position sees within {un['range_m']:g} m (not failed)")
+        if un.get("not_shown_voxels"):
+            lines.append(f"  unobservable: {un['not_shown_voxels']} voxels not shown (the search's ray budget "
+                         f"ended); they count as observable")
+        for title, hs in (("holes", self.holes), ("line-of-sight holes", self.los_holes),
+                          ("unobservable water", self.unobservable)):
             if hs is None or not hs.holes:
                 continue
             lines.append(f"  largest {title}:")

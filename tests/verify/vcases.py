@@ -12,17 +12,22 @@ from uwcover.scene import parse_scene
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def scene(lo=(0, 0, 0), hi=(40, 40, 40), ships=((20, 20, 0),), obstacles=(), name="case", path=None):
+def scene(lo=(0, 0, 0), hi=(40, 40, 40), ships=((20, 20, 0),), obstacles=(), name="case", path=None,
+          body_radius=None):
     """A scene from plain values: ``obstacles`` are TOML-like dicts; files they name are
-    relative to ``path`` (a scene file that need not exist)."""
+    relative to ``path`` (a scene file that need not exist). ``body_radius`` [m]: the
+    robot's (``sensing.body_radius``), the scene format's default when ``None``."""
     extra = {} if path is None else {"path": path}
-    return parse_scene(**extra, data={
+    data = {
         "name": name, "seed": 1,
         "workspace": {"min": list(map(float, lo)), "max": list(map(float, hi))},
         "ships": [{"name": f"p{k + 1}", "position": list(map(float, p)), "robots": 1,
                    "manifest": [{"r_dc": 10.0, "speed": 1.0}]} for k, p in enumerate(ships)],
         "obstacles": [dict(o) for o in obstacles],
-    })
+    }
+    if body_radius is not None:
+        data["sensing"] = {"body_radius": float(body_radius)}
+    return parse_scene(**extra, data=data)
 
 
 def box(lo, hi) -> dict:

@@ -9,6 +9,7 @@ positions, ``(n, 3), (n, 3) -> (n,) bool``. With ``see`` the new robot must also
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -80,3 +81,113 @@ def covers(p: np.ndarray, est: np.ndarray, pos: np.ndarray, r_dc: float, clear: 
         return False
     # Seeing is physics: from where the robot is to the point itself.
     return not see or bool(clear(pos[None], np.asarray(p, dtype=float)[None])[0])
+
+
+# -- planned repair: targets anywhere in the water, set cover, relays ----------------------------
+
+
+@dataclass(frozen=True)
+class Water:
+    """Points of reachable water near the holes, ``points (m, 3)`` [m], and ``pairs (e, 2)
+    int`` of them the water joins (a way between them a robot can travel, not necessarily a
+    straight one): what the repair knows of the water, from outside the engine."""
+
+    points: np.ndarray
+    pairs: np.ndarray
+
+    def graph(self):
+        """The pairs as a symmetric ``scipy.sparse`` matrix of lengths [m]."""
+        from scipy import sparse
+
+        n = len(self.points)
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        d = np.maximum(np.linalg.norm(self.points[i] - self.points[j], axis=1), 1e-9)
+        return sparse.coo_matrix((np.concatenate([d, d]), (np.concatenate([i, j]), np.concatenate([j, i]))),
+                                 shape=(n, n)).tocsr()
+
+
+def ray_candidates(points: np.ndarray, dirs: np.ndarray, dists: np.ndarray, clear: Clear,
+                   lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Targets from which a robot sees a point: ``p + s u`` for every point ``p`` of
+    ``points (k, 3)``, direction ``u`` of ``dirs (q, 3)`` and distance ``s`` of ``dists (d,)``
+    [m], kept when inside the box [lo, hi] and on a clear segment from ``p`` (seeing is
+    symmetric). Returns ``(targets (m, 3), owner (m,) int)``, ``owner`` the index of the
+    point each was cast from, in the order point, distance, direction."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    steps = (np.asarray(dists, dtype=float)[:, None, None] * dirs[None, :, :]).reshape(-1, 3)
+    cand = (points[:, None, :] + steps[None, :, :]).reshape(-1, 3)
+    owner = np.repeat(np.arange(len(points)), len(steps))
+    keep = np.all((cand >= lo) & (cand <= hi), axis=1)
+    cand, owner = cand[keep], owner[keep]
+    if len(cand):
+        ok = clear(points[owner], cand)
+        cand, owner = cand[ok], owner[ok]
+    return cand, owner
+
+
+def roadmap(nodes: np.ndarray, length: float, clear: Clear, k: int = 24, hubs: int | None = None):
+    """The water as a graph: ``nodes (n, 3)`` [m], each joined to up to ``k`` nearest *hubs*
+    (the first ``hubs`` nodes, default all: an even spread such as a lattice, so that a dense
+    cluster of nodes is not joined only to itself) within ``length`` [m] along a clear
+    segment. Returns a symmetric ``scipy.sparse`` matrix of edge lengths [m] (a link a robot
+    can host: range and a clear segment)."""
+    from scipy import sparse
+    from scipy.spatial import cKDTree
+
+    n = len(nodes)
+    m = n if hubs is None else int(hubs)
+    if n < 2 or m < 1:
+        return sparse.csr_matrix((n, n))
+    d, j = cKDTree(nodes[:m]).query(nodes, k=min(k + 1, m), distance_upper_bound=length)
+    d, j = d.reshape(n, -1), j.reshape(n, -1)
+    i = np.repeat(np.arange(n), d.shape[1]).reshape(d.shape)
+    keep = np.isfinite(d) & (j != i) & (j < m)
+    i, j, d = i[keep], j[keep], d[keep]
+    i, j = np.minimum(i, j), np.maximum(i, j)
+    pairs, at = np.unique(np.stack([i, j], axis=1), axis=0, return_index=True)
+    i, j, d = pairs[:, 0], pairs[:, 1], d[at]
+    ok = clear(nodes[i], nodes[j]) if len(i) else np.zeros(0, dtype=bool)
+    i, j, d = i[ok], j[ok], np.maximum(d[ok], 1e-9)
+    return sparse.coo_matrix((np.concatenate([d, d]), (np.concatenate([i, j]), np.concatenate([j, i]))),
+                             shape=(n, n)).tocsr()
+
+
+def water_distance(graph, sources: np.ndarray) -> np.ndarray:
+    """Length [m] of the shortest way through ``graph`` (:func:`roadmap`) from each node to
+    the nearest of ``sources (s,) int``: ``(n,) float``, ``inf`` where none leads."""
+    from scipy.sparse import csgraph
+
+    n = graph.shape[0]
+    if not len(sources):
+        return np.full(n, np.inf)
+    return csgraph.dijkstra(graph, directed=False, indices=np.asarray(sources, dtype=np.int64), min_only=True)
+
+
+def water_distances(graph, sources: np.ndarray) -> np.ndarray:
+    """:func:`water_distance` from each of ``sources (s,) int`` on its own: ``(s, n) float``."""
+    from scipy.sparse import csgraph
+
+    if not len(sources):
+        return np.zeros((0, graph.shape[0]))
+    return csgraph.dijkstra(graph, directed=False, indices=np.asarray(sources, dtype=np.int64)).reshape(len(sources), -1)
+
+
+def observable(points: np.ndarray, positions: np.ndarray, r: float, clear: Clear, chunk: int = 256) -> np.ndarray:
+    """The engine's side of the rule the verifier also applies (each in its own code): a point
+    is *observable* when some reachable position within ``r`` [m] (the fleet's largest range)
+    has a clear segment to it. ``points (k, 3)``, ``positions (m, 3)`` [m] (the reachable
+    positions known: the water handed to the repair) -> ``(k,) bool``. Exhaustive over the
+    positions given, nearest first, stopping at the first clear segment."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(points), dtype=bool)
+    for k, p in enumerate(points):
+        d = np.linalg.norm(positions - p, axis=1)
+        near = np.flatnonzero(d <= r)
+        near = near[np.argsort(d[near], kind="stable")]
+        for s0 in range(0, len(near), chunk):
+            part = positions[near[s0:s0 + chunk]]
+            if clear(part, np.broadcast_to(p, part.shape)).any():
+                out[k] = True
+                break
+    return out

@@ -59,6 +59,7 @@ MAX_FILE_BYTES = 1 * 2**30    # a mesh or grid file
 MAX_MESH_FACES = 5_000_000    # triangles of a mesh file
 MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
 MAX_FIBONACCI_Q = 1_000_000
+MAX_BODY_RADIUS = 100.0       # [m] a robot's size (sensing.body_radius)
 TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
             "sensing", "noise", "policy", "delays", "faults"}
 # The keys each table accepts (scenes/README.md documents every one).
@@ -66,7 +67,7 @@ TABLE_KEYS = {
     "workspace": {"min", "max"},
     "ships": {"name", "position", "robots", "manifest"},
     "manifest": {"r_dc", "r_d", "r_c", "speed"},
-    "sensing": {"scheme", "steps", "q", "wall_probes"},
+    "sensing": {"scheme", "steps", "q", "wall_probes", "body_radius"},
     "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma", "elevation_sigma_deg"},
     "policy": {"frontier", "margin", "correct_arrival"},
     "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
@@ -508,7 +509,9 @@ def _sensing(r: _Reader, data: dict) -> Sensing:
                    steps=r.integer(d, "steps", "sensing", default=36, minimum=2,
                                    maximum=MAX_ROTATION_STEPS),
                    q=r.integer(d, "q", "sensing", default=1296, minimum=4, maximum=MAX_FIBONACCI_Q),
-                   wall_probes=r.boolean(d, "wall_probes", "sensing", default=True))
+                   wall_probes=r.boolean(d, "wall_probes", "sensing", default=True),
+                   body_radius=r.number(d, "body_radius", "sensing", default=0.5, nonnegative=True,
+                                        maximum=MAX_BODY_RADIUS))
 
 
 def _noise(r: _Reader, data: dict) -> Noise:

@@ -226,12 +226,15 @@ class Sensing:
     """Q directions on Boundary^dc. ``rotation``: the paper's eqs. 2-4 with ``steps`` angles
     each (Q = steps^2 before duplicates are removed); ``fibonacci``: ``q`` points.
     ``wall_probes``: also probe where Boundary^dc meets the workspace walls (not in the paper;
-    it closes the slivers at walls and corners that finite Q leaves)."""
+    it closes the slivers at walls and corners that finite Q leaves). ``body_radius`` [m]: a
+    robot's size, as a sphere: water it cannot enter (a slit narrower than twice this) is not
+    reachable, for the engine's repair and for the verifier alike."""
 
     scheme: str = "rotation"
     steps: int = 36
     q: int = 1296
     wall_probes: bool = True
+    body_radius: float = 0.5
 
 
 @dataclass(frozen=True)

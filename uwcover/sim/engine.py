@@ -411,11 +411,17 @@ class Engine:
                                  list(self.claims.values()), self.dirs, self.sensors.line_of_sight,
                                  self.lo, self.hi, self.margin)
 
-    def repair(self, points: np.ndarray, *, see: bool = False) -> Deployment:
+    def repair(self, points: np.ndarray, *, see: bool = False, water: np.ndarray | None = None,
+               weights: np.ndarray | None = None) -> Deployment:
         """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
         each), through the same loop, from where the run stopped; with ``see``, each robot
-        must also see its point along a clear line. Returns the new record."""
-        self.repairs.reset(points, see)
+        must also see its point along a clear line. ``water: (m, 3)`` [m], points of
+        reachable water near the holes (from the verifier, through the pipeline): targets may
+        then lie anywhere in it, and robots are relayed through it toward holes no host can
+        reach in one hop (:class:`~uwcover.sim.repairs.RepairQueue`); ``weights: (k,)``
+        [m^3], the water each point stands for, tells the set cover what a target is worth.
+        Returns the new record."""
+        self.repairs.reset(points, see, water, weights)
         self._wake_all()
         return self.run()
 

@@ -2,6 +2,21 @@
 
 The targets themselves come from the kernels in :mod:`uwcover.algorithm.repair`; this queue
 keeps the points still to serve and answers, for one ship, where its next robot should go.
+
+Two ways to answer. Without a map of the water (the engine's own re-linking, or a caller
+that passes none) the targets lie on the hosts' clear rays (:meth:`RepairQueue.find`'s
+``toward``, ``around``, ``advance`` and the greedy set cover). With ``water`` (points of
+reachable water near the holes, which the pipeline takes from the verifier), the queue plans
+(:class:`_Plan`): candidate targets anywhere in that water and on clear rays cast from the
+hole points themselves, weighted set cover over them (the candidate a host reaches along a
+clear line that sees, or covers, the most pending water), and a relay when none reachable
+serves any or when one is worth more per robot: a robot sent through the water toward
+candidates no host reaches, to the reachable water point nearest them along the water's
+links, so the next robot can go on from it (each linked to the last: range and a clear
+segment, the engine's link rule), until one sees them. When the plan has nothing to send
+and nothing under way can change that, the hosts' rays are tried as without water, and the
+points left that no known reachable water sees within range are counted apart
+(``unobservable``: the engine's reading of the rule the verifier proves).
 """
 from __future__ import annotations
 
@@ -12,6 +27,20 @@ from uwcover.algorithm.directions import fibonacci_directions
 
 REPAIR_DIRECTIONS = 4096  # about 3 degrees apart: the repair loop's search for a way through
 GREEDY_DIRS = 256  # candidate directions around each host for line-of-sight repair
+#: Planned repair: pending points that score candidates (a spread sample), at most.
+PLAN_POINTS = 1024
+#: Directions of the candidates cast from each scoring point, and their distances, as
+#: shares of the shortest reach in the fleet (r_dc - margin).
+PLAN_RAY_DIRS = 24
+PLAN_RAY_SHARES = (0.2, 0.45, 0.8)
+#: Rays spent scoring candidates in one round, at most (candidates are thinned to fit).
+PLAN_RAYS = 4_000_000
+#: Best-scoring candidates tried per robot (reachability and a robust score), at most.
+PLAN_TRIES = 4000
+#: Goals a relay weighs; and, for water given without its links, the neighbours each water
+#: point is joined to along clear segments instead.
+RELAY_GOALS = 32
+ROADMAP_NEIGHBOURS = 24
 
 
 class RepairQueue:
@@ -22,13 +51,29 @@ class RepairQueue:
         self.see = False
         self.rounds = 0
         self.unserved = 0
+        self.relays = 0        # robots sent as relays (planned repair), over all rounds
+        self.unobservable = 0  # points left that no known reachable water sees (planned repair)
         self._fine: np.ndarray | None = None
         self._ring: np.ndarray | None = None
+        self._water: repair.Water | None = None
+        self._weights: dict[bytes, float] = {}
+        self._plan: _Plan | None = None
 
-    def reset(self, points: np.ndarray, see: bool) -> None:
+    def reset(self, points: np.ndarray, see: bool, water=None,
+              weights: np.ndarray | None = None) -> None:
+        """New points to serve; with ``water`` (a :class:`~uwcover.algorithm.repair.Water`, or
+        points ``(m, 3)`` [m] of reachable water near them) the queue plans (see the module
+        docstring), counting each point as ``weights (k,)`` (the water it stands for, [m^3];
+        default 1 each)."""
         self.points = [np.asarray(p, dtype=float) for p in np.asarray(points).reshape(-1, 3)]
         self.see = see
         self.rounds += 1
+        if water is not None and not isinstance(water, repair.Water):
+            water = repair.Water(np.asarray(water, dtype=float).reshape(-1, 3), np.zeros((0, 2), dtype=np.int64))
+        self._water = water
+        self._plan = None
+        w = np.ones(len(self.points)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        self._weights = {p.tobytes(): float(x) for p, x in zip(self.points, w)}
 
     def extend(self, points: np.ndarray) -> None:
         """Add points to serve with the current ``see`` (the engine's own re-linking)."""
@@ -47,6 +92,11 @@ class RepairQueue:
         point) or ``None``."""
         if not self.points:
             return None
+        if self._water is not None:
+            found = self._planned(r_new, hosts, paths, claims, clear, lo, hi, margin)
+            if found is not None or self._plan is None or not self._plan.fallback:
+                return found
+            # Nothing planned serves what is left: the hosts' rays (below) may still.
         if self._fine is None:
             self._fine = fibonacci_directions(REPAIR_DIRECTIONS)
         est = np.array([h.est for h in hosts])
@@ -125,3 +175,296 @@ class RepairQueue:
         if self.points:
             self.points = [p for p in self.points
                            if not repair.covers(p, est, pos, r_dc, clear, self.see)]
+
+    # ---- planned repair (with a map of the water) ----------------------------------------
+
+    def _planned(self, r_new: float, hosts: list, paths: list[list[int]], claims, clear,
+                 lo: np.ndarray, hi: np.ndarray, margin: float):
+        """:meth:`find` with the water: the best target by set cover, or a relay when one is
+        worth more per robot."""
+        if self._plan is None:
+            self._plan = _Plan(self._water, self.see, clear, lo, hi, margin)
+        plan = self._plan
+        pts = np.array(self.points)
+        weight = np.array([self._weights.get(p.tobytes(), 1.0) for p in self.points])
+        avail = np.ones(len(pts), dtype=bool)
+        for t, r in claims:  # a moving robot will cover these, or they stay for the next one
+            avail &= np.linalg.norm(pts - t, axis=1) >= r
+        if not avail.any():
+            return None
+        # The best target that serves (a set cover step), unless a relay toward water worth
+        # more per robot is on offer: a large shadow only relays reach must not wait until
+        # every small one in reach is served and the fleet is spent.
+        found = plan.serve(pts, avail, weight, r_new, hosts, clear)
+        # A relay is worth at most half its goal's score (the relay and the robot after it);
+        # when the best target already serves that much, no relay can win: skip the search.
+        relay = None
+        if found is None or found[3] < 0.5 * plan.best_hub_score(pts, avail, r_new):
+            relay = plan.relay(pts, avail, weight, r_new, hosts, clear)
+        if relay is not None and (found is None or relay[3] > found[3]):
+            found = relay
+            self.relays += 1
+        if found is not None:
+            plan.dead[found[4]] = True   # one robot a candidate: a second would see the same
+        if found is None:
+            plan.fallback = not claims   # only when waiting for an arrival cannot help
+            if not claims and not plan.left:   # nothing under way can change the answer
+                plan.left = True
+                # What is left: water some known reachable position sees, or none
+                # (unobservable as far as the engine knows; the verifier decides).
+                seen = repair.observable(pts[avail], plan.water, plan.r_scan, clear)
+                self.unobservable += int((~seen).sum())
+            return None
+        k, offset, point = found[:3]
+        return hosts[k].id, paths[k], offset, point
+
+
+class _Plan:
+    """One round's plan over the water (see the module docstring).
+
+    ``water``: a :class:`~uwcover.algorithm.repair.Water`, reachable water near the holes
+    (robot positions, from the caller) and the links the water makes between its points.
+    The candidates are the water points (the *hubs*, the relays' stepping stones) and, for a
+    spread sample of the pending points (at most :data:`PLAN_POINTS`, the *scoring points*,
+    each standing for the pending points nearest it and their weights), points on clear rays
+    cast from each (:func:`~uwcover.algorithm.repair.ray_candidates`), from which a robot
+    sees it. A candidate's score is the weight of the scoring points it sees (``see``; else
+    holds) within the new robot's range less the margin: one ray per pair within the fleet's
+    largest range, cast once a round (at most :data:`PLAN_RAYS`; the candidates scored are
+    thinned evenly to fit, and the hubs left unscored stay stepping stones). A candidate is
+    used once a round, and one that serves nothing robustly (placement noise would lose its
+    view) is dropped."""
+
+    def __init__(self, water, see: bool, clear, lo: np.ndarray, hi: np.ndarray,
+                 margin: float):
+        self.water = water.points
+        self.water_pairs = water.pairs
+        self.see = see
+        self.lo, self.hi = lo, hi
+        self.margin = margin
+        self.inset = lo + 1e-3, hi - 1e-3   # TOL.wall_inset: targets on a wall are degenerate
+        self._ready = False
+        self.left = False          # what is left has been counted
+        self.fallback = False      # the plan found nothing: the hosts' rays are tried too
+        self.r_scan = 0.0
+        self._reach: dict[int, np.ndarray] = {}   # host id -> per candidate: 1 reaches, -1 not, 0 unknown
+
+    def _build(self, pts: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear) -> None:
+        from scipy.spatial import cKDTree
+
+        span = min([h.r_dc for h in hosts] + [r_new]) - self.margin
+        self.r_scan = max([h.r_dc for h in hosts] + [r_new])
+        # Scoring points: the pending points, a spread sample (farthest-point order, from the
+        # first point given, which the pipeline puts at the largest hole's centroid).
+        spts = pts[_spread(pts, PLAN_POINTS)]
+        self.sample_points = spts.copy()
+        # Each scoring point stands for the pending points nearest it (their weights summed).
+        _, owner = cKDTree(spts).query(pts)
+        self.sample_weight = np.bincount(owner, weights=weight, minlength=len(spts))
+        dirs = fibonacci_directions(PLAN_RAY_DIRS)
+        rays, _ = repair.ray_candidates(spts, dirs, np.array(PLAN_RAY_SHARES) * max(span, 1.0), clear,
+                                        self.inset[0], self.inset[1])
+        inside = np.all((self.water >= self.lo) & (self.water <= self.hi), axis=1)
+        water = self.water[inside]
+        renum = np.cumsum(inside) - 1
+        pairs = self.water_pairs[inside[self.water_pairs].all(axis=1)] if len(self.water_pairs) else self.water_pairs
+        pairs = renum[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+        cand = np.vstack([water, rays]) if len(rays) else water.copy()
+        hubs = len(water)
+        tree = cKDTree(spts)
+        counts = tree.query_ball_point(cand, self.r_scan, return_length=True) if len(cand) else np.zeros(0)
+        total = int(np.sum(counts))
+        # Candidates that are scored: all while their rays fit PLAN_RAYS, else an even thinning
+        # (in order). The hubs stay in the roadmap either way: unscored, a hub is a stepping
+        # stone for relays only.
+        scored = np.arange(len(cand))
+        if total > PLAN_RAYS:
+            scored = np.unique(np.linspace(0, len(cand) - 1, max(1, int(len(cand) * PLAN_RAYS / total))).round().astype(int))
+            keep = np.union1d(np.arange(hubs), scored)
+            scored = np.searchsorted(keep, scored)
+            cand = cand[keep]
+        self.cand, self.hubs = cand, hubs
+        # The water's own links (from outside), else straight clear segments between hubs.
+        self.graph = (repair.Water(cand[:hubs], pairs).graph() if len(pairs)
+                      else repair.roadmap(cand[:hubs], span, clear, ROADMAP_NEIGHBOURS))
+        near = tree.query_ball_point(cand[scored], self.r_scan) if len(scored) else []
+        rows = np.repeat(scored, [len(n) for n in near])
+        cols = np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if len(rows) else np.zeros(0, np.int64)
+        d = np.linalg.norm(cand[rows] - spts[cols], axis=1) if len(rows) else np.zeros(0)
+        if self.see and len(rows):
+            ok = clear(cand[rows], spts[cols])
+            rows, cols, d = rows[ok], cols[ok], d[ok]
+        self.rows, self.cols, self.dist = rows, cols, d
+        self.dead = np.zeros(len(cand), dtype=bool)   # candidates that serve nothing robustly
+        self.hop = span
+        self._ready = True
+
+    def _scores(self, avail_s: np.ndarray, r: float) -> np.ndarray:
+        """Each candidate's score: the weight of the available scoring points it sees (or
+        holds) within ``r`` [m]."""
+        live = avail_s[self.cols] & (self.dist < r)
+        score = np.bincount(self.rows[live], weights=self.sample_weight[self.cols[live]],
+                            minlength=len(self.cand))
+        score[self.dead] = 0
+        return score
+
+    def _reaches(self, h, idx: np.ndarray, clear) -> np.ndarray:
+        """Which candidates ``idx (n,)`` robot ``h`` reaches: within its reach (r_dc - margin,
+        localized coordinates) along a clear line (in truth). Answers are kept per robot and
+        candidate (placed robots do not move)."""
+        c = self.cand[idx]
+        out = np.linalg.norm(c - h.est, axis=1) <= h.r_dc - self.margin
+        todo = np.flatnonzero(out)
+        if not len(todo):
+            return out
+        known = self._reach.get(int(h.id))
+        if known is None:
+            known = self._reach[int(h.id)] = np.zeros(len(self.cand), dtype=np.int8)  # 0: not asked
+        state = known[idx[todo]]
+        ask = np.flatnonzero(state == 0)
+        if len(ask):
+            ok = clear(np.broadcast_to(h.pos, (len(ask), 3)), h.pos + (c[todo[ask]] - h.est))
+            state[ask] = np.where(ok, 1, -1)
+            known[idx[todo[ask]]] = state[ask]
+        out[todo] = state == 1
+        return out
+
+    def _hosts_for(self, idx: np.ndarray, hosts: list, clear) -> np.ndarray:
+        """For candidates ``idx (n,)``: the first host (search order) that reaches each
+        (:meth:`_reaches`), as an index into ``hosts``, -1 for none."""
+        out = np.full(len(idx), -1, dtype=np.int64)
+        for k, h in enumerate(hosts):
+            todo = np.flatnonzero(out < 0)
+            if not len(todo):
+                break
+            out[todo[self._reaches(h, idx[todo], clear)]] = k
+        return out
+
+    def _robust(self, landing: np.ndarray, pts: np.ndarray, avail: np.ndarray, r: float, clear) -> np.ndarray:
+        """Which available points a robot landing at ``landing`` serves even a margin off:
+        from the landing point and from six points ``margin`` away along the axes, those a
+        robot can come to rest at (inside the box, on a clear line from the landing point:
+        placement noise stops short of rock)."""
+        idx = np.flatnonzero(avail & (np.linalg.norm(pts - landing, axis=1) < r - self.margin))
+        if not len(idx) or not self.see:
+            return idx
+        ends = np.clip(landing + np.vstack([np.eye(3), -np.eye(3)]) * self.margin, self.inset[0], self.inset[1])
+        ends = ends[clear(np.broadcast_to(landing, ends.shape), ends)]
+        ok = np.ones(len(idx), dtype=bool)
+        for end in np.vstack([landing, ends]):
+            ok &= clear(np.broadcast_to(end, (len(idx), 3)), pts[idx])
+            if not ok.any():
+                break
+        return idx[ok]
+
+    def serve(self, pts: np.ndarray, avail: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear):
+        """The candidate a host reaches that serves the most available points robustly (a
+        greedy set cover step): ``(host index, offset, a point it serves, the weight it
+        serves, the candidate)`` or ``None``. Candidates are tried best score first, among
+        those within some host's reach."""
+        if not self._ready:
+            self._build(pts, weight, r_new, hosts, clear)
+        score = self._scores(self._sample_avail(pts, avail), r_new - self.margin)
+        live = np.flatnonzero(score > 0)
+        if not len(live):
+            return None
+        est = np.array([h.est for h in hosts])
+        span = np.array([h.r_dc for h in hosts]) - self.margin
+        within = np.zeros(len(live), dtype=bool)
+        for s0 in range(0, len(live), 4096):
+            part = live[s0:s0 + 4096]
+            d = np.linalg.norm(self.cand[part][:, None, :] - est[None, :, :], axis=2)
+            within[s0:s0 + 4096] = (d <= span[None, :]).any(axis=1)
+        live = live[within]
+        host = self._hosts_for(live, hosts, clear)
+        live, host = live[host >= 0], host[host >= 0]
+        if not len(live):
+            return None
+        order = np.lexsort((live, -score[live]))
+        best, best_n = None, 0
+        for j in order[:PLAN_TRIES]:
+            i, k = live[j], int(host[j])
+            if score[i] <= best_n:
+                break
+            off = self.cand[i] - hosts[k].est
+            served = self._robust(hosts[k].pos + off, pts, avail, r_new, clear)
+            got = float(weight[served].sum())
+            if got > best_n:
+                best, best_n = (k, off, pts[served[0]], got, int(i)), got
+            if not len(served):
+                self.dead[i] = True   # what it sees, it sees only from one spot: not a target
+        return best
+
+    def best_hub_score(self, pts: np.ndarray, avail: np.ndarray, r_new: float) -> float:
+        """The best score of a hub (a relay's goal) for the available points."""
+        score = self._scores(self._sample_avail(pts, avail), r_new - self.margin)[:self.hubs]
+        return float(score.max()) if len(score) else 0.0
+
+    def _sample_avail(self, pts: np.ndarray, avail: np.ndarray) -> np.ndarray:
+        """Which scoring points are still pending and available (matched by value: the queue
+        drops served points from its list)."""
+        keys = {p.tobytes(): k for k, p in enumerate(pts)}
+        out = np.zeros(len(self.sample_points), dtype=bool)
+        for j, p in enumerate(self.sample_points):
+            k = keys.get(p.tobytes())
+            out[j] = k is not None and bool(avail[k])
+        return out
+
+    def relay(self, pts: np.ndarray, avail: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear):
+        """A relay, through the water toward the water points (the hubs) that would serve
+        points but no host reaches (the goals: the :data:`RELAY_GOALS` best by score). Ways through the water run along the water's
+        links between the hubs. For each goal, the target is the hub a host reaches (range
+        and a clear line) that lies nearest the goal along the links, if it is nearer than the
+        network already is by more than the margin (so relays make progress and end); the goal
+        worth most per hop to it wins. ``(host index, offset, the point nearest the target,
+        the goal's worth per robot it takes (weight / (1 + hops)), the hub)`` or ``None``."""
+        if not self._ready:
+            self._build(pts, weight, r_new, hosts, clear)
+        if not self.hubs:
+            return None
+        score = self._scores(self._sample_avail(pts, avail), r_new - self.margin)[:self.hubs]
+        hubs = np.flatnonzero(score > 0)
+        if not len(hubs):
+            return None
+        hubs = hubs[np.lexsort((hubs, -score[hubs]))][:RELAY_GOALS]
+        worth = score[hubs]
+        dist = repair.water_distances(self.graph, hubs)           # (g, hubs)
+        live = np.flatnonzero(np.isfinite(dist).any(axis=0))
+        reach = [(k, h, live[self._reaches(h, live, clear)]) for k, h in enumerate(hosts)]
+        best, best_value = None, 0.0
+        gain = max(self.margin, 1.0)
+        for w, row in zip(worth, dist):
+            here, pick = np.inf, None
+            for k, h, idx in reach:
+                idx = idx[np.isfinite(row[idx])]
+                if not len(idx):
+                    continue
+                here = min(here, float(np.min(row[idx] + np.linalg.norm(self.cand[idx] - h.est, axis=1))))
+                j = idx[int(np.lexsort((idx, row[idx]))[0])]
+                if pick is None or row[j] < row[pick[0]]:
+                    pick = (j, k)
+            if pick is None or row[pick[0]] == 0 or not row[pick[0]] < here - gain:
+                continue   # no progress, or the goal is in reach already (serving is serve's)
+            value = w / (1.0 + np.ceil(row[pick[0]] / max(self.hop, 1.0)))
+            if value > best_value:
+                best, best_value = pick, value
+        if best is None:
+            return None
+        i, k = best
+        off = self.cand[i] - hosts[k].est
+        near = np.flatnonzero(avail)[int(np.argmin(np.linalg.norm(pts[avail] - self.cand[i], axis=1)))]
+        return k, off, pts[near], float(best_value), int(i)
+
+
+def _spread(points: np.ndarray, n: int) -> np.ndarray:
+    """Indices of up to ``n`` of ``points (k, 3)``, farthest-point order from the first."""
+    k = len(points)
+    if k <= n:
+        return np.arange(k)
+    picked = [0]
+    far = np.linalg.norm(points - points[0], axis=1)
+    while len(picked) < n:
+        j = int(np.argmax(far))
+        picked.append(j)
+        far = np.minimum(far, np.linalg.norm(points - points[j], axis=1))
+    return np.array(picked)

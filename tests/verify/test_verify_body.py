@@ -1,0 +1,306 @@
+"""Reachability with a body, and unobservable water: known answers on small scenes.
+
+A robot is a ball of ``sensing.body_radius``; the verifier's robot positions are free voxel
+centres at least ``t = max(0, b - rho)`` from every obstacle surface (``rho``: half the voxel
+diagonal, 0.866 m at 1 m), flooded from the drop points (``verify.reach``). With a 2 m body on
+1 m voxels, ``t = 1.134`` m: a slit 2 m wide (centres at most 1 m from a wall) seals, one 5 m
+wide (centres up to 2 m from both walls) does not. Water in reachable components that no
+reachable position sees within the fleet's largest range is unobservable: set apart from the
+holes, reported, never failed (``verify.sight.unobservable_cells``).
+"""
+from __future__ import annotations
+
+import functools
+import json
+import math
+
+import jsonschema
+import numpy as np
+import pytest
+
+import uwcover_verify as verify
+import vcases
+from uwcover_verify.reach import erosion_radius, robot_positions
+from uwcover_verify.geometry import Obstacles
+from uwcover_verify.grid import make_grid
+from uwcover_verify.sight import observer_offsets
+
+SCHEMA = json.loads((vcases.ROOT / "uwcover_verify/schemas/verdict-1.schema.json").read_text())
+HI = (40.0, 20.0, 20.0)
+SHIP = ((5.0, 10.0, 0.0),)
+
+
+def wall_with_slit(width: float) -> list[dict]:
+    """A wall 4 m thick across x = 18..22, whole height, open only in a slit of ``width`` [m]
+    about y = 10 (every z)."""
+    return [vcases.box((18, -1, -1), (22, 10 - width / 2, 21)),
+            vcases.box((18, 10 + width / 2, -1), (22, 21, 21))]
+
+
+def far_side(v) -> np.ndarray:
+    """Reachable positions beyond the wall (x > 22)."""
+    cells = v.reach.cells()
+    return cells[v.grid.centres(cells)[:, 0] > 22]
+
+
+def test_the_erosion_radius_is_the_body_less_half_the_voxel_diagonal():
+    assert erosion_radius(2.0, (1, 1, 1)) == pytest.approx(2 - math.sqrt(3) / 2, abs=1e-12)
+    assert erosion_radius(0.5, (1, 1, 1)) == 0.0          # below the grid's resolution
+    assert erosion_radius(0.5, (0.25, 0.25, 0.25)) == pytest.approx(0.5 - math.sqrt(3) / 8, abs=1e-12)
+
+
+def test_a_slit_narrower_than_the_body_seals_the_far_side():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=2.0)
+    v = verify.check(vcases.deployment([(5, 10, 0)], [10.0]), sc, resolution=1.0, los=False)
+    f = v.checks["reachability"].figures
+    assert f["erosion_m"] == pytest.approx(2 - math.sqrt(3) / 2, abs=1e-12)
+    assert len(far_side(v)) == 0
+    # The water beyond is still one free component with the near side (the slit's voxels are
+    # free): reachable water, but no robot position there.
+    assert f["unreachable_pockets"] == 0
+    assert f["robot_positions_volume_m3"] < f["reachable_volume_m3"]
+
+
+def test_a_slit_wider_than_the_body_lets_it_through():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(5.0), body_radius=2.0)
+    v = verify.check(vcases.deployment([(5, 10, 0)], [10.0]), sc, resolution=1.0, los=False)
+    far = far_side(v)
+    assert len(far) > 0
+    # Beyond the wall every voxel 1.134 m or more from the wall and the slit's edges is one.
+    assert v.reach.contains(v.grid.cell_of(np.array([[30.5, 10.5, 10.5]])))[0]
+
+
+def test_without_a_body_the_narrow_slit_is_a_way_in():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=0.0)
+    v = verify.check(vcases.deployment([(5, 10, 0)], [10.0]), sc, resolution=1.0, los=False)
+    assert len(far_side(v)) > 0 and v.checks["reachability"].figures["erosion_m"] == 0.0
+
+
+def test_a_robot_beyond_a_slit_it_cannot_pass_fails_reachability():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=2.0)
+    v = verify.check(vcases.deployment([(5, 10, 0), (30, 10, 10)], [10.0, 10.0]), sc, resolution=1.0,
+                     los=False)
+    reach = v.checks["reachability"]
+    assert reach.status == "fail"
+    assert reach.where == [{"robot": 1, "position": [30.0, 10.0, 10.0],
+                            "problem": "placed in free water no ship can reach"}]
+
+
+@pytest.mark.parametrize("angle", [0.0, 17.0, 45.0])
+def test_erosion_never_seals_a_passage_the_body_fits_through(tmp_path, angle):
+    """The rule's guarantee on a slit just wide enough for the body (2 b + 1 mm), in a wall
+    at a slant: with ``t = b - rho`` the far side stays reachable; with ``t = b`` (erosion
+    by the body itself, which the voxel centres cannot resolve) it would be sealed at some
+    angle. Here b = 1 m on 1 m voxels: t = 0.134 m."""
+    import trimesh
+
+    b = 1.0
+    a = math.radians(angle)
+    n = np.array([math.cos(a), math.sin(a), 0.0])
+    obstacles = []
+    for k, (z0, z1) in enumerate(((-1.0, 10 - b - 0.0005), (10 + b + 0.0005, 21.0))):
+        # The slab 18.5 <= x . n <= 21.5, z0 <= z <= z1, wide enough to cross the box.
+        box = trimesh.creation.box(extents=(3.0, 160.0, z1 - z0))
+        rot = trimesh.transformations.rotation_matrix(a, (0, 0, 1))
+        box.apply_transform(rot)
+        box.apply_translation(20.0 * n + np.array([0.0, 0.0, (z0 + z1) / 2]))
+        box.export(tmp_path / f"slab{k}.stl")
+        obstacles.append({"type": "mesh", "file": f"slab{k}.stl"})
+    sc = vcases.scene(hi=(40, 40, 20), ships=((5, 5, 0),), obstacles=obstacles, body_radius=b,
+                      path=tmp_path / "slit.toml")
+    v = verify.check(vcases.deployment([(5, 5, 0)], [10.0]), sc, resolution=1.0, los=False)
+    cells = v.reach.cells()
+    assert (v.grid.centres(cells) @ n > 23.0).any()
+
+
+def test_robot_positions_per_slab_are_the_whole_grids():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=2.0)
+    grid = make_grid(sc.workspace.min, sc.workspace.max, 1.0)
+    obs = Obstacles.from_scene(sc)
+    t = erosion_radius(2.0, grid.spacing)
+    whole = robot_positions(grid, obs, ~obs.solid_grid(grid), t)
+    win = grid.window(17, 23)
+    part = robot_positions(win, obs, ~obs.solid_grid(win), t)
+    assert np.array_equal(whole[17:23], part)
+
+
+def test_slabs_give_the_whole_grids_verdict_with_a_body():
+    sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=2.0)
+    dep = vcases.deployment([(5, 10, 0), (12, 10, 10), (30, 10, 10)], [10.0, 10.0, 10.0])
+    one = verify.check(dep, sc, resolution=1.0)
+    for block in (20 * 20, 3 * 20 * 20, 7 * 20 * 20):
+        many = verify.check(dep, sc, resolution=1.0, block_voxels=block)
+        assert many.blocks > 1
+        assert json.dumps(many.to_json()) == json.dumps(one.to_json())
+        assert np.array_equal(many.reach.packed(), one.reach.packed())
+
+
+# -- unobservable water ------------------------------------------------------------------------
+
+
+def ridge_scene(body_radius: float = 2.0):
+    """A ridge (x = 18..22, y = 0..14, whole height) with water behind it, reachable round its
+    end (y > 14)."""
+    return vcases.scene(hi=HI, ships=SHIP, obstacles=[vcases.box((18, -1, -1), (22, 14, 21))],
+                        body_radius=body_radius)
+
+
+def test_observable_water_behind_a_ridge_still_fails():
+    """Robots only in front of the ridge: the water behind it is reachable (round the ridge's
+    end) and a robot there would see it, so line of sight fails; the film along the ridge's
+    back (closer to it than t, so no robot position) is searched and found observable."""
+    sc = ridge_scene()
+    pts = [(5, 10, 0)] + [(x, y, z) for x in (6.0, 14.0) for y in (4.0, 12.0) for z in (5.0, 15.0)]
+    v = verify.check(vcases.deployment(pts, [14.0] * len(pts)), sc, resolution=1.0)
+    los = v.checks["los_coverage"]
+    assert not v.passed and los.status == "fail"
+    biggest = max((h for h in v.los_holes.holes if h.reachable), key=lambda h: h.volume_m3)
+    assert biggest.centroid[0] > 22 and biggest.centroid[1] < 14
+    assert v.observability["candidate_voxels"] > 0
+    assert v.observability["volume_m3"] == 0.0 and not v.unobservable.holes
+    assert los.figures["unobservable_volume_m3"] == 0.0
+
+
+def pocket_scene(body_radius: float = 2.0):
+    """A room (inside x = 28..38, y = 2..12, z = 5..15) in a block of rock at x = 24..40,
+    open to the water only through a duct 2 m square, narrower than the 4 m robot: leg 1 runs
+    in from the block's west face along x (y = 13..15, z = 9..11, x = 24..34), leg 2 turns
+    south into the room (x = 32..34, y = 12..13). A straight line through leg 1 falls at most
+    2 m in y over its 8 m before the turn, so it reaches y >= 12.625 at x = 33.5: leg 2's
+    voxel centres (y = 12.5) and the room are hidden from everything outside."""
+    B = vcases.box
+    solid = [
+        B((24, -1, 3), (41, 2, 17)),                    # south of the room
+        B((24, 2, 3), (28, 12, 17)),                    # its west wall
+        B((28, 2, 3), (41, 12, 5)), B((28, 2, 15), (41, 12, 17)),   # floor and ceiling
+        B((38, 2, 5), (41, 12, 15)),                    # east wall
+        # The north wall (y = 12..16) round the duct.
+        B((24, 12, 3), (41, 16, 9)), B((24, 12, 11), (41, 16, 17)),
+        B((24, 15, 9), (41, 16, 11)), B((24, 12, 9), (32, 13, 11)), B((34, 12, 9), (41, 15, 11)),
+    ]
+    return vcases.scene(hi=(40, 30, 20), ships=((5, 15, 0),), obstacles=solid, body_radius=body_radius)
+
+
+AXIS = (22.5, 14.0, 10.0)   # just outside the duct, on its axis: it sees all of leg 1
+
+
+def pocket_robots(sc=None):
+    """Robots of 14 m range on a 4 m lattice over the reachable robot positions of the 2 m
+    body's pocket scene (found by a first check with the root alone), the root at the ship,
+    and one on the duct's axis (the same robots whatever ``sc``)."""
+    return np.array(_pocket_robots())
+
+
+@functools.lru_cache(maxsize=1)
+def _pocket_robots():
+    sc = pocket_scene()
+    root = [[5.0, 15.0, 0.0]]
+    first = verify.check(vcases.deployment(root, [14.0]), sc, resolution=1.0, los=False)
+    ticks = [np.arange(1.5, 40.0, 4.0), np.arange(1.5, 30.0, 4.0), np.append(np.arange(1.5, 20.0, 4.0), 18.5)]
+    pts = np.array([(x, y, z) for x in ticks[0] for y in ticks[1] for z in ticks[2]])
+    pts = pts[first.reach.contains(first.grid.cell_of(pts))]
+    return tuple(map(tuple, np.vstack([root, pts, AXIS])))
+
+
+def test_a_pocket_the_robot_cannot_enter_and_nobody_sees_is_unobservable_and_passes():
+    sc = pocket_scene()
+    pts = pocket_robots(sc)
+    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    assert v.passed, v.summary()
+    un = v.observability
+    # The room (10^3 voxels) and leg 2 (2 x 1 x 2) are shown unobservable; leg 1 is seen.
+    assert un["voxels"] == 10 ** 3 + 4 and un["not_shown_voxels"] == 0
+    (room,) = v.unobservable.holes
+    assert room.bbox_min == (28, 2, 5) and room.bbox_max == (38, 13, 15)
+    assert v.checks["reachability"].figures["unreachable_pockets"] == 0
+    assert v.checks["los_coverage"].figures["unobservable_volume_m3"] == un["volume_m3"]
+    out = v.to_json()
+    jsonschema.validate(json.loads(json.dumps(out)), SCHEMA)
+    assert out["unobservable"]["where"][0]["volume_m3"] == 10 ** 3 + 4
+    assert "unobservable: 1,004.0 m^3 in 1 components" in v.summary()
+
+
+def test_without_the_body_the_same_room_is_water_to_cover():
+    """A 0.5 m body on 1 m voxels resolves no duct: every voxel of the reachable water is a
+    robot position, the room is reachable, and nothing is unobservable: it fails."""
+    pts = pocket_robots()                        # the same robots: none in the room
+    sc = pocket_scene(body_radius=0.5)
+    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    assert not v.passed and v.observability["volume_m3"] == 0.0
+    assert v.observability["candidate_voxels"] == 0
+
+
+def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch):
+    """With a ray budget too small to try every observer, nothing is shown unobservable: the
+    room's voxels count as observable, and the verdict fails."""
+    from uwcover_verify import sight
+
+    sc = pocket_scene()
+    pts = pocket_robots(sc)
+    monkeypatch.setattr(sight, "OBSERVE_RAYS", 1000)
+    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    assert not v.passed
+    assert v.observability["not_shown_voxels"] > 0 and v.observability["voxels"] == 0
+    assert "not shown" in v.summary()
+
+
+def test_observer_offsets_are_every_cell_within_range_nearest_first():
+    off = observer_offsets((1.0, 1.0, 1.0), 2.0)
+    d = np.linalg.norm(off, axis=1)
+    assert np.all(np.diff(d) >= 0) and d.max() <= 2.0 and not np.any(np.all(off == 0, axis=1))
+    want = sum(1 for i in range(-2, 3) for j in range(-2, 3) for k in range(-2, 3)
+               if 0 < i * i + j * j + k * k <= 4)
+    assert len(off) == want == 32
+
+
+def test_unobservable_water_is_the_same_in_slabs():
+    sc = pocket_scene()
+    pts = pocket_robots(sc)
+    dep = vcases.deployment(pts, np.full(len(pts), 14.0))
+    one = verify.check(dep, sc, resolution=1.0)
+    many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 20 * 4)
+    assert many.blocks > 1
+    assert json.dumps(many.to_json()) == json.dumps(one.to_json())
+    assert np.array_equal(many.unobservable.cells, one.unobservable.cells)
+    assert many.unobservable.holes == one.unobservable.holes
+
+
+def test_the_recording_draws_unobservable_water(tmp_path):
+    from tests.rrd import chunks_by_entity, column
+    from uwcover_verify.record import write_recording
+
+    sc = pocket_scene()
+    pts = pocket_robots()
+    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    write_recording(tmp_path / "v.rrd", v, sc)
+    ent = chunks_by_entity(tmp_path / "v.rrd")
+    assert {"verify/unobservable/components", "verify/unobservable/voxels"} <= set(ent)
+    centres = np.array(column(ent["verify/unobservable/voxels"], "Boxes3D:centers")).reshape(-1, 3)
+    assert len(centres) == v.observability["voxels"] == 1004
+
+
+def test_the_command_line_takes_the_body_radius(tmp_path):
+    """``uwcover verify --body-radius`` overrides the scene's: the robot beyond the 2 m slit
+    is reachable without a body and not with a 2 m one."""
+    import subprocess
+    import sys
+
+    from uwcover import deployment as deployment_io
+
+    (tmp_path / "slit.toml").write_text(
+        'name = "slit"\nseed = 1\n[workspace]\nmin = [0.0, 0.0, 0.0]\nmax = [40.0, 20.0, 20.0]\n'
+        '[[ships]]\nname = "p1"\nposition = [5.0, 10.0, 0.0]\nrobots = 2\n'
+        'manifest = [{ r_dc = 10.0, speed = 1.0 }]\n'
+        '[[obstacles]]\ntype = "box"\nmin = [18.0, -1.0, -1.0]\nmax = [22.0, 9.0, 21.0]\n'
+        '[[obstacles]]\ntype = "box"\nmin = [18.0, 11.0, -1.0]\nmax = [22.0, 21.0, 21.0]\n')
+    dep = vcases.deployment([(5, 10, 0), (30, 10, 10)], [10.0, 10.0])
+    deployment_io.write(dep, tmp_path / "d.json")
+    codes = {}
+    for b in ("0", "2"):
+        out = subprocess.run([sys.executable, "-m", "uwcover_verify", str(tmp_path / "d.json"), "--scene",
+                              str(tmp_path / "slit.toml"), "--no-los", "--body-radius", b, "--json",
+                              str(tmp_path / f"v{b}.json"), "--quiet", "--force"],
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode in (0, 1), out.stdout + out.stderr
+        codes[b] = json.loads((tmp_path / f"v{b}.json").read_text())["checks"]["reachability"]["status"]
+    assert codes == {"0": "pass", "2": "fail"}
