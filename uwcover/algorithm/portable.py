@@ -96,10 +96,9 @@ def lbfgs(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], x0: np.ndarray,
         if not slope < 0.0:  # the memory lost positive definiteness: restart downhill
             pairs, d, slope = [], -g, -dot(g, g)
             first_step = 1.0 / float(np.sqrt(-slope))
-        t, f_new, g_new, ok = _line_search(fun, x, f, d, slope, first_step)
+        x_new, f_new, g_new, ok = _line_search(fun, x, f, d, slope, first_step)
         if not ok and not f_new < f:  # no step decreases the value: as good as it gets here
             break
-        x_new = x + t * d
         s, y = x_new - x, g_new - g
         sy = dot(s, y)
         if sy > 1e-10 * dot(y, y):  # keep the pair only where it carries curvature
@@ -112,19 +111,20 @@ def lbfgs(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], x0: np.ndarray,
 
 
 def _line_search(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], x: np.ndarray, f: float,
-                 d: np.ndarray, slope: float, t: float) -> tuple[float, float, np.ndarray, bool]:
+                 d: np.ndarray, slope: float, t: float) -> tuple[np.ndarray, float, np.ndarray, bool]:
     """A step ``t`` along ``d`` meeting the weak Wolfe conditions, by doubling and bisection:
-    ``(t, value, gradient at x + t d, met)``; the last step tried when none met them."""
+    ``(x + t d, its value, its gradient, met)``; the last step tried when none met them."""
     lo, hi = 0.0, np.inf
     for tries in range(1, MAX_LINE_STEPS + 1):
-        f_new, g_new = fun(x + t * d)
+        x_new = x + t * d
+        f_new, g_new = fun(x_new)
         if f_new > f + ARMIJO * t * slope:
             hi = t
         elif dot(g_new, d) < CURVATURE * slope:
             lo = t
         else:
-            return t, f_new, g_new, True
+            return x_new, f_new, g_new, True
         if tries == MAX_LINE_STEPS:
             break
         t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
-    return t, f_new, g_new, False
+    return x_new, f_new, g_new, False
