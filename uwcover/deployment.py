@@ -22,6 +22,7 @@ import numpy as np
 
 from uwcover.errors import InputError
 from uwcover.files import is_special, write_text_atomic
+from uwcover.scene.load import MAX_ROBOTS as SCENE_MAX_ROBOTS
 
 SCHEMA = "uwcover.deployment/1"
 ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit
@@ -190,11 +191,20 @@ MAX_TIME = 1.0e9               # t_drop, t_arrive, mission_time_s [s]
 MAX_SPEED = 1.0e7              # [m/s]
 MAX_NAME = 255                 # characters of a ship name, policy, engine version
 MAX_PATH = 4096                # characters of the scene path
-MAX_ROBOTS = 1_000_000         # robots in one file
+#: Robots in one file: the scene format's limit on robots of all ships, since no run places
+#: more. Counted while the JSON is parsed, so a file of 600,000 robots stops at robot 100,001.
+MAX_ROBOTS = SCENE_MAX_ROBOTS
 MAX_SHIPS = 100_000
 MAX_EDGES = 50_000_000
 MAX_WAYPOINTS = 1_000_000      # waypoints of one robot's path
-MAX_FILE_BYTES = 2 * 2**30
+#: A deployment JSON file: reading stops one byte past this. An engine record takes about
+#: 750 bytes a robot (paths and edges included), so MAX_ROBOTS robots fit three times over.
+MAX_FILE_BYTES = 256 * 2**20
+#: A robots CSV: reading stops one byte past this (100,000 lines of four long numbers fit).
+MAX_CSV_BYTES = 64 * 2**20
+#: Digits of a JSON integer: more than any count or coordinate the format allows (2^63 has
+#: 19); Python refuses to convert 4300 and more, and a longer one is no value of the format.
+MAX_DIGITS = 40
 _SHA256 = re.compile(r"^([0-9a-f]{64})?$")
 _SHA256_FULL = re.compile(r"^[0-9a-f]{64}$")
 
@@ -202,23 +212,112 @@ _SHA256_FULL = re.compile(r"^[0-9a-f]{64}$")
 def read(path: str | Path) -> Deployment:
     """Read and validate a deployment JSON file. Raises :class:`InputError`.
 
-    The ``scene`` path in the result is resolved against the file's folder.
+    The ``scene`` path in the result is resolved against the file's folder. Reading stops
+    one byte past :data:`MAX_FILE_BYTES`, parsing at robot ``MAX_ROBOTS + 1``; a key given
+    twice in one object, an integer of more than :data:`MAX_DIGITS` digits and a string
+    holding a lone UTF-16 surrogate (``"\\ud800"``, which no file name or text can carry) are
+    refused. A UTF-8 byte order mark is skipped.
     """
     path = Path(path)
+    raw = _read_bounded(path, MAX_FILE_BYTES, "deployment file")
     try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as err:
-        raise InputError(path, "", f"cannot read deployment file: {err.strerror or err}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise InputError(path, "", f"larger than the limit of {MAX_FILE_BYTES // 2**30} GB")
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputError(path, "", f"not valid JSON: not UTF-8 text (byte {err.start})") from None
     try:
-        data = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise InputError(path, "", f"not valid JSON: {err}") from None
+        hook = _ObjectHook(surrogates=_SURROGATE_ESCAPE.search(text) is not None)
+        data = json.loads(text, object_pairs_hook=hook, parse_int=_parse_int)
+    except _Refused as err:
+        raise InputError(path, err.key, err.problem) from None
     except RecursionError:
         raise InputError(path, "", "not a deployment: JSON nested too deeply") from None
+    except ValueError as err:  # JSONDecodeError, and any conversion json itself refuses
+        raise InputError(path, "", f"not valid JSON: {err}") from None
     return from_json(data, path)
+
+
+def _read_bounded(path: Path, limit: int, what: str) -> bytes:
+    """At most ``limit + 1`` bytes of ``path``; more than ``limit`` is refused. A device or
+    a pipe is read as far as that too, never to its end."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(limit + 1)
+    except OSError as err:
+        raise InputError(path, "", f"cannot read {what}: {err.strerror or err}") from None
+    if len(raw) > limit:
+        raise InputError(path, "", f"larger than the limit of {limit // 2**20} MB for a {what} "
+                         f"(reading stopped at {limit + 1:,} bytes)")
+    return raw
+
+
+class _Refused(Exception):
+    """Raised inside the JSON parser to stop it: ``key`` and ``problem`` for the InputError."""
+
+    def __init__(self, key: str, problem: str):
+        super().__init__(problem)
+        self.key, self.problem = key, problem
+
+
+class _HugeInt:
+    """An integer literal of more than :data:`MAX_DIGITS` digits, kept unconverted so the
+    validation names its key (Python would spend quadratic time, or refuse, converting it)."""
+
+    def __init__(self, digits: int):
+        self.digits = digits
+
+    def __repr__(self) -> str:
+        return f"an integer of {self.digits:,} digits"
+
+
+def _parse_int(text: str) -> int | _HugeInt:
+    digits = len(text) - text.startswith("-")
+    return int(text) if digits <= MAX_DIGITS else _HugeInt(digits)
+
+
+class _ObjectHook:
+    """``object_pairs_hook`` of :func:`read`: refuses duplicate keys and lone surrogates, and
+    counts robot objects (those with an ``r_dc``) so parsing stops past :data:`MAX_ROBOTS`."""
+
+    def __init__(self, surrogates: bool = True) -> None:
+        self.robots = 0
+        self.surrogates = surrogates
+
+    def __call__(self, pairs: list[tuple[str, Any]]) -> dict:
+        obj: dict = {}
+        for key, value in pairs:
+            if key in obj:
+                raise _Refused(_safe_key(key), "given twice in one object (a duplicate JSON key: "
+                               "which value is meant?)")
+            if self.surrogates and (_lone_surrogate(key) or
+                                    (isinstance(value, str) and _lone_surrogate(value))):
+                raise _Refused(_safe_key(key), "holds a lone UTF-16 surrogate (\\ud800-\\udfff "
+                               "unpaired): not text")
+            obj[key] = value
+        if "r_dc" in obj:
+            self.robots += 1
+            if self.robots > MAX_ROBOTS:
+                raise _Refused("robots", f"more than {MAX_ROBOTS:,} robots (parsing stopped at "
+                               f"robot {MAX_ROBOTS + 1:,}); the limit is {MAX_ROBOTS:,}, the "
+                               "scene format's")
+        return obj
+
+
+#: A surrogate can enter a decoded string only through a ``\uD800``-``\uDFFF`` escape (UTF-8
+#: bytes cannot carry one): without such an escape in the text, no string needs the check.
+_SURROGATE_ESCAPE = re.compile(r"\\u[dD][89abcdefABCDEF]")
+
+
+def _lone_surrogate(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return True
+    return False
+
+
+def _safe_key(key: str) -> str:
+    """A key as an error message may show it: printable (lone surrogates escaped), short."""
+    return _short_key(key.encode("utf-8", "backslashreplace").decode("utf-8"))
 
 
 def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
@@ -242,8 +341,8 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
     robots_d = data.get("robots")
     if not isinstance(robots_d, list):
         raise fail("robots", "missing or not a list")
-    if len(robots_d) > MAX_ROBOTS:
-        raise fail("robots", f"{len(robots_d):,} robots; the limit is {MAX_ROBOTS:,}")
+    if len(robots_d) > MAX_ROBOTS:  # robots without r_dc pass the parser's count
+        raise fail("robots", f"{len(robots_d):,} robots; the limit is {MAX_ROBOTS:,}, the scene format's")
     robot_keys = set(RobotRecord.__dataclass_fields__)
     robots = []
     seen: set[int] = set()
@@ -388,30 +487,33 @@ def _short_key(key: str) -> str:
 
 
 def read_robots_csv(path: str | Path) -> Deployment:
-    """Read a deployment made elsewhere: one robot a line, ``x,y,z,r_dc`` [m], header optional."""
+    """Read a deployment made elsewhere: one robot a line, ``x,y,z,r_dc`` [m], header optional.
+    Reading stops one byte past :data:`MAX_CSV_BYTES`; more than :data:`MAX_ROBOTS` lines of
+    robots are refused before any is parsed. A UTF-8 byte order mark is skipped."""
     path = Path(path)
+    raw = _read_bounded(path, MAX_CSV_BYTES, "robots CSV")
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as err:
-        raise InputError(path, "", f"cannot read robots CSV: {err.strerror or err}") from None
+        lines = raw.decode("utf-8-sig").splitlines()
     except UnicodeDecodeError:
         raise InputError(path, "", "not a UTF-8 text file") from None
+    rows = sum(1 for line in lines if line.strip())
+    if rows > MAX_ROBOTS + 1:
+        raise InputError(path, "", f"{rows:,} lines of robots; the limit is {MAX_ROBOTS:,} robots "
+                         "(one a line, after an optional header), the scene format's")
     robots = []
-    if len(lines) > MAX_ROBOTS + 1:
-        raise InputError(path, "", f"{len(lines):,} lines; the limit is {MAX_ROBOTS:,} robots")
     for lineno, row in enumerate(csv.reader(lines), start=1):
         if not row or all(not c.strip() for c in row):
             continue
         if lineno == 1 and not _is_float(row[0]):
             if [c.strip().lower() for c in row] != ["x", "y", "z", "r_dc"]:
-                raise InputError(path, "line 1", f"header must be x,y,z,r_dc, got {','.join(row)}")
+                raise InputError(path, "line 1", f"header must be x,y,z,r_dc, got {_short(','.join(row))}")
             continue
         if len(row) != 4:
             raise InputError(path, f"line {lineno}", f"expected 4 columns x,y,z,r_dc, got {len(row)}")
         try:
             x, y, z, r = (float(c) for c in row)
         except ValueError:
-            raise InputError(path, f"line {lineno}", f"not numbers: {','.join(row)}") from None
+            raise InputError(path, f"line {lineno}", f"not numbers: {_short(','.join(row))}") from None
         if not all(math.isfinite(v) for v in (x, y, z, r)):
             raise InputError(path, f"line {lineno}", "values must be finite")
         if not all(abs(v) <= MAX_COORDINATE for v in (x, y, z, r)):
@@ -419,6 +521,9 @@ def read_robots_csv(path: str | Path) -> Deployment:
         if r <= 0:
             raise InputError(path, f"line {lineno}", f"r_dc must be > 0, got {r:g}")
         robots.append(RobotRecord(id=len(robots), r_dc=r, position=[x, y, z]))
+        if len(robots) > MAX_ROBOTS:  # a header-less file of MAX_ROBOTS + 1 lines
+            raise InputError(path, f"line {lineno}", f"more than {MAX_ROBOTS:,} robots; the limit "
+                             f"is {MAX_ROBOTS:,}, the scene format's")
     if not robots:
         raise InputError(path, "", "no robots in file")
     return Deployment(robots=robots)
@@ -434,6 +539,8 @@ def _is_float(text: str) -> bool:
 
 def _number(value: Any, key: str, fail, *, positive: bool = False, nonnegative: bool = False,
             limit: float = MAX_COORDINATE) -> float:
+    if isinstance(value, _HugeInt):
+        raise fail(key, f"{value!r} is beyond the limit of {limit:g} in magnitude")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fail(key, f"must be a number, got {_short(value)}")
     try:
@@ -456,6 +563,8 @@ def _count(value: Any, key: str, fail, *, minimum: int = 0) -> int:
     Schema)."""
     if isinstance(value, float) and math.isfinite(value) and value.is_integer():
         value = int(value)
+    if isinstance(value, _HugeInt):
+        raise fail(key, f"must be an integer in {minimum} .. 2^63 - 1, got {value!r}")
     if isinstance(value, bool) or not isinstance(value, int):
         raise fail(key, f"must be an integer >= {minimum}, got {_short(value)}")
     if not minimum <= value <= MAX_ID:

@@ -90,7 +90,7 @@ class RunResult:
 def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
            repair_rounds: int = DEFAULT_REPAIR_ROUNDS, resolution: float = 1.0,
            record: str | Path | object | None = None, literal: bool = False,
-           log: Log | None = None, progress=None) -> RunResult:
+           log: Log | None = None, progress=None, coarse: bool = False) -> RunResult:
     """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
     ``repair`` (the default), send robots to the reachable holes (geometric first, then line
     of sight) and verify again, until the verdict passes, the fleet is spent, no robot can be
@@ -103,6 +103,11 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
     ``progress(stage, fraction)`` the verifier's, during each verification.
     """
     say = log or (lambda line: None)
+    if verify:  # before the engine runs: voxels too coarse for the fleet judge nothing
+        from uwcover_verify.resolution import check_resolution, fleet_radii
+
+        check_resolution(scene, fleet_radii(scene), resolution, coarse=coarse, certify=False,
+                         flag="resolution", escape="coarse=True")
     if literal:
         scene, repair = scene.with_(**LITERAL) if scene.source is not None else scene, False
     if repair and not verify:
@@ -119,7 +124,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
-            result.verdict = _verify(result, say, resolution, progress)
+            result.verdict = _verify(result, say, resolution, progress, coarse)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
             water_cache: dict = {}  # the reachable water's blocks, the same for every round
@@ -153,7 +158,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                         continue
                     result.stopped = "no robot can reach the holes left"
                     break
-                result.verdict = _verify(result, say, resolution, progress)
+                result.verdict = _verify(result, say, resolution, progress, coarse)
                 result.stopped = "verified" if result.verdict.passed else result.stopped
             if result.rounds:
                 n = len(result.rounds)
@@ -184,11 +189,12 @@ def _dropped(dep: Deployment) -> int:
     return sum(s.dropped for s in dep.ships)
 
 
-def _verify(result: RunResult, say: Log, resolution: float, progress=None):
+def _verify(result: RunResult, say: Log, resolution: float, progress=None, coarse: bool = False):
     import uwcover_verify as verify
 
     t0 = time.perf_counter()
-    verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress)
+    verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress,
+                           coarse=coarse)
     wall = time.perf_counter() - t0
     result.verify_s += wall
     say(f"verified in {wall:.2f} s: {'pass' if verdict.passed else 'FAIL'}"
@@ -238,7 +244,8 @@ def water_points(verdict, points: np.ndarray, within: float, limit: int = WATER_
     winds, not a straight line), k the smallest that leaves at most about ``limit`` points
     within ``within`` [m] of ``points (p, 3)`` [m], and only those. ``cache``: a dict kept
     over the rounds of one run (the reachable positions do not change). Returns a
-    :class:`~uwcover.algorithm.repair.Water`, or ``None`` when the verdict has no map of the
+    :class:`~uwcover.algorithm.repair.Water` (with ``trace``: the chain of robot positions
+    between two joined points, :meth:`~uwcover_verify.reach.ReachMap.path`), or ``None`` when the verdict has no map of the
     reachable positions or the grid is too large for one (the repair then keeps to straight
     segments between its candidates)."""
     from uwcover.algorithm.repair import Water
@@ -268,7 +275,15 @@ def water_points(verdict, points: np.ndarray, within: float, limit: int = WATER_
         step += 1
     renum = np.cumsum(keep) - 1
     pairs = pairs[keep[pairs].all(axis=1)] if len(pairs) else pairs
-    return Water(centres[keep], renum[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.int64))
+    grid = reach.grid
+
+    def trace(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        # Two joined points lie in touching pieces of neighbouring blocks: a chain of robot
+        # positions joins them inside those blocks (a pad of one block keeps it).
+        cells = reach.path(grid.cell_of(a)[0], grid.cell_of(b)[0], pad=step)
+        return grid.centres(cells) if len(cells) else np.zeros((0, 3))
+
+    return Water(centres[keep], renum[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.int64), trace)
 
 
 def outcome(result: RunResult) -> str:

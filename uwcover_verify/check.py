@@ -33,12 +33,16 @@ What fails the verdict (``enforced``), and why:
   cooperative), per hop count; only ``estimate`` is enforced (:mod:`verify.localization`).
 - ``safe_paths``: a travelled segment crossing an obstacle or leaving the workspace, or a final
   position in a solid or outside.
-- ``consistency``: the record agrees with itself and with the scene: every recorded edge joins
-  two placed robots within the source's r_dc on a clear segment (allowing 6 sigma of range
-  noise), with its weight, the measured range, within max(1 m, 6 sigma) of the distance; every path starts at its ship's drop point; the ships are the scene's (same
-  count, same positions); ``t_drop <= t_arrive``; every ``host`` and ``replaces`` names a
-  robot of the record; every ``ship`` names a ship of the scene. A deployment without ships,
-  edges or drop order (a CSV) has nothing to contradict.
+- ``consistency``: the record agrees with itself, the scene and the geometry
+  (:mod:`verify.consistency`): every recorded edge is a link of the verifier's own rule
+  (within the source's r_dc on a clear segment) between two placed robots, its weight, the
+  measured range, within max(1 m, 6 sigma) of the distance, and a run's record with no
+  edges where the geometry gives links fails; each ship's robots listed are at most those it
+  carries and those out of it are its ``dropped``; drop indexes are unique per ship; every
+  path starts at its ship's drop point; the ships are the scene's (same count, same
+  positions); ``t_drop <= t_arrive``; every ``host`` and ``replaces`` names a robot of the
+  record; every ``ship`` names a ship of the scene. A deployment without ships, edges or
+  drop order (a CSV) has nothing to contradict.
 - ``certified`` (with ``certify_eps``): the octree certificate leaves a hole or an undecided
   cell (see :mod:`verify.certified`).
 
@@ -57,6 +61,8 @@ from collections.abc import Callable
 import numpy as np
 
 from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
+from uwcover_verify.consistency import at_drop_point as _at_drop_point
+from uwcover_verify.consistency import consistency_check
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import make_grid
 from uwcover_verify.holes import split
@@ -73,7 +79,7 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
           certify_eps: float | None = None, hole_tolerance: float = 0.0,
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
-          cull: bool = True, body_radius: float | None = None) -> Verdict:
+          cull: bool = True, body_radius: float | None = None, coarse: bool = False) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -87,8 +93,16 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     the verdict is the same either way (:mod:`verify.sight`). ``body_radius`` [m]: the
     robot's size for the reachable positions (:mod:`verify.reach`), default the scene's
     ``sensing.body_radius``.
-    Raises ``ValueError`` on a bad parameter.
+    ``coarse``: accept voxels coarser than a quarter of the smallest placed r_dc (an
+    inconclusive verdict); else they are refused, as ``verify`` refuses them
+    (:mod:`verify.resolution`).
+    Raises ``ValueError`` on a bad parameter (``CoarseResolution``, a ``ValueError``, for
+    coarse voxels).
     """
+    from uwcover_verify.resolution import check_resolution, placed_radii
+
+    check_resolution(scene, placed_radii(deployment), resolution, coarse=coarse,
+                     certify=certify_eps is not None, flag="resolution", escape="coarse=True")
     if not hole_tolerance >= 0:
         raise ValueError(f"hole_tolerance must be >= 0 m^3, got {hole_tolerance!r}")
     if not max_loc_error >= 0:
@@ -317,17 +331,6 @@ def drop_tolerance(scene) -> float:
     return max(1e-3, 3.0 * float(scene.noise.placement_sigma))
 
 
-def _at_drop_point(r, ships, tol) -> bool:
-    """Whether robot record ``r`` (index 1) sits at its ship's drop point (any scene ship when
-    it names none)."""
-    if not len(ships):
-        return False
-    p = np.asarray(r.position, dtype=float)
-    if r.ship is not None:
-        return r.ship < len(ships) and float(np.linalg.norm(p - ships[r.ship])) <= tol
-    return bool((np.linalg.norm(ships - p, axis=1) <= tol).any())
-
-
 def _roots(placed, positions, radii, ships, obstacles, tol) -> tuple[np.ndarray, str]:
     first = [k for k, r in enumerate(placed) if r.index == 1]
     if first:
@@ -342,94 +345,6 @@ def _roots(placed, positions, radii, ships, obstacles, tol) -> tuple[np.ndarray,
             ok = ~obstacles.blocked(np.broadcast_to(s, (len(near), 3)), positions[near])
             roots.update(int(k) for k in near[ok])
     return np.array(sorted(roots), dtype=np.int64), "within own r_dc of a ship, on a safe segment"
-
-
-def consistency_check(deployment, scene, obstacles, tol: float) -> CheckResult:
-    """The record against itself and the scene (see the module docstring)."""
-    where: list[dict] = []
-    counts = {"edges": 0, "paths": 0, "ships": 0, "times": 0, "references": 0, "roots": 0}
-
-    def bad(kind: str, **info) -> None:
-        counts[kind] += 1
-        where.append({"kind": kind, **info})
-
-    ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
-    by_id = {r.id: r for r in deployment.robots}
-    scale = max(1.0, float(np.max(np.abs(np.array([scene.workspace.min, scene.workspace.max])))))
-    eps = 1e-6 * scale
-    if deployment.ships:
-        if len(deployment.ships) != len(ships):
-            bad("ships", problem=f"the record has {len(deployment.ships)} ships, the scene {len(ships)}")
-        for k, s in enumerate(deployment.ships[:len(ships)]):
-            off = float(np.linalg.norm(np.asarray(s.position, dtype=float) - ships[k]))
-            if off > eps:
-                bad("ships", ship=k, problem=f"ship {k} at {list(s.position)}, the scene's at "
-                    f"{ships[k].tolist()} ({off:.3g} m apart)")
-            if s.dropped > s.robots:
-                bad("ships", ship=k, problem=f"ship {k} dropped {s.dropped} of {s.robots} robots")
-    for r in deployment.robots:
-        if r.ship is not None and r.ship >= len(ships):
-            bad("references", robot=r.id, problem=f"ship {r.ship} does not exist (the scene has {len(ships)})")
-            continue
-        for name in ("host", "replaces"):
-            other = getattr(r, name)
-            if other is not None and other not in by_id:
-                bad("references", robot=r.id, problem=f"{name} {other} is no robot of the record")
-        if r.host is not None and r.host == r.id:
-            bad("references", robot=r.id, problem="its own host")
-        if r.t_drop is not None and r.t_arrive is not None and r.t_arrive < r.t_drop:
-            bad("times", robot=r.id, problem=f"t_arrive {r.t_arrive:g} s before t_drop {r.t_drop:g} s")
-        if r.path and r.ship is not None:
-            off = float(np.linalg.norm(np.asarray(r.path[0], dtype=float) - ships[r.ship]))
-            if off > tol:
-                bad("paths", robot=r.id, problem=f"path starts {off:.3g} m from ship {r.ship}'s drop point")
-        if r.index == 1 and r.status == "placed" and r.position is not None \
-                and not _at_drop_point(r, ships, tol):
-            bad("roots", robot=r.id, problem="a first robot (index 1) away from its ship's drop "
-                "point: not a root")
-    edges = deployment.edges
-    if edges:
-        src, dst, a, b, w = [], [], [], [], []
-        for e in edges:
-            ra, rb = by_id.get(int(e[0])), by_id.get(int(e[1]))
-            if ra is None or rb is None or ra.position is None or rb.position is None \
-                    or ra.status != "placed" or rb.status != "placed" or ra.id == rb.id:
-                bad("edges", edge=[int(e[0]), int(e[1])], problem="an edge from or to a robot "
-                    "that is not placed (or to itself)")
-                continue
-            src.append(ra)
-            dst.append(rb)
-            a.append(ra.position)
-            b.append(rb.position)
-            w.append(float(e[2]))
-        if src:
-            pa, pb = np.array(a, dtype=float), np.array(b, dtype=float)
-            d = np.linalg.norm(pb - pa, axis=1)
-            r_src = np.array([r.r_dc for r in src], dtype=float)
-            blocked = obstacles.blocked(pa, pb) if len(scene.obstacles) else np.zeros(len(d), dtype=bool)
-            # Edges carry the measured (USBL) range: allow its noise, 6 sigma, at least 1 m.
-            slack = max(1.0, 6.0 * float(scene.noise.range_sigma))
-            for k in range(len(d)):
-                pair = [int(src[k].id), int(dst[k].id)]
-                if d[k] > r_src[k] + eps + 6.0 * float(scene.noise.range_sigma):
-                    bad("edges", edge=pair, problem=f"{d[k]:.3f} m apart, beyond the source's "
-                        f"r_dc {r_src[k]:g} m")
-                elif abs(w[k] - d[k]) > slack:
-                    bad("edges", edge=pair, problem=f"weight {w[k]:.3f} m, but the robots are "
-                        f"{d[k]:.3f} m apart")
-                elif blocked[k]:
-                    bad("edges", edge=pair, problem="the segment crosses an obstacle")
-    figures = dict(counts, robots=len(deployment.robots), edges_recorded=len(edges),
-                   drop_tolerance_m=float(tol), problems=len(where))
-    def n(count: int, word: str) -> str:
-        return f"{count} {word}{'' if count == 1 else 's'}"
-
-    note = (f"{n(len(edges), 'edge')}, {n(len(deployment.ships), 'ship')} and "
-            f"{n(len(deployment.robots), 'robot')} agree with the scene and with each other")
-    if where:
-        note = (f"{len(where)} contradictions (" + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
-                + f"); first: {where[0].get('problem')}")
-    return CheckResult("consistency", "fail" if where else "pass", figures, where, note=note)
 
 
 def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckResult:

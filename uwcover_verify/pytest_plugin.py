@@ -13,7 +13,9 @@ import pytest
 
 @pytest.fixture
 def assert_no_holes():
-    """The :func:`verify.assert_no_holes` helper."""
+    """The :func:`verify.assert_no_holes` helper: ``assert_no_holes(deployment, scene,
+    resolution=1.0, los=True, hole_tolerance=0.0)``, line of sight on by default as
+    ``uwcover run`` enforces it; coarse voxels refused (``ValueError``) as ``verify`` refuses them."""
     from uwcover_verify.assertions import assert_no_holes as helper
 
     return helper

@@ -322,6 +322,51 @@ class ReachMap:
                          dtype=np.int64).reshape(-1, 3)
         return cells, pairs
 
+    def path(self, a: np.ndarray, b: np.ndarray, pad: int = 2) -> np.ndarray:
+        """A shortest 26-connected chain of reachable positions from cell ``a (3,) int`` to
+        cell ``b (3,) int``, searched inside their bounding box widened by ``pad`` cells:
+        ``(m, 3) int64`` cells from ``a`` to ``b`` (both ends included; the steps weighted by
+        their lengths in cells, 1, sqrt 2 or sqrt 3), or ``(0, 3)`` when either end is no
+        reachable position or no chain stays in the box. Two cells of touching pieces of
+        neighbouring :meth:`blocks` are always joined inside their two blocks, so a caller
+        that follows the blocks' edges needs ``pad`` no wider than a block."""
+        from scipy import sparse
+        from scipy.sparse import csgraph
+
+        a, b = (np.asarray(c, dtype=np.int64).reshape(3) for c in (a, b))
+        shape = np.asarray(self.grid.shape, dtype=np.int64)
+        lo = np.maximum(np.minimum(a, b) - pad, 0)
+        hi = np.minimum(np.maximum(a, b) + pad + 1, shape)
+        dims = hi - lo
+        i, j, k = np.meshgrid(*[np.arange(lo[d], hi[d]) for d in range(3)], indexing="ij")
+        cells = np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1)
+        ok = self.contains(cells).reshape(tuple(dims))
+        if not (ok[tuple(a - lo)] and ok[tuple(b - lo)]):
+            return np.zeros((0, 3), dtype=np.int64)
+        node = np.full(tuple(dims), -1, dtype=np.int64)
+        node[ok] = np.arange(int(ok.sum()))
+        src, dst, w = [], [], []
+        for d in [(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1) if (x, y, z) > (0, 0, 0)]:
+            s = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(d, dims))
+            t = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(d, dims))
+            u, v = node[s], node[t]
+            m = (u >= 0) & (v >= 0)
+            src.append(u[m]), dst.append(v[m])
+            w.append(np.full(int(m.sum()), math.sqrt(sum(abs(o) for o in d))))
+        n = int(ok.sum())
+        src, dst, w = np.concatenate(src), np.concatenate(dst), np.concatenate(w)
+        g = sparse.coo_matrix((np.concatenate([w, w]), (np.concatenate([src, dst]), np.concatenate([dst, src]))),
+                              shape=(n, n)).tocsr()
+        start, end = int(node[tuple(a - lo)]), int(node[tuple(b - lo)])
+        dist, pred = csgraph.dijkstra(g, indices=start, return_predecessors=True)
+        if not np.isfinite(dist[end]):
+            return np.zeros((0, 3), dtype=np.int64)
+        chain = [end]
+        while chain[-1] != start:
+            chain.append(int(pred[chain[-1]]))
+        where = np.argwhere(ok)   # node order is C order of ok, as argwhere's
+        return where[chain[::-1]] + lo
+
     def count(self) -> int:
         """Reachable positions in all."""
         return int(np.unpackbits(self.packed()).sum()) if self.grid.size else 0

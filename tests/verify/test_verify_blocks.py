@@ -134,7 +134,7 @@ def pocket_scene():
 
 def test_reachability_across_slabs_joins_the_u_and_excuses_the_sealed_pocket():
     sc, dep = pocket_scene()
-    one = verify.check(dep, sc, resolution=1.0)
+    one = verify.check(dep, sc, resolution=1.0, coarse=True)   # the pocket's robot is small
     reach = one.checks["reachability"]
     assert reach.figures["unreachable_pockets"] == 1
     assert reach.figures["unreachable_volume_m3"] == 8 ** 3      # centres 6.5 .. 13.5 per axis
@@ -153,7 +153,7 @@ def test_reachability_across_slabs_joins_the_u_and_excuses_the_sealed_pocket():
     # Slabs of 4 layers: the pocket spans three slabs; each arm of the U is its own piece in
     # every slab with x < 30, joined only through the slabs beyond the wall's end.
     for block in (4 * 40 * 40, 40 * 40):
-        same_verdict(one, verify.check(dep, sc, resolution=1.0, block_voxels=block))
+        same_verdict(one, verify.check(dep, sc, resolution=1.0, block_voxels=block, coarse=True))
 
 
 def test_default_block_holds_the_paper_scene_at_1_m_in_one_slab():
@@ -194,8 +194,9 @@ def _clear_of_ship(o: dict) -> bool:
 def test_random_scenes_in_random_slabs_equal_the_whole_grid(obstacles, robots, h, layers):
     sc = vcases.scene(hi=(20, 20, 20), ships=((10, 10, 0),), obstacles=[o for o in obstacles if _clear_of_ship(o)])
     dep = vcases.deployment([r[:3] for r in robots], [r[3] for r in robots])
-    one = verify.check(dep, sc, resolution=h)
+    # Slabs must agree with the whole grid however coarse the voxels are for the robots.
+    one = verify.check(dep, sc, resolution=h, coarse=True)
     _, ny, nz = one.grid.shape
-    v = verify.check(dep, sc, resolution=h, block_voxels=layers * ny * nz)
+    v = verify.check(dep, sc, resolution=h, block_voxels=layers * ny * nz, coarse=True)
     assert v.blocks == math.ceil(one.grid.shape[0] / layers)
     same_verdict(one, v)

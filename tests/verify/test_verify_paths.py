@@ -14,7 +14,7 @@ ROCK = vcases.box((20, 20, 20), (30, 30, 30))
 def run(positions, paths):
     sc = vcases.scene(hi=(50, 50, 50), ships=((5, 25, 0),), obstacles=[ROCK])
     dep = vcases.deployment(positions, [10.0] * len(positions), paths=paths)
-    return verify.check(dep, sc, resolution=5.0, los=False).checks["safe_paths"]
+    return verify.check(dep, sc, resolution=5.0, los=False, coarse=True).checks["safe_paths"]
 
 
 def test_path_through_a_box_is_caught_at_its_segment():

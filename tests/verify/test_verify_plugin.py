@@ -81,13 +81,59 @@ def test_the_plugin_imports_no_verifier_until_asked():
 
 
 def test_more_than_fifty_holes_are_counted_not_cut():
-    # 60 disjoint gaps along a 1-D row of boxes: robots cover every other 2 m cell.
+    # 60 disjoint gaps along a 1-D row of boxes: robots cover every other 8 m stretch (r_dc
+    # 6 m holds a whole 8 m x 8 m section over 6.8 m of x, so the gaps stay apart; 1 m voxels
+    # are fine enough, a quarter of it).
     n = 60
-    sc = vcases.scene(hi=(4 * n, 2, 2), ships=((1, 1, 0),))
-    dep = vcases.deployment([(4 * k + 1, 1, 1) for k in range(n)], [1.2] * n)
+    sc = vcases.scene(hi=(16 * n, 8, 8), ships=((4, 4, 0),))
+    dep = vcases.deployment([(16 * k + 4, 4, 4) for k in range(n)], [6.0] * n)
     with pytest.raises(AssertionError) as err:
         verify.assert_no_holes(dep, sc, resolution=1.0)
     lines = str(err.value).splitlines()
     count = int(lines[0].split()[0])
     assert count > 50 and len(lines) == 1 + 50 + 1
     assert lines[-1] == f"  and {count - 50} more ({count} in all, each kind largest first)"
+
+
+SHADOW = """
+from uwcover.deployment import Deployment, RobotRecord
+from uwcover.scene import parse_scene
+
+# A 40 m cube, a 10 m box in it: the one robot's 80 m sphere holds the whole cube, but the
+# water behind the box (from the robot) is in its shadow.
+SCENE = parse_scene({"name": "shadow", "workspace": {"min": [0, 0, 0], "max": [40, 40, 40]},
+                     "ships": [{"position": [5, 5, 0], "robots": 1,
+                                "manifest": [{"r_dc": 80.0, "speed": 1.0}]}],
+                     "obstacles": [{"type": "box", "min": [15, 15, 15], "max": [25, 25, 25]}]})
+DEP = Deployment(robots=[RobotRecord(id=0, r_dc=80.0, position=[5, 5, 5])])
+
+def test_default_sees_the_shadow(assert_no_holes):
+    assert_no_holes(DEP, SCENE, resolution=2.0)
+
+def test_geometric_only(assert_no_holes):
+    assert_no_holes(DEP, SCENE, resolution=2.0, los=False)
+
+def test_coarse(assert_no_holes):
+    assert_no_holes(DEP, SCENE, resolution=40.0)
+"""
+
+
+def test_the_fixture_enforces_line_of_sight_as_run_does_and_hides_its_frames(pytester):
+    pytester.makepyfile(test_shadow=SHADOW)
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(passed=1, failed=2)      # los=False alone passes the shadow
+    result.stdout.fnmatch_lines(["*test_default_sees_the_shadow*",
+                                 "*AssertionError: 1 holes at resolution 2 m:*",
+                                 "*line-of-sight hole: * m^3 (* voxels) at (*"])
+    # The failure points at the test's call: the helper's own frame is hidden.
+    text = result.stdout.str()
+    default = text[text.index("test_default_sees_the_shadow _"):text.index("test_coarse _")]
+    assert "assertions.py" not in default and "assert_no_holes(DEP, SCENE, resolution=2.0)" in default
+    result.stdout.fnmatch_lines(["*CoarseResolution: resolution: 40 m voxels are coarser than a quarter "
+                                 "of the smallest r_dc (80 m)*"])
+
+
+def test_helper_defaults_to_line_of_sight():
+    import inspect
+
+    assert inspect.signature(verify.assert_no_holes).parameters["los"].default is True

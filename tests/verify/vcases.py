@@ -58,7 +58,9 @@ def deployment(positions, radii, *, first=(0,), estimates=None, paths=None, ship
         robots.append(rec)
     dep = Deployment(robots=robots)
     if ships:
-        dep.ships = [ShipRecord(name=f"p{k + 1}", position=list(map(float, p)), robots=len(robots))
+        # Every robot is in the water, on ship 0 when there is a drop order: ship 0 dropped them all.
+        dep.ships = [ShipRecord(name=f"p{k + 1}", position=list(map(float, p)), robots=len(robots),
+                                dropped=len(robots) if first and k == 0 else 0)
                      for k, p in enumerate(ships)]
     return dep
 

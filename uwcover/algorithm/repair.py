@@ -90,10 +90,15 @@ def covers(p: np.ndarray, est: np.ndarray, pos: np.ndarray, r_dc: float, clear: 
 class Water:
     """Points of reachable water near the holes, ``points (m, 3)`` [m], and ``pairs (e, 2)
     int`` of them the water joins (a way between them a robot can travel, not necessarily a
-    straight one): what the repair knows of the water, from outside the engine."""
+    straight one): what the repair knows of the water, from outside the engine. ``trace(a,
+    b)``, when given: a way through the water between two of the points that ``pairs``
+    joins, ``(3,), (3,) -> (m, 3)`` [m] points from ``a`` to ``b`` a step apart (empty when
+    it knows none), for relays that must round a bend the straight segments between the
+    points do not."""
 
     points: np.ndarray
     pairs: np.ndarray
+    trace: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def graph(self):
         """The pairs as a symmetric ``scipy.sparse`` matrix of lengths [m]."""
@@ -163,13 +168,21 @@ def water_distance(graph, sources: np.ndarray) -> np.ndarray:
     return csgraph.dijkstra(graph, directed=False, indices=np.asarray(sources, dtype=np.int64), min_only=True)
 
 
-def water_distances(graph, sources: np.ndarray) -> np.ndarray:
-    """:func:`water_distance` from each of ``sources (s,) int`` on its own: ``(s, n) float``."""
+def water_distances(graph, sources: np.ndarray, routes: bool = False):
+    """:func:`water_distance` from each of ``sources (s,) int`` on its own: ``(s, n) float``;
+    with ``routes`` also ``(s, n) int``, each node's next node on its way to the source
+    (-9999 at the source and where none leads: scipy's predecessors)."""
     from scipy.sparse import csgraph
 
+    n = graph.shape[0]
     if not len(sources):
-        return np.zeros((0, graph.shape[0]))
-    return csgraph.dijkstra(graph, directed=False, indices=np.asarray(sources, dtype=np.int64)).reshape(len(sources), -1)
+        empty = np.zeros((0, n))
+        return (empty, np.zeros((0, n), dtype=np.int64)) if routes else empty
+    out = csgraph.dijkstra(graph, directed=False, indices=np.asarray(sources, dtype=np.int64),
+                           return_predecessors=routes)
+    if routes:
+        return out[0].reshape(len(sources), -1), out[1].reshape(len(sources), -1)
+    return out.reshape(len(sources), -1)
 
 
 def observable(points: np.ndarray, positions: np.ndarray, r: float, clear: Clear, chunk: int = 256) -> np.ndarray:

@@ -19,7 +19,8 @@ def add_parsers(sub) -> None:
     _study_flags(est)
     est.add_argument("--resolution", type=float, metavar="H",
                      help="check grid [m] of the planned placement and its verification "
-                     "(default 2 m, coarser for sides over 200 m)")
+                     "(default 2 m, coarser for sides over 200 m but never above a quarter of the "
+                     "smallest r_dc; a coarser H is refused, as verify refuses it)")
     est.add_argument("--no-plan", action="store_true",
                      help="skip the planned placement (print the volume bounds only)")
     est.add_argument("--no-fit", action="store_true",
@@ -57,7 +58,8 @@ def _policies(args: argparse.Namespace, scene) -> tuple[str, ...]:
     return POLICIES if args.policy == "all" else (args.policy or scene.policy.frontier,)
 
 
-def _run_study(args: argparse.Namespace, mode: str, label: str):
+def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
+    """The study's rows; ``before(scene)`` checks the loaded scene before any run."""
     from uwcover.pipeline import load
     from uwcover.sweep.execute import Progress
     from uwcover.sweep.studies import study
@@ -67,6 +69,8 @@ def _run_study(args: argparse.Namespace, mode: str, label: str):
 
     scene = load(scene_path(args.scene))
     policies = _policies(args, scene)
+    if before is not None:
+        before(scene)
     inputs = [scene.path, *referenced_files(scene).values()]
     for flag, out in (("--json", args.json), ("--out", args.out)):
         if out is not None:
@@ -103,9 +107,19 @@ def _estimate(args: argparse.Namespace) -> int:
     from uwcover.analysis.limits import limits
     from uwcover.analysis.planned import PlanTooLarge
 
+    from uwcover.analysis.limits import default_resolution
+    from uwcover_verify.resolution import coarse_limit, fleet_radii, refuse_coarse
+
     if args.resolution is not None and not (args.resolution > 0 and args.resolution < float("inf")):
         raise InputError("--resolution", "", f"must be a positive number of metres, got {args.resolution:g}")
-    scene, rows = _run_study(args, "estimate", "estimate")
+
+    def fine_enough(scene) -> None:
+        # The planned placement gets a verdict: the rule of `verify`, before any run (a grid
+        # too fine is the planner's to refuse, in its own words).
+        if args.resolution is not None:
+            refuse_coarse("--resolution", "", args.resolution, fleet_radii(open_scene(scene)), escape=None)
+
+    scene, rows = _run_study(args, "estimate", "estimate", before=fine_enough)
     results = [estimate_from_rows(r, policy) for policy, r in rows.items()]
     say = (lambda text: print(f"\r{text:<70}", end="", file=sys.stderr, flush=True)) \
         if sys.stderr.isatty() else None
@@ -116,8 +130,11 @@ def _estimate(args: argparse.Namespace) -> int:
         cases.append(("known", dataclasses.replace(open_scene(scene), obstacles=scene.obstacles)))
     found = {}
     for key, case in cases:
+        h = args.resolution
+        if h is None:  # the default grid, made fine enough for the fleet where a site is large
+            h = min(default_resolution(case), coarse_limit(fleet_radii(case)) or float("inf"))
         try:
-            found[key] = limits(case, resolution=args.resolution, planned=not args.no_plan,
+            found[key] = limits(case, resolution=h, planned=not args.no_plan,
                                 fit=not args.no_fit, progress=say)
         except PlanTooLarge as err:
             raise InputError(scene.path, "", f"{err}; run with --no-plan") from None

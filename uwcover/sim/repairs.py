@@ -41,6 +41,9 @@ PLAN_TRIES = 4000
 #: point is joined to along clear segments instead.
 RELAY_GOALS = 32
 ROADMAP_NEIGHBOURS = 24
+#: Hubs a relay follows past the last one the network reaches, along the water's own way
+#: between them (``Water.trace``), looking for the farthest point a robot reaches.
+ONWARD_HUBS = 3
 
 
 class RepairQueue:
@@ -204,7 +207,7 @@ class RepairQueue:
         if relay is not None and (found is None or relay[3] > found[3]):
             found = relay
             self.relays += 1
-        if found is not None:
+        if found is not None and found[4] >= 0:
             plan.dead[found[4]] = True   # one robot a candidate: a second would see the same
         if found is None:
             plan.fallback = not claims   # only when waiting for an arrival cannot help
@@ -239,6 +242,7 @@ class _Plan:
                  margin: float):
         self.water = water.points
         self.water_pairs = water.pairs
+        self.trace = water.trace
         self.see = see
         self.lo, self.hi = lo, hi
         self.margin = margin
@@ -428,12 +432,12 @@ class _Plan:
             return None
         hubs = hubs[np.lexsort((hubs, -score[hubs]))][:RELAY_GOALS]
         worth = score[hubs]
-        dist = repair.water_distances(self.graph, hubs)           # (g, hubs)
+        dist, route = repair.water_distances(self.graph, hubs, routes=True)   # (g, hubs) each
         live = np.flatnonzero(np.isfinite(dist).any(axis=0))
         reach = [(k, h, live[self._reaches(h, live, clear)]) for k, h in enumerate(hosts)]
         best, best_value = None, 0.0
         gain = max(self.margin, 1.0)
-        for w, row in zip(worth, dist):
+        for w, row, way in zip(worth, dist, route):
             here, pick = np.inf, None
             for k, h, idx in reach:
                 idx = idx[np.isfinite(row[idx])]
@@ -443,17 +447,62 @@ class _Plan:
                 j = idx[int(np.lexsort((idx, row[idx]))[0])]
                 if pick is None or row[j] < row[pick[0]]:
                     pick = (j, k)
-            if pick is None or row[pick[0]] == 0 or not row[pick[0]] < here - gain:
-                continue   # no progress, or the goal is in reach already (serving is serve's)
-            value = w / (1.0 + np.ceil(row[pick[0]] / max(self.hop, 1.0)))
+            if pick is None or row[pick[0]] == 0:
+                continue   # the goal is in reach already (serving is serve's)
+            if row[pick[0]] < here - gain:
+                target, left = (pick[0], self.cand[pick[0]]), row[pick[0]]
+            else:
+                # The network stands at the last hub it reaches: the next ones round a bend
+                # no straight segment between hubs follows. Go on along the water itself.
+                onward = self._onward(pick[0], row, way, hosts, clear)
+                if onward is None or not onward[2] < here - gain:
+                    continue
+                pick, target, left = (pick[0], onward[0]), (-1, onward[1]), onward[2]
+            value = w / (1.0 + np.ceil(left / max(self.hop, 1.0)))
             if value > best_value:
-                best, best_value = pick, value
+                best, best_value = (target, pick[1]), value
         if best is None:
             return None
-        i, k = best
-        off = self.cand[i] - hosts[k].est
-        near = np.flatnonzero(avail)[int(np.argmin(np.linalg.norm(pts[avail] - self.cand[i], axis=1)))]
+        (i, point), k = best
+        off = point - hosts[k].est
+        near = np.flatnonzero(avail)[int(np.argmin(np.linalg.norm(pts[avail] - point, axis=1)))]
         return k, off, pts[near], float(best_value), int(i)
+
+    def _onward(self, j: int, row: np.ndarray, way: np.ndarray, hosts: list, clear):
+        """Past hub ``j``, the farthest point along the water's way toward a goal (``row``:
+        each hub's distance to it [m], ``way``: each hub's next hub on the way there) that a
+        host reaches (range and a clear line, as :meth:`_reaches`): the way between the
+        next :data:`ONWARD_HUBS` hubs traced through the water (``Water.trace``). Returns
+        ``(host index, point (3,), its distance to the goal [m])`` or ``None``."""
+        if self.trace is None:
+            return None
+        chain = [j]
+        while len(chain) <= ONWARD_HUBS and way[chain[-1]] >= 0:
+            chain.append(int(way[chain[-1]]))
+        steps = [self.trace(self.cand[a], self.cand[b]) for a, b in zip(chain, chain[1:])]
+        steps = [p for p in steps if len(p)]
+        if len(steps) < len(chain) - 1 or not steps:
+            return None
+        points = np.vstack(steps)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        left = row[chain[-1]] + (arc[-1] - arc)      # to the goal, past the last hub traced
+        est = np.array([h.est for h in hosts])
+        pos = np.array([h.pos for h in hosts])
+        span = np.array([h.r_dc for h in hosts]) - self.margin
+        # Only past the farthest point a robot already stands at (within a metre): a robot
+        # sent to where one is would be progress for no one.
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(est).query(points)
+        stood = np.flatnonzero(d < 1.0)
+        beyond = arc > (arc[stood.max()] + 1.0 if len(stood) else -1.0)
+        for n in np.flatnonzero(beyond)[np.argsort(left[beyond], kind="stable")]:
+            near = np.flatnonzero(np.linalg.norm(points[n] - est, axis=1) <= span)
+            if len(near):
+                ok = clear(pos[near], pos[near] + (points[n] - est[near]))
+                if ok.any():
+                    return int(near[np.flatnonzero(ok)[0]]), points[n], float(left[n])
+        return None
 
 
 def _spread(points: np.ndarray, n: int) -> np.ndarray:

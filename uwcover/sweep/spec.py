@@ -11,7 +11,11 @@
 Axes are :data:`uwcover.sweep.task.SETTINGS`. Every value is checked against every base
 scene the way the scene file's own key is (:meth:`~uwcover.scene.Scene.with_`), so a bad
 value fails before any task runs, with one line naming the sweep file, the key and the
-problem (:class:`~uwcover.errors.InputError`).
+problem (:class:`~uwcover.errors.InputError`). The task count is checked against
+:data:`MAX_TASKS` from the axes' sizes before any scene is read or any task built, and a
+sweep that verifies refuses voxels coarser than a quarter of the smallest r_dc its scenes'
+fleets carry (:mod:`verify.resolution`, the rule ``verify`` and ``uwcover run`` apply), so
+no row can pass on a grid too coarse to see the holes.
 """
 from __future__ import annotations
 
@@ -26,7 +30,11 @@ from uwcover.sweep.task import MODES, SCENE_KEYS, SETTINGS, normalise, task_key
 TOP_KEYS = {"name", "scenes", "axes"}
 #: ``seeds`` is accepted for ``seed`` (a range of seeds reads better in the plural).
 ALIASES = {"seeds": "seed"}
-MAX_TASKS = 10_000_000
+#: Tasks of one sweep: each is an engine run (seconds to minutes), so 100,000 is days of a
+#: cluster; planning them takes about a second. Checked before any task is built.
+MAX_TASKS = 100_000
+#: The sweep file itself: reading stops one byte past this.
+MAX_SWEEP_BYTES = 1 * 2**20
 
 
 @dataclass(frozen=True)
@@ -44,9 +52,15 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and check the sweep file at ``path``; raises :class:`InputError`."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_SWEEP_BYTES + 1)
     except OSError as err:
         raise InputError(path, "", f"cannot read sweep file: {err.strerror or err}") from None
+    if len(raw) > MAX_SWEEP_BYTES:
+        raise InputError(path, "", f"larger than the limit of {MAX_SWEEP_BYTES // 2**20} MB for a "
+                         "sweep file")
+    try:
+        data = tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError:
         raise InputError(path, "", "not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as err:
@@ -70,6 +84,7 @@ def parse_sweep(data: dict, path: Path) -> Sweep:
         files = [files]
     if not isinstance(files, list) or not files or not all(isinstance(f, str) and f for f in files):
         raise InputError(path, "scenes", "must be a non-empty list of scene file paths")
+    _refuse_too_many(path, len(files), data.get("axes", {}))
     scenes = []
     for k, f in enumerate(files):
         file = (path.parent / f)
@@ -101,7 +116,8 @@ def parse_sweep(data: dict, path: Path) -> Sweep:
     for values in axes.values():
         count *= len(values)
     if count > MAX_TASKS:
-        raise InputError(path, "axes", f"{count:,} tasks: more than {MAX_TASKS:,}")
+        raise InputError(path, "axes", f"{count:,} tasks; the limit is {MAX_TASKS:,}")
+    _refuse_coarse(path, axes, axes_d, [s for _, _, s in scenes])
     tasks = []
     for label, file, scene in scenes:
         for combo in itertools.product(*axes.values()):
@@ -114,6 +130,48 @@ def parse_sweep(data: dict, path: Path) -> Sweep:
     return Sweep(name, path, tuple(f for _, f, _ in scenes), axes, tuple(tasks))
 
 
+def _refuse_too_many(path: Path, scenes: int, axes_d) -> None:
+    """The task count from the axes' sizes alone (``seed = {count = N}`` is N), before any
+    scene is loaded or any value built: a billion seeds must not be listed to be refused."""
+    if not isinstance(axes_d, dict):
+        return  # refused with its own message once the axes are read
+    count = scenes
+    for raw in axes_d.values():
+        if isinstance(raw, dict):
+            n = raw.get("count")
+            size = n if isinstance(n, int) and not isinstance(n, bool) and n > 0 else 1
+        else:
+            size = len(raw) if isinstance(raw, list) else 1
+        count *= max(1, size)
+        if count > MAX_TASKS:
+            raise InputError(path, "axes", f"more than {MAX_TASKS:,} tasks ({scenes} scenes x the "
+                             f"axes' values); the limit is {MAX_TASKS:,}")
+
+
+def _refuse_coarse(path: Path, axes: dict, axes_d: dict, scenes) -> None:
+    """A sweep that verifies refuses voxels too coarse for the smallest r_dc of a task's fleet,
+    with the words of ``verify`` (``uwcover_verify.resolution``)."""
+    from uwcover.sweep.task import DEFAULTS, with_robots_per_ship
+    from uwcover_verify.resolution import CoarseResolution, coarse_problem, fleet_radii
+
+    if True not in axes.get("verify", [DEFAULTS["verify"]]):
+        return
+    given = "resolution" in axes
+    raw_key = next((k for k in axes_d if ALIASES.get(k, k) == "resolution"), "resolution")
+    as_list = isinstance(axes_d.get(raw_key), list)
+    for scene in scenes:
+        fleets = [scene] if "robots_per_ship" not in axes else             [with_robots_per_ship(scene, n) for n in axes["robots_per_ship"]]
+        radii = [r for fleet in fleets for r in fleet_radii(fleet)]
+        for k, h in enumerate(axes.get("resolution", [DEFAULTS["resolution"]])):
+            problem = coarse_problem(h, radii, flag="resolution =", escape=None)
+            if problem is None:
+                continue
+            key = f"axes.{raw_key}" + (f"[{k}]" if as_list else "") if given else "axes"
+            if not given:
+                problem = f"the default resolution, {problem}; or verify = false"
+            raise CoarseResolution(path, key, f"{problem} (scene {scene.name})")
+
+
 def _values(path: Path, key: str, name: str, raw) -> list:
     if name == "seed" and isinstance(raw, dict):
         unknown = set(raw) - {"start", "count"}
@@ -122,6 +180,8 @@ def _values(path: Path, key: str, name: str, raw) -> list:
         count = raw.get("count")
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise InputError(path, f"{key}.count", f"must be an integer >= 1, got {count!r}")
+        if count > MAX_TASKS:
+            raise InputError(path, f"{key}.count", f"{count:,} seeds; the limit is {MAX_TASKS:,} tasks")
         start = raw.get("start")
         if start is None:
             return [{"offset": k} for k in range(count)]  # scene.seed + k, as `uwcover stats`

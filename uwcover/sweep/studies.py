@@ -16,9 +16,18 @@ from uwcover.sweep.execute import run_tasks
 def seed_tasks(scene: Scene, seeds: int, policies: tuple[str | None, ...], *, mode: str = "deploy",
                verify: bool = False, resolution: float | None = None) -> list[dict]:
     """One task per policy and seed (``scene.seed .. scene.seed + seeds - 1``) on the file
-    ``scene`` was read from; ``policy`` ``None`` keeps the scene's."""
+    ``scene`` was read from; ``policy`` ``None`` keeps the scene's. With ``verify``, voxels
+    (``resolution``, default 1 m) coarser than a quarter of the fleet's smallest r_dc are
+    refused (:class:`~uwcover_verify.resolution.CoarseResolution`) before any task."""
     if scene.path is None:
         raise ValueError("the scene must come from a file (uwcover.load_scene)")
+    if verify:  # refused here, before any run, as run_task would refuse every task
+        from uwcover.analysis.estimate import open_scene
+        from uwcover_verify.resolution import fleet_radii, refuse_coarse
+
+        fleet = open_scene(scene) if mode == "estimate" else scene
+        refuse_coarse(str(scene.path), "", task_mod.DEFAULTS["resolution"] if resolution is None
+                      else float(resolution), fleet_radii(fleet), flag="resolution", escape=None)
     file = str(Path(scene.path).resolve())
     task_mod._SCENES.setdefault((file, scene.sha256), scene)  # loaded already, in this process
     tasks = []

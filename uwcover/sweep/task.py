@@ -3,7 +3,9 @@
 A task is a plain ``dict`` (it travels to Dask workers): ``scene_file`` (absolute path),
 ``scene_sha256`` (the file's hash when the sweep was planned), ``label`` (the path as the
 sweep file wrote it) and the settings of :data:`SETTINGS` that the sweep varies or fixes.
-:func:`run_task` never raises: an error becomes the row's ``error`` column.
+:func:`run_task` never raises: an error becomes the row's ``error`` column, and a task that
+verifies on voxels coarser than a quarter of its fleet's smallest r_dc is such an error (its
+``passed`` stays null), whoever built the task.
 """
 from __future__ import annotations
 
@@ -174,6 +176,11 @@ def run_task(task: dict) -> dict:
         scene = task_scene(task)
         row.update(scene_columns(scene, task))
         opts = {k: task.get(k, DEFAULTS[k]) for k in ("verify", "repair", "resolution")}
+        if opts["verify"]:  # a verdict on voxels too coarse to see the holes is no verdict
+            from uwcover_verify.resolution import fleet_radii, refuse_coarse
+
+            refuse_coarse(task["label"], "resolution", opts["resolution"], fleet_radii(scene),
+                          flag="resolution =", escape=None)
         result = deploy(scene, **opts)
         row.update(result_columns(result))
     except Exception as err:  # a task that fails is a row, never a lost sweep
