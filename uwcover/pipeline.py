@@ -205,7 +205,8 @@ def _verify(result: RunResult, say: Log, resolution: float, progress=None, coars
 def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE,
                 weights: bool = False):
     """Points for the repair loop: for each reachable hole (geometric, or line-of-sight
-    ones), largest first, up to ``per_hole`` of its voxel centres, the one nearest its
+    ones), largest first, up to ``per_hole`` of its voxel centres (for a voxel the
+    verifier's refinement found unseen, its unseen sub-centre), the one nearest its
     centroid first, then spread over the hole (farthest-point order, so a thin shadow sheet
     gets points along its length). ``(k, 3) float`` [m]; with ``weights``, also the water
     each point stands for, ``(k,) float`` [m^3] (its hole's volume shared by its points)."""
@@ -213,6 +214,19 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
     if hs is None:
         return (np.zeros((0, 3)), np.zeros(0)) if weights else np.zeros((0, 3))
     centres = hs.centres
+    witness = getattr(verdict, "los_witness", None) if line_of_sight else None
+    if witness is not None and len(witness[0]):
+        # A voxel the refinement found unseen has its centre seen: the sub-centre no robot
+        # sees stands for it, or the repair would serve the centre and change nothing.
+        shape = np.asarray(verdict.grid.shape, dtype=np.int64)
+        key = lambda c: (np.asarray(c, dtype=np.int64) @ np.array([shape[1] * shape[2], shape[2], 1]))
+        wkey = key(witness[0])
+        order = np.argsort(wkey)
+        hkey = key(hs.cells)
+        at = np.clip(np.searchsorted(wkey[order], hkey), 0, len(order) - 1)
+        hit = wkey[order][at] == hkey
+        centres = centres.copy()
+        centres[hit] = witness[1][order[at[hit]]]
     points, shares = [], []
     for k, hole in enumerate(hs.holes):
         if not hole.reachable:

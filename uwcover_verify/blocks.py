@@ -46,6 +46,7 @@ from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid
 from uwcover_verify.holes import HoleSet, label, make_holes
 from uwcover_verify.reach import ReachMap, erosion_radius, robot_positions, seed_cells_near
+from uwcover_verify.refine import refine_seen
 from uwcover_verify.sight import SightStats, robots_touching, seen_mask
 
 # 2^24 cells (16.8 M): about 350 MB of working arrays per slab.
@@ -84,6 +85,11 @@ class Scan:
     robot_voxels: int = 0
     erosion_m: float = 0.0
     reach: ReachMap | None = None
+    # Line of sight under refinement (verify.refine): voxels near a surface whose centre is
+    # seen and a sub-centre is not, ``(m, 3) int64`` grid indices, and those sub-centres [m].
+    refined_cells: np.ndarray | None = None
+    refined_witness: np.ndarray | None = None
+    refined_checked: int = 0
 
 
 class _Pieces:
@@ -248,6 +254,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     ship_free = np.full(len(ship_cells), -1, dtype=np.int64)
     robot_free = np.full(len(robot_cells), -1, dtype=np.int64)  # robot positions' pieces
     free_voxels = los_only = 0
+    refined_cells: list[np.ndarray] = []
+    refined_witness: list[np.ndarray] = []
+    refined_checked = 0
     sight = SightStats() if los else None
     quiet: set[int] = set()
     for b, (x0, x1) in enumerate(parts):
@@ -300,6 +309,12 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                                  progress=lambda f: say("line of sight", (b + f) / len(parts)))
             sight.rays += st.rays
             quiet |= st.quiet
+            seen, ref = refine_seen(win, free, seen, centers, radii, obstacles)
+            sight.rays += ref.rays
+            refined_checked += ref.checked
+            if len(ref.cells):
+                refined_cells.append(ref.cells + win.offset)
+                refined_witness.append(ref.witness)
             los_only += int(np.count_nonzero(covered & free & ~seen))
             lap("line_of_sight_s")
             los_lab, nl = label(free & ~seen)
@@ -343,4 +358,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                 ship_cells=ship_cells, robot_cells=robot_cells, robot_reachable=robot_reachable,
                 holes=holes, los_holes=los_holes, los_only_voxels=los_only, sight=sight,
                 timings=timings, robot_voxels=int(body_counts[body_reach].sum()), erosion_m=erosion,
-                reach=reach_map)
+                reach=reach_map,
+                refined_cells=np.concatenate(refined_cells) if refined_cells else np.zeros((0, 3), dtype=np.int64),
+                refined_witness=np.concatenate(refined_witness) if refined_witness else np.zeros((0, 3)),
+                refined_checked=refined_checked)

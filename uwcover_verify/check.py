@@ -165,6 +165,9 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
         result.figures["rays_cast"] = found.sight.rays
         result.figures["robots_without_rays"] = found.sight.robots_without_rays
         result.figures["los_only_hole_volume_m3"] = float(found.los_only_voxels * vv)
+        # Refinement (verify.refine): seen voxels near a surface checked at half the voxel.
+        result.figures["refined_voxels_checked"] = int(found.refined_checked)
+        result.figures["refined_voxels_unseen"] = int(len(found.refined_cells))
         checks["los_coverage"] = result
     else:
         checks["los_coverage"] = CheckResult("los_coverage", "not_applicable",
@@ -228,7 +231,8 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
     return Verdict(checks=checks, inputs=inputs, grid=grid, holes=holes, los_holes=los_holes,
                    links=links, robot_ids=ids, positions=positions, path_failures=failures[1],
                    timings=timings, blocks=len(found.slabs), unobservable=unobs,
-                   observability=unobservable, reach=found.reach)
+                   observability=unobservable, reach=found.reach,
+                   los_witness=(found.refined_cells, found.refined_witness) if los else None)
 
 
 def _observability(found: Scan, unseen: list, r_max: float, obstacles) -> dict:

@@ -78,6 +78,9 @@ class Verdict:
     observability: dict = field(default_factory=dict)
     # The reachable robot positions, one bit a voxel (verify.reach.ReachMap); not in the JSON.
     reach: object | None = None
+    # Line-of-sight hole voxels found by refinement (verify.refine): ``(cells (m, 3) int64,
+    # witness (m, 3) [m])``, a sub-centre of each that no robot sees; not in the JSON.
+    los_witness: tuple | None = None
 
     @property
     def passed(self) -> bool:

@@ -17,6 +17,7 @@ from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import make_grid
 from uwcover_verify.holes import find_holes, label
 from uwcover_verify.reach import reachable_space, seed_cells
+from uwcover_verify.refine import refine_seen
 from uwcover_verify.sight import seen_mask
 
 
@@ -43,6 +44,7 @@ def whole_grid(dep, sc, h):
     ships = np.array([s.position for s in sc.ships], dtype=float)
     reach = reachable_space(grid, free, seed_cells(grid, free, ships))
     seen, stats = seen_mask(grid, free, cov, c, r, obs, cull=False)
+    seen, _ = refine_seen(grid, free, seen, c, r, obs)
     _, pockets = label(free & ~reach)
     return {"holes": find_holes(grid, free & ~cov, reach), "los_holes": find_holes(grid, free & ~seen, reach),
             "free": int(free.sum()), "reach": int(reach.sum()), "pockets": pockets}
@@ -75,9 +77,10 @@ def test_paper_scene_in_slabs_equals_the_whole_grid(paper):
     sc, dep = paper
     one = verify.check(dep, sc, resolution=2.0)
     assert one.blocks == 1
-    # Algorithm 1 on the paper scene at 2 m: one 40 m^3 hole, 11 line-of-sight holes.
+    # Algorithm 1 on the paper scene at 2 m: one 40 m^3 hole, 9 line-of-sight holes (11
+    # without the refinement near the spheres, which joins some of them).
     assert [h.volume_m3 for h in one.holes.holes] == [40.0]
-    assert len(one.los_holes.holes) == 11
+    assert len(one.los_holes.holes) == 9
     matches_whole_grid(one, whole_grid(dep, sc, 2.0))
     for block in (100 * 100 * 7, 100 * 100 * 2):   # 15 slabs of 7 layers; 50 slabs of two
         v = verify.check(dep, sc, resolution=2.0, block_voxels=block)
