@@ -1,5 +1,6 @@
-"""Hostile inputs, crashes and full disks: every case must end in exit 2 (bad input, or an
-output that cannot be written) or in a correct verdict, with no traceback and within 60 s.
+"""Hostile inputs, crashes, full disks and signals: every case must end in exit 2 (bad input,
+or an output that cannot be written), in a correct verdict, or in the shell's status for a
+signal (130 Ctrl-C, 141 a closed stdout, 143 SIGTERM), with no traceback and within 60 s.
 
     python bench/hostile.py [--jobs N] [--only WORD] [--list]
     python bench/hostile.py --kill 20        # SIGKILL / SIGINT at random points of 20 runs
@@ -368,7 +369,238 @@ def build(tmp: Path) -> list[Case]:
                        " sleep 2.5; kill -INT $p; wait $p"], (130, 0, 1)))
     cases.append(Case("interrupts", "second run into a held folder",
                       [PY, "-c", _hold_and_run(tmp / "out" / "held", tiny)], (2,)))
+    cases += issue25_part_b(tmp, tiny, doc, dep_doc)
+    try:  # part A's cases (verdict rules, consistency, the readers), when that module is there
+        import importlib
+
+        sys.path.insert(0, str(ROOT / "bench"))
+        verdicts = importlib.import_module("hostile_verdicts")
+    except ModuleNotFoundError as err:
+        if err.name != "hostile_verdicts":
+            raise
+    else:
+        cases += verdicts.build(tmp)
     return cases
+
+
+def issue25_part_b(tmp: Path, tiny: Path, doc: dict, dep_doc: dict) -> list[Case]:
+    """Issue 25, part B: limits that bound the work, exit codes for every outcome, signals."""
+    import numpy as np
+
+    from uwcover.scene.load import MAX_KEY_PARTS, MAX_OBSTACLES, MAX_SCENE_BYTES
+
+    cases: list[Case] = []
+    work = tmp / "b25"
+    work.mkdir(exist_ok=True)
+
+    def scene(name: str, text_or_doc) -> Path:
+        p = work / f"{len(cases):03d}-{name}.toml"
+        p.write_text(text_or_doc if isinstance(text_or_doc, str) else scene_text(text_or_doc))
+        return p
+
+    def run_scene(cls: str, name: str, text_or_doc, expect=(2,), check=None, *extra):
+        p = scene(name.split()[0], text_or_doc)
+        cases.append(Case(cls, name, uw("run", p, "--out", work / f"o{len(cases)}", "--resolution", "4",
+                                        "--no-plot", *extra), expect, check=check))
+
+    # -- limits that bound the work, checked before it starts -----------------------------------
+    run_scene("scene limits", "scene of 3 MB (over the 2 MB limit)", "# " + "x" * (3 * 2**20) + "\n",
+              check=_says("larger than the limit of 2 MB"))
+    run_scene("scene limits", "one key of 1,000,000 elements", "x = [" + "0," * 1_000_000 + "]\n",
+              check=_says("values or more; the limit is 250,000"))
+    run_scene("scene limits", "29 million elements in 58 MB (the issue's case)",
+              "x = [" + "0," * (29 * 10**6) + "]\n", check=_says("larger than the limit of 2 MB"))
+    run_scene("scene limits", f"dotted key of {MAX_KEY_PARTS + 24} parts",
+              "a" + ".b" * (MAX_KEY_PARTS + 24) + " = 1\n", check=_says("a dotted key of more than"))
+    run_scene("scene limits", "30,000-part dotted key (18 s to parse)", "a" + ".a" * 30_000 + " = 1\n",
+              check=_says("a dotted key of more than"))
+    headers = "".join(f"[a{n}" + ".b" * 14 + "]\n" for n in range(16_000))
+    run_scene("scene limits", "the largest allowed scene (16,000 15-part headers): parsed, refused",
+              headers, check=_says("unknown key"))
+    spheres = [{"type": "sphere", "center": [30.0, 30.0, 40.0], "radius": 0.5}]
+    run_scene("scene limits", f"{20_000:,} small spheres", set_key(doc, "obstacles", spheres * 20_000),
+              check=_says(f"the limit is {MAX_OBSTACLES:,}"))
+    paper = json.loads(json.dumps(tiny_doc()))
+    paper.update(workspace={"min": [0.0, 0.0, 0.0], "max": [200.0, 200.0, 200.0]}, dt=1e-4,
+                 ships=[{"name": "p1", "position": [100.0, 100.0, 0.0], "robots": 50, "manifest": "paper"}])
+    run_scene("scene limits", "dt = 1e-4: 1.7e6 steps a crossing, 50 robots", paper,
+              check=_says("a run: raise dt"))
+    fifo = work / "mesh.fifo"
+    os.mkfifo(fifo)
+    for name, target, words in [("a FIFO", fifo, "is a FIFO (named pipe)"),
+                                ("a device", Path("/dev/null"), "is a character device"),
+                                ("a directory (says so)", work, "is a directory")]:
+        run_scene("scene limits", f"mesh path {name}", set_key(doc, "obstacles", [{"type": "mesh", "file": str(target)}]),
+                  check=_says(words))
+    for suffix in (".npy", ".npz"):
+        grid = work / f"huge{suffix}"
+        header = {"descr": "<f8", "fortran_order": False, "shape": (100_000, 100_000)}
+        if suffix == ".npy":
+            with open(grid, "wb") as f:
+                np.lib.format.write_array_header_1_0(f, header)
+        else:
+            import zipfile
+
+            with zipfile.ZipFile(grid, "w") as z, z.open("depth.npy", "w") as member:
+                np.lib.format.write_array_header_1_0(member, header)
+        run_scene("scene limits", f"{suffix} header claiming 100000 x 100000",
+                  set_key(doc, "obstacles", [{"type": "heightfield", "file": str(grid), "cell": [1.0, 1.0]}]),
+                  check=_says("74.5 GiB); the limit is 50,000,000 cells"))
+    dep_fifo = work / "scene.fifo"
+    os.mkfifo(dep_fifo)
+    dep = work / "dep-fifo.json"
+    dep.write_text(json.dumps({**dep_doc, "scene": str(dep_fifo)}))
+    cases.append(Case("scene limits", "deployment whose scene is a FIFO (verify)",
+                      vf(dep, "--resolution", "4"), (2,), check=_says("is a FIFO (named pipe)")))
+    cases.append(Case("scene limits", "deployment whose scene is a FIFO (plot)",
+                      uw("plot", dep, "-o", work / "f.png"), (2,), check=_says("is a FIFO (named pipe)")))
+
+    # -- one exit code for each outcome ---------------------------------------------------------
+    sphere_scene = scene("sphere", set_key(doc, "obstacles", [{"type": "sphere", "center": [30.0, 30.0, 40.0],
+                                                                "radius": 5.0}]))
+    fake = work / "fake-open3d" / "open3d"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\n"
+                                      "try:\n    time.sleep(0.5)\nexcept KeyboardInterrupt:\n"
+                                      "    raise ImportError('initialization failed')\n")
+    cases.append(Case("exit codes", "Ctrl-C during Open3D's first import",
+                      _with_prelude(f"sys.path.insert(0, {str(fake.parent)!r})", "run", sphere_scene, "--out",
+                                    work / "o3d", "--resolution", "4", "--no-plot"), (130,),
+                      check=_says("interrupted")))
+    cases.append(Case("exit codes", "Open3D missing", _with_prelude("sys.modules['open3d'] = None", "run",
+                                                                    sphere_scene, "--out", work / "no3d",
+                                                                    "--resolution", "4", "--no-plot"),
+                      (2,), check=_says('pip install "uwcover[cpu]"')))
+    run_dep = base_dep = tmp / "base" / "deployment.json"
+    for name, argv in [("run", uw("run", tiny, "--out", work / "head0", "--resolution", "4")),
+                       ("verify", vf(run_dep, "--resolution", "4")),
+                       ("verify --json -", vf(run_dep, "--resolution", "4", "--json", "-"))]:
+        # head -n 0 leaves before the command writes: the pipe is closed for sure; head -1
+        # reads a line and leaves, and the command may or may not write after (0 or 141).
+        for reader, expect in (("head -n 0", (141,)), ("head -1", (0, 141))):
+            if reader == "head -1" and name == "run":
+                argv = uw("run", tiny, "--out", work / "head1", "--resolution", "4")
+            cases.append(Case("exit codes", f"{name} ... | {reader}",
+                              ["bash", "-c", f"set -o pipefail; {_sh(argv)} | {reader} >/dev/null"],
+                              expect, check=_no_new_tracebacks()))
+    cases.append(Case("exit codes", "run --out ''", uw("run", tiny, "--out", ""), (2,),
+                      check=_says("argument --out: must not be empty")))
+    cases.append(Case("exit codes", "argparse error in one line", uw("run", tiny, "--resolution", "x"), (2,),
+                      check=_says("uwcover run: error: argument --resolution: invalid float value: 'x' "
+                                  "(try 'uwcover run --help')")))
+    cases.append(Case("exit codes", "verify argparse error in one line", vf(base_dep, "--max-loc-error", "-1"), (2,),
+                      check=_says("(try 'verify --help')")))
+    sweep_dir = work / "sweep"
+    sweep_dir.mkdir()
+    (sweep_dir / "paper-open.toml").write_bytes((ROOT / "scenes" / "paper-open.toml").read_bytes())
+    (sweep_dir / "s.sweep.toml").write_text('scenes = ["paper-open.toml"]\n[axes]\nseed = {count = 40}\n'
+                                            'resolution = 4.0\n')
+    full = ("import errno, pyarrow.parquet as pq\n"
+            "def full(*a, **k):\n    raise OSError(errno.ENOSPC, 'No space left on device')\n"
+            "pq.write_table = full")
+    cases.append(Case("exit codes", "sweep onto a full disk (simulated)",
+                      _with_prelude(full, "sweep", sweep_dir / "s.sweep.toml", "--out", sweep_dir / "full.parquet",
+                                    "--workers", "0"), (2,), check=_says("No space left on device")))
+    if root_available():
+        disk = work / "fulldisk"
+        disk.mkdir()
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", disk]).returncode == 0:
+            try:
+                with open(disk / "filler", "wb") as f:
+                    while True:
+                        f.write(b"\0" * 4096)
+                        f.flush()
+            except OSError:
+                pass
+            cases.append(Case("exit codes", "sweep onto a full disk (tmpfs)",
+                              uw("sweep", sweep_dir / "s.sweep.toml", "--out", disk / "r.parquet", "--workers", "0"),
+                              (2,), check=_says("No space left on device")))
+
+    # -- signals: Ctrl-C and SIGTERM at any point, no traceback from any process -----------------
+    paper_scene = ROOT / "scenes" / "paper.toml"
+    cases.append(Case("signals", "SIGTERM during a run (cleanup, 143)",
+                      [PY, "-c", _signal_driver(uw("run", paper_scene, "--out", work / "term"), "SIGTERM", 0.5)],
+                      (143,), check=_no_staging(work / "term")))
+    cases.append(Case("signals", "Ctrl-C during a sweep on 2 workers (to the whole group)",
+                      [PY, "-c", _signal_driver(uw("sweep", sweep_dir / "s.sweep.toml", "--out", sweep_dir / "i.parquet",
+                                                   "--workers", "2"), "SIGINT", 1.5)], (130,)))
+    cases.append(Case("signals", "SIGTERM during a sweep on 2 workers (to the whole group)",
+                      [PY, "-c", _signal_driver(uw("sweep", sweep_dir / "s.sweep.toml", "--out", sweep_dir / "t.parquet",
+                                                   "--workers", "2"), "SIGTERM", 1.5)], (143,)))
+    recorder = ("import uwcover.sinks.recording as rec\nbuilt = rec.Recorder.__init__\n"
+                "def interrupted(self, *a, **k):\n    built(self, *a, **k)\n    raise KeyboardInterrupt\n"
+                "rec.Recorder.__init__ = interrupted")
+    cases.append(Case("signals", "Ctrl-C as the recorder starts: ends within 10 s",
+                      [PY, "-c", _timed(_with_prelude(recorder, "run", tiny, "--out", work / "rec", "--resolution", "4",
+                                                      "--no-plot"), 10.0)], (130,)))
+    assert MAX_SCENE_BYTES == 2 * 2**20
+    return cases
+
+
+def _with_prelude(prelude: str, *args) -> list[str]:
+    return [PY, "-c", f"import sys\n{prelude}\nfrom uwcover.cli import main\nsys.exit(main())", *map(str, args)]
+
+
+def _sh(argv: list[str]) -> str:
+    import shlex
+
+    return " ".join(shlex.quote(str(a)) for a in argv)
+
+
+def _says(*words: str):
+    """A check: stderr's last line holds every one of ``words``."""
+    def check(case, proc) -> str | None:
+        err = proc.stderr.decode(errors="replace").strip()
+        last = err.splitlines()[-1] if err else ""
+        missing = [w for w in words if w not in last]
+        return f"stderr's last line lacks {missing[0]!r}" if missing else None
+
+    return check
+
+
+def _no_new_tracebacks():
+    before = set(Path(tempfile.gettempdir()).glob("uwcover-traceback-*"))
+
+    def check(case, proc) -> str | None:
+        new = set(Path(tempfile.gettempdir()).glob("uwcover-traceback-*")) - before
+        err = proc.stderr.decode(errors="replace")
+        if "internal error" in err:
+            return f"internal error ({len(new)} new traceback files)"
+        return None
+
+    return check
+
+
+def _no_staging(folder: Path):
+    def check(case, proc) -> str | None:
+        left = list(folder.glob(".staging-*")) if folder.is_dir() else []
+        return f"left {left[0].name}" if left else None
+
+    return check
+
+
+def _signal_driver(argv: list[str], sig: str, delay: float) -> str:
+    """Python code: start ``argv`` in a process group of its own, wait for its first line on
+    stderr or stdout, then ``delay`` s, then send ``sig`` to the whole group (as a terminal's
+    Ctrl-C reaches every process of the foreground group); pass its stderr and exit status on."""
+    return (f"import os, select, signal, subprocess, sys, time\n"
+            f"p = subprocess.Popen({argv!r}, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,"
+            f" env=dict(os.environ, PYTHONUNBUFFERED='1'))\n"
+            f"r, _, _ = select.select([p.stdout, p.stderr], [], [], 50)\n"
+            f"time.sleep({delay})\n"
+            f"os.killpg(p.pid, signal.{sig})\n"
+            f"out, err = p.communicate(timeout=50)\n"
+            f"sys.stderr.write(err.decode(errors='replace'))\n"
+            f"sys.exit(p.returncode if p.returncode >= 0 else 128 - p.returncode)\n")
+
+
+def _timed(argv: list[str], most: float) -> str:
+    """Python code: run ``argv``; exit 99 if it took more than ``most`` s, else its status."""
+    return (f"import subprocess, sys, time\nt = time.perf_counter()\n"
+            f"p = subprocess.run({argv!r}, capture_output=True)\n"
+            f"sys.stderr.write(p.stderr.decode(errors='replace'))\n"
+            f"took = time.perf_counter() - t\n"
+            f"sys.exit(99 if took > {most} else p.returncode)\n")
 
 
 def uw_sh(*args) -> str:
@@ -555,18 +787,18 @@ def main() -> int:
             done = list(pool.map(run_case, cases))
         wall = time.perf_counter() - t0
     finally:
-        for m in ("full", "ro"):
+        for m in ("full", "ro", "b25/fulldisk"):
             if (tmp / m).is_mount():
                 subprocess.run(["umount", tmp / m])
         shutil.rmtree(tmp, ignore_errors=True)
     classes: dict[str, dict] = {}
     for c in done:
-        row = classes.setdefault(c.cls, {"cases": 0, "exit 2": 0, "verdict 0/1": 0, "130": 0,
+        row = classes.setdefault(c.cls, {"cases": 0, "exit 2": 0, "verdict 0/1": 0, "130/141/143": 0,
                                          "traceback": 0, "hang": 0, "wrong": 0})
         row["cases"] += 1
         r = c.result
-        if r["problem"] is None:
-            key = "exit 2" if r["rc"] == 2 else "130" if r["rc"] == 130 else "verdict 0/1"
+        if r["problem"] is None:  # 130 Ctrl-C, 141 a closed stdout, 143 SIGTERM
+            key = "exit 2" if r["rc"] == 2 else "130/141/143" if r["rc"] in (130, 141, 143) else "verdict 0/1"
             row[key] += 1
         elif r["problem"] == "traceback":
             row["traceback"] += 1
@@ -574,7 +806,7 @@ def main() -> int:
             row["hang"] += 1
         else:
             row["wrong"] += 1
-    cols = ["cases", "exit 2", "verdict 0/1", "130", "traceback", "hang", "wrong"]
+    cols = ["cases", "exit 2", "verdict 0/1", "130/141/143", "traceback", "hang", "wrong"]
     print("| class | " + " | ".join(cols) + " |")
     print("|---|" + "---|" * len(cols))
     total = {k: 0 for k in cols}

@@ -11,7 +11,7 @@ from tests.conftest import ROOT
 #: What verify may import from uwcover: the file formats and the shapes they name.
 ALLOWED = {"uwcover", "uwcover._version", "uwcover.deployment", "uwcover.errors", "uwcover.files",
            "uwcover.geometry", "uwcover.geometry._open3d", "uwcover.geometry.shapes",
-           "uwcover.geometry.heightfield", "uwcover.bundled",
+           "uwcover.geometry.heightfield", "uwcover.bundled", "uwcover.limits",
            # the grid readers a seabed's file is read with (uwcover.sites but its writer)
            "uwcover.sites", "uwcover.sites.grid", "uwcover.sites.read", "uwcover.sites.arrays",
            "uwcover.sites.geotiff", "uwcover.sites.netcdf", "uwcover.sites.xyz",

@@ -100,7 +100,8 @@ def test_publish_moves_every_output_into_place_and_drops_the_old_ones_not_remade
     assert written == [tmp_path / "deployment.json"]
     assert (tmp_path / "deployment.json").read_text() == "new"
     assert not any((tmp_path / n).exists() for n in RUN_OUTPUTS[1:])  # never two runs mixed
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", "deployment.json"]
+    # Hidden entries hold the versions the outputs point into (files.Publication).
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == ["deployment.json"]
 
 
 def test_a_failed_or_interrupted_publication_leaves_the_previous_run(tmp_path):

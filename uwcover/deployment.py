@@ -22,7 +22,7 @@ import numpy as np
 
 from uwcover.errors import InputError
 from uwcover.files import is_special, write_text_atomic
-from uwcover.scene.load import MAX_ROBOTS as SCENE_MAX_ROBOTS
+from uwcover.limits import MAX_ROBOTS as SCENE_MAX_ROBOTS
 
 SCHEMA = "uwcover.deployment/1"
 ROBOT_STATUSES = ("placed", "moving", "broken", "in_ship")  # moving: stopped by the time limit

@@ -1,8 +1,19 @@
 """The error every reader of a user's file raises (one line naming the file, the key, the
-problem), and how a command's process ends on a Ctrl-C once its work is done."""
+problem), and how a command's process meets signals and a closed stdout: SIGTERM raised as
+:class:`Terminated` (so whatever cleans up after Ctrl-C cleans up after it), a reader that
+left a pipe (``| head``) turned into a quiet end (:class:`QuietStdout`), and a Ctrl-C once
+the work is done ending the process at once (:func:`settle_late_interrupts`). Every
+command's guard (``uwcover.cli.guard``, ``uwcover_verify.cli.main``) maps these to the exit
+statuses below."""
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
+
+#: Exit statuses of the shell's convention, 128 + the signal: Ctrl-C (SIGINT), SIGTERM, and
+#: a closed stdout (SIGPIPE: what ``yes | head -1`` reports for ``yes``).
+EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_PIPE = 130, 143, 141
 
 
 class InputError(ValueError):
@@ -31,6 +42,143 @@ def one_line(text: str) -> str:
     return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in text)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C's :class:`KeyboardInterrupt` (a subclass,
+    so every ``except KeyboardInterrupt`` and ``finally`` that cleans up after one cleans up
+    after this too); the guard ends the process with :data:`EXIT_TERMINATED`."""
+
+
+class MissingExtra(ModuleNotFoundError):
+    """An optional dependency is not installed. Exit status 2: the message names the extra to
+    install (``pip install "uwcover[cpu]"``)."""
+
+
+def interrupt_status(err: BaseException) -> tuple[int, str]:
+    """(exit status, word) of an interrupt: 143 "terminated" for :class:`Terminated`, 130
+    "interrupted" for any other :class:`KeyboardInterrupt`."""
+    if isinstance(err, Terminated):
+        return EXIT_TERMINATED, "terminated"
+    return EXIT_INTERRUPTED, "interrupted"
+
+
+def take_signals() -> None:
+    """From now on, in the main thread, Ctrl-C raises :class:`KeyboardInterrupt` and SIGTERM
+    :class:`Terminated` (once; a second SIGTERM while cleaning up is ignored so the cleanup
+    finishes), never inside a garbage collector callback or a ``__del__``.
+
+    Python prints an exception raised there as "Exception ignored in ..." with its traceback
+    and goes on as if nothing happened: the interrupt is lost (a sweep's Dask scheduler runs
+    such a callback on every full collection). Landing there, the handler asks for the signal
+    again (:func:`_thread.interrupt_main`), to be raised once that code has returned. Only the
+    main thread can set a handler; elsewhere this does nothing."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def _interrupt(signum, frame) -> None:  # noqa: ARG001 - the signal handler's signature
+        if _in_swallowing_code(frame):
+            _again(signum)
+            return
+        if signum == signal.SIGTERM:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            raise Terminated()
+        raise KeyboardInterrupt()
+
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+
+
+def _again(signum: int) -> None:
+    import _thread
+
+    _thread.interrupt_main(signum)
+
+
+def _in_swallowing_code(frame) -> bool:
+    """``frame`` (or a caller) is a gc callback or a ``__del__``, where a raised exception is
+    printed and dropped."""
+    import gc
+
+    codes = set()
+    for cb in gc.callbacks:
+        code = getattr(cb, "__code__", None) or getattr(getattr(cb, "__func__", None), "__code__", None)
+        if code is not None:
+            codes.add(code)
+    while frame is not None:
+        if frame.f_code in codes or frame.f_code.co_name == "__del__":
+            return True
+        frame = frame.f_back
+    return False
+
+
+class QuietStdout:
+    """``sys.stdout`` that survives its reader leaving (``uwcover verify ... | head -1``): the
+    first write or flush that meets a closed pipe sends fd 1 to ``/dev/null``, so the work
+    goes on (a run still publishes its files), what is printed after is dropped, and
+    :attr:`broken` tells the guard to end with :data:`EXIT_PIPE` instead of a traceback or a
+    Python "Exception ignored" at exit."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def _lost(self) -> None:
+        import os
+
+        self.broken = True
+        try:
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, self._stream.fileno())
+            os.close(fd)
+        except (OSError, ValueError):
+            pass
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._lost()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._lost()
+            try:  # what was buffered goes to /dev/null now
+                self._stream.flush()
+            except OSError:
+                pass
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def quiet_stdout() -> QuietStdout:
+    """Put a :class:`QuietStdout` in ``sys.stdout`` (once) and return it."""
+    if not isinstance(sys.stdout, QuietStdout):
+        sys.stdout = QuietStdout(sys.stdout)
+    return sys.stdout
+
+
+def stdout_lost() -> bool:
+    """Flush stdout; whether its reader has left (a closed pipe)."""
+    out = sys.stdout
+    if isinstance(out, QuietStdout):
+        out.flush()
+        return out.broken
+    try:
+        out.flush()
+    except BrokenPipeError:
+        QuietStdout(out)._lost()
+        return True
+    except (OSError, ValueError, AttributeError):
+        pass
+    return False
+
+
 def settle_late_interrupts() -> None:
     """Call once a command's work is done and its outputs are written: from then on Ctrl-C ends
     the process at once with status 130 and no traceback.
@@ -41,7 +189,6 @@ def settle_late_interrupts() -> None:
     Only the main thread can set a signal handler; elsewhere this does nothing."""
     import os
     import signal
-    import sys
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -53,9 +200,10 @@ def settle_late_interrupts() -> None:
                 stream.flush()
             except Exception:  # noqa: BLE001 - a stream mid-write or closed: end anyway
                 pass
-        os._exit(130)
+        os._exit(EXIT_TERMINATED if signum == signal.SIGTERM else EXIT_INTERRUPTED)
 
     signal.signal(signal.SIGINT, _end)
+    signal.signal(signal.SIGTERM, _end)
     # The handler runs in the main thread only, and while the main thread waits to join
     # another thread, the kernel may hand the signal to that thread: the handler then waits
     # for the join. Python's own low-level handler also writes the signal's number to the
@@ -78,5 +226,33 @@ def settle_late_interrupts() -> None:
                 return
             if signal.SIGINT in got:
                 _end(signal.SIGINT, None)
+            if signal.SIGTERM in got:
+                _end(signal.SIGTERM, None)
 
     threading.Thread(target=_watch, name="uwcover-late-interrupt", daemon=True).start()
+
+
+def say(text: str) -> None:
+    """``text`` on stderr, when stderr is still there (``2>&1 | head`` closes it too)."""
+    try:
+        print(text, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose usage errors are one line, ``PROG: error:
+    MESSAGE (try 'PROG --help')``, exit status 2, instead of the usage block (its
+    sub-commands' parsers are of this class too)."""
+
+    def error(self, message: str):
+        say(one_line(f"{self.prog}: error: {message} (try '{self.prog} --help')"))
+        raise SystemExit(2)
+
+
+def path_arg(text: str) -> Path:
+    """An argparse ``type`` for a path flag: the empty string (``--out ''``, which would mean
+    the current folder) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty: give a path")
+    return Path(text)

@@ -10,9 +10,11 @@ Rules every command follows:
 - An output path that is one of the command's inputs is refused (:func:`refuse_inputs`).
 - Every write error is an :class:`OutputError` (exit status 2) naming the path; a command
   says "wrote" only after the bytes are written and flushed.
-- A run's files are published together (:class:`Publication`): written into a staging
-  folder inside the output folder, then moved into place, so an interrupted or failed run
-  leaves the previous complete one untouched. A lock file refuses a second run into the same
+- A run's files are published together, in one atomic step (:class:`Publication`): written
+  into a staging folder inside the output folder, which becomes a version folder, and one
+  rename of the symlink ``.current`` (that every output name goes through) publishes them
+  all, so an interrupted, failed or killed run leaves the previous complete one untouched
+  and no reader ever sees two runs mixed. A lock file refuses a second run into the same
   folder while one is writing.
 
 Also :func:`save_traceback`, where every command's guard puts the traceback of an internal
@@ -34,9 +36,14 @@ from typing import Callable, Iterable
 #: ``fsync`` on these (pipes, terminals, some devices) says "not supported": nothing to flush.
 _NO_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EROFS, errno.EBADF}
 STDOUT = "-"
-#: The folder of a run's staged files, inside its output folder; renamed to READY once every
-#: file is written and flushed (the commit point), then emptied into the folder.
+#: The folder of a run's staged files, inside its output folder; renamed to a version folder
+#: (VERSION_PREFIX) once every file is written and flushed, and published when CURRENT, the
+#: symlink every output name goes through, is replaced to name it (:class:`Publication`).
 STAGING_PREFIX = ".staging-"
+VERSION_PREFIX = ".run-"
+CURRENT = ".current"
+#: uwcover 0.2's commit marker (a staging folder renamed before its files were moved in one by
+#: one): still rolled forward when a folder of that version holds one.
 READY = ".ready"
 LOCK = ".lock"
 #: The files ``uwcover run`` publishes into its output folder, in the order it names them.
@@ -147,6 +154,13 @@ def _umask_mode() -> int:
     return 0o666 & ~umask
 
 
+def _open_to_readers(folder: Path) -> None:
+    """A folder made by ``mkdtemp`` (0700) with the usual permissions (0777 less umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(folder, 0o777 & ~umask)
+
+
 def write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path``: atomically (temp file, fsync, rename) for a regular file,
     directly for a special one, to stdout for ``-``. Raises :class:`OutputError`."""
@@ -156,6 +170,8 @@ def write_bytes(path: str | Path, data: bytes) -> None:
             out = sys.stdout.buffer
             out.write(data)
             out.flush()
+        except BrokenPipeError:  # the reader left (| head): the guard ends quietly
+            raise
         except OSError as err:
             raise OutputError("<stdout>", "", f"cannot write: {_problem(err)}") from None
         return
@@ -282,25 +298,43 @@ def save_traceback() -> str:
 
 
 class Publication:
-    """The outputs of one run, published together.
+    """The outputs of one run, published together, in one atomic step.
+
+    Layout of an output folder: each output ``NAME`` is a relative symlink ``NAME ->
+    .current/NAME``; ``.current`` is a symlink to the version folder ``.run-<id>`` that holds
+    the files of the last published run. Publishing a run writes a new version folder, then
+    replaces ``.current`` with one ``rename(2)`` (the commit point): every output flips to the
+    new run at once.
+
+    The guarantee: at every instant, and after a kill at any point (SIGKILL included), the
+    outputs a reader finds in the folder (by their names, following the symlinks) are all
+    the previous complete run or all the new complete run, never a mix and never half a
+    file. What a killed run leaves (a staging folder, an unreferenced version folder,
+    symlinks of names the current run lacks, which point at nothing and so read as absent)
+    is removed by the next :class:`Publication` of that folder, before it stages anything.
+    A folder written by uwcover 0.2 (plain files) is converted the same way on first use,
+    without changing what it shows (each file is hard-linked, or copied, into a version
+    folder before its name becomes a symlink). Outside targets (``--rrd`` elsewhere) are
+    each replaced atomically, before the commit point, but not together with the folder.
 
     ``Publication(folder, names)`` takes the folder's lock (a second run into it is refused
-    with :class:`OutputError`), finishes a publication that a killed run had committed but
-    not moved, removes what an interrupted run left staged, and makes a fresh staging folder
-    inside ``folder``. :meth:`path` gives where to write each output (``name`` is one of
-    ``names``, or an outside path: staged next to it). :meth:`commit` flushes every staged
-    file, renames the staging folder to the commit marker, then moves each file into place
-    and removes the outputs of ``names`` this run did not make, so the folder never mixes two
-    runs. :meth:`abort` (or leaving the ``with`` block on an error) removes the staged files:
-    the previous run stays as it was.
+    with :class:`OutputError`), recovers as above and makes a fresh staging folder inside
+    ``folder``. :meth:`path` gives where to write each output (``name`` is one of ``names``,
+    or an outside path: staged next to it). :meth:`commit` publishes; an output of
+    ``names`` this run did not make is absent afterwards, an output of :data:`RUN_OUTPUTS`
+    outside ``names`` is carried over from the previous run. :meth:`abort` (or leaving the
+    ``with`` block on an error) removes the staged files: the previous run stays as it was.
     """
 
     def __init__(self, folder: str | Path, names: Iterable[str]):
         self.folder = Path(folder)
         self.names = tuple(names)
+        self.managed = tuple(dict.fromkeys((*self.names, *RUN_OUTPUTS)))
         self._outside: dict[Path, Path] = {}   # outside target -> its staged file
         self._done = False
         self._lock_fd: int | None = None
+        if not str(folder).strip():
+            raise OutputError("--out ''", "", "is empty; give an output folder")
         check_target(self.folder / "x", "--out")  # the folder must be a folder (or makeable)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
@@ -310,7 +344,10 @@ class Publication:
             raise OutputError(self.folder, "", f"cannot create the output folder: {_problem(err)}") from None
         self._lock()
         try:
-            self._recover()
+            try:
+                self._recover()
+            except OSError as err:
+                raise OutputError(self.folder, "", f"cannot tidy the output folder: {_problem(err)}") from None
             try:
                 self.stage = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.folder))
             except OSError as err:
@@ -352,17 +389,120 @@ class Publication:
             os.close(self._lock_fd)  # closing releases the flock; the file stays (harmless)
             self._lock_fd = None
 
+    # -- the folder's versions ----------------------------------------------------------------
+
+    def _current(self) -> Path | None:
+        """The version folder ``.current`` names, when it is one of ours and exists."""
+        try:
+            target = os.readlink(self.folder / CURRENT)
+        except OSError:
+            return None
+        version = self.folder / target
+        if "/" in target or not target.startswith(VERSION_PREFIX) or not version.is_dir():
+            return None
+        return version
+
+    def _ours(self, name: str) -> bool:
+        """``folder/name`` is the symlink ``name -> .current/name`` this layout makes."""
+        try:
+            return os.readlink(self.folder / name) == f"{CURRENT}/{name}"
+        except OSError:
+            return False
+
+    def _new_version(self) -> Path:
+        version = Path(tempfile.mkdtemp(prefix=VERSION_PREFIX, dir=self.folder))
+        _open_to_readers(version)
+        return version
+
+    def _point_current(self, version: Path) -> None:
+        """The commit point: ``.current`` names ``version`` after one rename."""
+        tmp = self.folder / f"{CURRENT}.{os.getpid()}.new"
+        tmp.unlink(missing_ok=True)
+        os.symlink(version.name, tmp)
+        os.replace(tmp, self.folder / CURRENT)
+        _fsync_dir(self.folder)
+
+    def _link_name(self, name: str) -> None:
+        """Make ``folder/name`` the symlink into ``.current`` (replacing what is there in one
+        rename; the caller made sure the content it shows does not change)."""
+        if self._ours(name):
+            return
+        final = self.folder / name
+        if not os.path.lexists(final):
+            os.symlink(f"{CURRENT}/{name}", final)
+            return
+        tmp = self.folder / f".{name}.{os.getpid()}.link"
+        tmp.unlink(missing_ok=True)
+        os.symlink(f"{CURRENT}/{name}", tmp)
+        os.replace(tmp, final)
+
     def _recover(self) -> None:
-        """Under the lock: roll forward a committed publication, drop interrupted staging."""
+        """Under the lock: roll forward a publication of 0.2 killed after its commit point,
+        convert plain files into a version, then drop what an interrupted run left."""
         ready = self.folder / READY
-        if ready.is_dir():
+        if ready.is_dir():  # uwcover 0.2's commit marker: finish moving it in, as 0.2 did
             manifest = ready / ".manifest"
             made = manifest.read_text().split("\n") if manifest.exists() else None
-            if made is not None:  # committed: finish moving it in
-                self._move_in(ready, [m for m in made if m])
+            if made is not None:
+                self._move_in_plain(ready, [m for m in made if m])
             shutil.rmtree(ready, ignore_errors=True)
         for p in self.folder.glob(STAGING_PREFIX + "*"):
             shutil.rmtree(p, ignore_errors=True)
+        self._adopt_plain_files()
+        current = self._current()
+        for p in self.folder.glob(VERSION_PREFIX + "*"):
+            if current is None or p.name != current.name:
+                shutil.rmtree(p, ignore_errors=True)
+        for p in self.folder.glob(f"{CURRENT}.*.new"):
+            p.unlink(missing_ok=True)
+        for p in self.folder.glob(".*.link"):
+            p.unlink(missing_ok=True)
+        for n in self.managed:  # names the current run lacks: they read as absent already
+            if self._ours(n) and not (self.folder / n).exists():
+                (self.folder / n).unlink(missing_ok=True)
+        _fsync_dir(self.folder)
+
+    def _adopt_plain_files(self) -> None:
+        """Outputs that are plain files (a folder of uwcover 0.2, or one a user filled) join
+        the current version, each shown unchanged throughout: its bytes reach the version
+        folder first (a hard link, else a copy), then its name becomes the symlink."""
+        plain = [n for n in self.managed
+                 if os.path.lexists(self.folder / n) and not self._ours(n)]
+        if not plain:
+            return
+        for n in plain:
+            if (self.folder / n).is_dir() or is_special(self.folder / n):
+                raise OutputError(self.folder / n, "", "is not a regular file; move it away or "
+                                  "choose another --out")
+        version = self._current()
+        if version is None:
+            # A fresh version holding nothing is invisible: every name still shows its plain file.
+            version = self._new_version()
+            self._point_current(version)
+        for n in plain:
+            src = Path(os.path.realpath(self.folder / n))
+            tmp = version / f".{n}.adopt"
+            tmp.unlink(missing_ok=True)
+            try:
+                os.link(src, tmp)
+            except OSError:
+                shutil.copy2(src, tmp)
+            os.replace(tmp, version / n)
+        _fsync_dir(version)
+        for n in plain:
+            self._link_name(n)
+        _fsync_dir(self.folder)
+
+    def _move_in_plain(self, ready: Path, made: list[str]) -> None:
+        for n in made:
+            src = ready / n
+            if src.exists():
+                if self._ours(n):  # the name would stop following .current: one rename anyway
+                    (self.folder / n).unlink()
+                os.replace(src, self.folder / n)
+        for n in self.names:  # an output of the set this run did not make is the old run's
+            if n not in made:
+                (self.folder / n).unlink(missing_ok=True)
 
     # -- staging ------------------------------------------------------------------------------
 
@@ -394,48 +534,57 @@ class Publication:
         """Publish every staged file; return the final paths, staged names first (in the order
         of ``names``), then outside targets. Raises :class:`OutputError` on a write error, and
         then the previous run is untouched."""
-        made = [n for n in self.names if (self.stage / n).exists()]
+        made = [n for n in self.names if (self.stage / n).is_file()]
         try:
+            self._adopt_plain_files()  # a plain file put there since the open: shown unchanged
             for p in [self.stage / n for n in made] + list(self._outside.values()):
                 with open(p, "rb+") as f:
                     _fsync(f.fileno())
                 os.chmod(p, _umask_mode())
-            (self.stage / ".manifest").write_text("\n".join(made) + "\n")
-            with open(self.stage / ".manifest", "rb+") as f:
-                _fsync(f.fileno())
+            for p in self.stage.iterdir():  # a FIFO, a temp file: not part of the run
+                if p.name not in made:
+                    if p.is_dir() and not p.is_symlink():
+                        shutil.rmtree(p)
+                    else:
+                        p.unlink()
+            old = self._current()
+            carried = [n for n in self.managed if n not in self.names and old is not None
+                       and (old / n).is_file()]
+            for n in carried:  # outputs made apart (a recording) stay with the new run
+                try:
+                    os.link(old / n, self.stage / n)
+                except OSError:
+                    shutil.copy2(old / n, self.stage / n)
             _fsync_dir(self.stage)
             for target, tmp in self._outside.items():
                 os.replace(tmp, target)
                 _fsync_dir(target.parent)
-            ready = self.folder / READY
-            shutil.rmtree(ready, ignore_errors=True)
-            os.replace(self.stage, ready)  # the commit point
+            _open_to_readers(self.stage)  # mkdtemp's 0700 would hide the outputs from others
+            version = self.folder / (VERSION_PREFIX + self.stage.name[len(STAGING_PREFIX):])
+            os.rename(self.stage, version)  # no reader looks here yet
+            self.stage = version
             _fsync_dir(self.folder)
+            for n in made + carried:  # new names point at nothing until the commit point
+                self._link_name(n)
+            self._point_current(version)  # the commit point
         except OSError as err:
             self.abort()
             raise OutputError(self.folder, "", f"cannot publish the run's files: {_problem(err)}") from None
-        self._move_in(ready, made)
-        shutil.rmtree(ready, ignore_errors=True)
-        _fsync_dir(self.folder)
         self._done = True
+        try:  # the previous version and the names this run lacks; the next run redoes it
+            self._recover()
+        except OSError:
+            pass
         self._unlock()
         return [self.folder / n for n in made] + list(self._outside)
-
-    def _move_in(self, ready: Path, made: list[str]) -> None:
-        for n in made:
-            src = ready / n
-            if src.exists():
-                os.replace(src, self.folder / n)
-        for n in self.names:  # an output of the set this run did not make is the old run's
-            if n not in made:
-                (self.folder / n).unlink(missing_ok=True)
 
     def abort(self) -> None:
         """Remove every staged file; the folder keeps the previous run."""
         if self._done:
             return
         self._done = True
-        shutil.rmtree(self.stage, ignore_errors=True)
+        if self._current() != self.stage:
+            shutil.rmtree(self.stage, ignore_errors=True)
         for tmp in self._outside.values():
             tmp.unlink(missing_ok=True)
         self._unlock()

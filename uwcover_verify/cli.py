@@ -1,9 +1,9 @@
 """``python -m verify DEPLOYMENT.json|ROBOTS.csv [...]``: prove or refute a deployment.
 
 Exit status: 0 every enforced check passed, 1 a check failed, 2 bad input or an output that
-cannot be written (one line on stderr naming the file, the key and the problem; argparse's
-own errors also give 2), 3 an internal error (one line; the traceback saved to a file), 130
-interrupted. The
+cannot be written (one line on stderr naming the file, the key and the problem; usage errors
+also give 2, in one line), 3 an internal error (one line; the traceback saved to a file), 130
+interrupted (Ctrl-C), 143 terminated (SIGTERM), 141 stdout closed by its reader. The
 readable summary goes to stdout; progress lines go to stderr, only when stderr is a terminal
 and ``--quiet`` is not given, so pipes and CI logs stay clean.
 """
@@ -19,10 +19,9 @@ from pathlib import Path
 from uwcover.errors import InputError
 from uwcover.scene import load_scene
 
+from uwcover_verify.resolution import COARSE_FRACTION, check_resolution  # noqa: F401 (the one rule)
+
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
-#: A voxel larger than this fraction of the smallest r_dc cannot tell a covered deployment
-#: from one with holes: refused unless --coarse (or --certify, which decides without voxels).
-COARSE_FRACTION = 0.25
 # --max-memory: the slab's working arrays take about this many bytes a voxel (verify.blocks),
 # and the process itself (Python, numpy, Open3D, the scene) about MIN_MEMORY before any.
 BYTES_PER_BLOCK_VOXEL = 24
@@ -79,13 +78,15 @@ def _number(text: str) -> float:
 def parser(prog: str = "verify") -> argparse.ArgumentParser:
     from uwcover._version import __version__
 
-    p = argparse.ArgumentParser(
+    from uwcover.errors import OneLineParser, path_arg
+
+    p = OneLineParser(
         prog=prog, description="Independently verify an underwater sensor-network deployment: "
         "geometric and line-of-sight coverage, reachable free space, connectivity, localization, "
         "safe paths. Exit 0 all pass, 1 a check failed, 2 bad input.")
     p.add_argument("--version", action="version", version=f"{prog} (uwcover {__version__})")
-    p.add_argument("deployment", type=Path, help="deployment.json (uwcover.deployment/1) or a CSV of x,y,z,r_dc")
-    p.add_argument("--scene", type=Path, help="scene TOML or the name of a bundled scene (required for a CSV; "
+    p.add_argument("deployment", type=path_arg, help="deployment.json (uwcover.deployment/1) or a CSV of x,y,z,r_dc")
+    p.add_argument("--scene", type=path_arg, help="scene TOML or the name of a bundled scene (required for a CSV; "
                                               "overrides the one the JSON names)")
     p.add_argument("--resolution", type=_positive, default=1.0, metavar="H", help="voxel edge [m] (default 1)")
     p.add_argument("--certify", type=_positive, default=None, metavar="EPS",
@@ -111,8 +112,8 @@ def parser(prog: str = "verify") -> argparse.ArgumentParser:
                         "sensing.body_radius)")
     p.add_argument("--require-uplink", action="store_true",
                    help="fail when a robot has no directed route back to a first robot")
-    p.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
-    p.add_argument("--rrd", type=Path, metavar="FILE", help="write a Rerun recording of the verdict")
+    p.add_argument("--json", type=path_arg, metavar="FILE", help="write the verdict as JSON")
+    p.add_argument("--rrd", type=path_arg, metavar="FILE", help="write a Rerun recording of the verdict")
     p.add_argument("--force", action="store_true", help="verify even when the scene file changed since the run")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p
@@ -133,6 +134,8 @@ def load_inputs(args: argparse.Namespace):
     scene_path = args.scene or (Path(dep.scene) if dep.scene else None)
     if scene_path is None:
         raise InputError(path, "scene", "the deployment names no scene: give --scene SCENE.toml")
+    if args.scene is None:  # a path inside the file: stat it, never open a FIFO or a device
+        named_scene_file(path, scene_path)
     if args.scene is not None:
         from uwcover import bundled
 
@@ -157,32 +160,16 @@ def load_inputs(args: argparse.Namespace):
     return dep, scene, mismatch
 
 
-def check_resolution(scene, radii, resolution: float, *, coarse: bool, certify: bool,
-                     flag: str = "--resolution") -> bool:
-    """Refuse a grid too large to judge, or voxels too coarse to judge (above
-    :data:`COARSE_FRACTION` of the smallest r_dc) unless ``coarse`` or ``certify``. Returns
-    whether the grid is coarse. Raises :class:`InputError`."""
-    from uwcover_verify.grid import make_grid
+def named_scene_file(deployment: Path, scene_path: Path) -> None:
+    """The scene a deployment names must be a regular file: a FIFO would block ``open``
+    until someone writes to it, a device may never end. Raises :class:`InputError` naming the
+    deployment's ``scene`` key."""
+    from uwcover.scene.load import regular_file
 
-    ws = scene.workspace
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise InputError(flag, "", f"must be a finite number > 0, got {resolution!r}")
     try:
-        make_grid(ws.min, ws.max, resolution)
-    except (ValueError, OverflowError, ZeroDivisionError) as err:
-        raise InputError(flag, "", f"{err}; raise {flag}") from None
-    radii = list(radii)
-    if not radii:
-        return False
-    limit = COARSE_FRACTION * min(radii)
-    if resolution > limit:
-        if not (coarse or certify):
-            raise InputError(flag, "", f"{resolution:g} m voxels are coarser than a quarter of the "
-                             f"smallest r_dc ({min(radii):g} m): holes smaller than a voxel would go "
-                             f"unseen. Use {flag} {limit:g} or less, or --coarse to accept an "
-                             "inconclusive verdict")
-        return True
-    return False
+        regular_file(scene_path, lambda key, problem: InputError(deployment, key, problem), "scene")
+    except OSError as err:
+        raise InputError(deployment, "scene", f"cannot open {scene_path}: {err.strerror or err}") from None
 
 
 def refuse_outputs(args: argparse.Namespace, scene, inputs: list[Path]) -> None:
@@ -201,35 +188,46 @@ def refuse_outputs(args: argparse.Namespace, scene, inputs: list[Path]) -> None:
 
 def main(argv: list[str] | None = None, prog: str = "verify", *, last: bool | None = None) -> int:
     """The verifier's command line, under one guard: 2 for bad input, 3 (with the traceback
-    in a file) for an internal error, 130 for Ctrl-C. ``last`` (default: ``argv is None``, the
-    process's own command line): the process ends after this call, so a Ctrl-C after the work
-    ends it quietly (:func:`uwcover.errors.settle_late_interrupts`)."""
-    from uwcover.errors import settle_late_interrupts
+    in a file) for an internal error, 130 for Ctrl-C, 143 for SIGTERM, 141 when stdout's
+    reader left (``| head``). ``last`` (default: ``argv is None``, the process's own command
+    line): the process ends after this call, so SIGTERM is raised like Ctrl-C, a closed stdout
+    ends the process quietly, and a Ctrl-C after the work ends it at once
+    (:func:`uwcover.errors.settle_late_interrupts`)."""
+    from uwcover.errors import (EXIT_PIPE, MissingExtra, interrupt_status, quiet_stdout, say,
+                                settle_late_interrupts, stdout_lost, take_signals)
     from uwcover.files import OutputError, save_traceback
 
-    settle = settle_late_interrupts if (argv is None if last is None else last) else (lambda: None)
+    last = argv is None if last is None else last
+    settle = settle_late_interrupts if last else (lambda: None)
     try:
         try:
-            return _main(argv, prog)
+            if last:
+                take_signals()
+                quiet_stdout()
+            status = _main(argv, prog)
+            return EXIT_PIPE if stdout_lost() else status
         finally:  # however the work ends; an interrupt before this settles is caught just below
             settle()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:  # Ctrl-C, and SIGTERM (Terminated)
         settle()
-        print(f"\n{prog}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except (InputError, OutputError) as err:
-        print(f"{prog}: {err}", file=sys.stderr)
+        code, word = interrupt_status(err)
+        say(f"\n{prog}: {word}")
+        return code
+    except (InputError, OutputError, MissingExtra) as err:
+        say(f"{prog}: {err}")
         return EXIT_INPUT
+    except BrokenPipeError:  # the reader left (| head) while bytes went to stdout's buffer
+        stdout_lost()
+        return EXIT_PIPE
     except MemoryError:
-        print(f"{prog}: out of memory: try a coarser --resolution or --max-memory", file=sys.stderr)
+        say(f"{prog}: out of memory: try a coarser --resolution or --max-memory")
         return EXIT_INPUT
     except SystemExit:
         raise
     except BaseException as err:  # noqa: BLE001 - an internal error: one line, traceback saved
         where = save_traceback()
         text = str(err).splitlines()[0][:300] if str(err) else ""
-        print(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})",
-              file=sys.stderr)
+        say(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})")
         return EXIT_INTERNAL
 
 
@@ -269,7 +267,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
         verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
                         hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
                         progress=progress if show else None, require_uplink=args.require_uplink,
-                        block_voxels=block_voxels, body_radius=args.body_radius)
+                        block_voxels=block_voxels, body_radius=args.body_radius, coarse=coarse)
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise

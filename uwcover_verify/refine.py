@@ -5,15 +5,19 @@ A voxel counts as seen when its centre is (:mod:`verify.sight`). Beside a surfac
 thinner than a voxel can lie between the centres: the centre is seen while part of the voxel
 is not, and the same deployment fails when verified at half the voxel size (a sliver hugging
 a sphere, a fold of a seabed). So every seen voxel whose centre lies within
-:data:`REFINE_BAND` voxel diagonals of an obstacle surface is checked again at its eight
+:data:`REFINE_BAND` voxel diagonals of an obstacle surface (half of one: every voxel a
+surface may cut) is checked again at its eight
 *sub-centres*, the centre moved by a quarter of the voxel along each axis (the centres of
-the grid of half the voxel size, where the two grids nest). A sub-centre in water (reached
-from the voxel's centre along a clear segment: one across a surface is in rock) must lie in
+the grid of half the voxel size, where the two grids nest); and each sub-centre whose own
+box (half the voxel) a surface may cut in turn hands on its eight sub-centres, :data:`REFINE_LEVELS` levels in all: near a surface the verdict at
+``h`` looks where the verdict at ``h / 2`` would. A point in water (reached from its
+voxel's centre along a clear segment: one across a surface is in rock) must lie in
 some robot's Sphere^dc (the rule of :mod:`verify.cover`) and be seen by one of those robots
 along a clear segment (the rule of :mod:`verify.sight`, every such robot tried); else the
-voxel is not seen, and the first sub-centre that fails (in C order of the offsets) is its
-*witness*, where a repair must look. Shadows farther than the band from every surface are
-left to the centres, as before.
+voxel is not seen, and the first point that fails (level by level, in C order of the
+offsets) is its *witness*, where a repair must look. Shadows in voxels no surface cuts are
+left to the centres, as before (a shadow's own boundary in open water is not refined: that
+would make a voxel's answer depend on its neighbours, so on the slabs).
 
 Each voxel's answer depends on its own sub-centres and on every robot, never on the slab it
 was handed in, so slabs give the whole grid's answer.
@@ -29,8 +33,11 @@ from uwcover_verify.grid import Grid, Window
 from uwcover_verify.sight import SIGHT_TFAR
 
 #: Seen voxels whose centre lies within this many voxel diagonals of an obstacle surface are
-#: checked at their sub-centres.
-REFINE_BAND = 1.0
+#: checked at their sub-centres: one half, the voxels a surface may cut.
+REFINE_BAND = 0.5
+#: Levels of halving: 2 checks the sub-centres of the half-voxel boxes that lie near a
+#: surface too (a quarter of the voxel), as the verdict at half the voxel size would.
+REFINE_LEVELS = 2
 #: Sub-centre / robot pairs cast at once (24 B a ray).
 RAYS_PER_BATCH = 2_000_000
 _OFFSETS = np.array([(a, b, c) for a in (-0.25, 0.25) for b in (-0.25, 0.25) for c in (-0.25, 0.25)])
@@ -48,14 +55,14 @@ class Refinement:
     rays: int = 0
 
 
-def near_surface(grid: Grid | Window, cells: np.ndarray, obstacles: Obstacles, band: float) -> np.ndarray:
-    """Which voxels ``cells (n, 3) int`` have their centre within ``band`` [m] of an obstacle
-    surface (float32 distances, the cull slack added: the side that checks more)."""
+def surface_distance(pts: np.ndarray, obstacles: Obstacles, band: float) -> np.ndarray:
+    """Distance [m] from each point ``(n, 3)`` [m] to the nearest obstacle surface, less the
+    cull slack (float32's reach: the side that checks more), ``(n,) float``; ``inf`` for
+    points farther than ``band`` [m] from every obstacle's bounding box."""
     from uwcover_verify.reach import _distance_scene
     from uwcover.geometry._open3d import o3d
 
-    pts = _centres(grid, cells)
-    out = np.zeros(len(pts), dtype=bool)
+    out = np.full(len(pts), np.inf)
     if not len(obstacles) or not len(pts):
         return out
     near = np.zeros(len(pts), dtype=bool)
@@ -65,7 +72,7 @@ def near_surface(grid: Grid | Window, cells: np.ndarray, obstacles: Obstacles, b
     if len(idx):
         rs = _distance_scene(obstacles)
         d = rs.compute_distance(o3d.core.Tensor(np.ascontiguousarray(obstacles.local(pts[idx])))).numpy()
-        out[idx] = d.astype(np.float64) <= band + obstacles.cull_slack
+        out[idx] = d.astype(np.float64) - obstacles.cull_slack
     return out
 
 
@@ -87,19 +94,47 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         return seen, none
     spacing = np.asarray(grid.spacing, dtype=np.float64)
     cand = np.argwhere(seen & free)
-    cand = cand[near_surface(grid, cand, obstacles, REFINE_BAND * float(np.linalg.norm(spacing)))]
+    band = REFINE_BAND * float(np.linalg.norm(spacing))
+    dist = surface_distance(_centres(grid, cand), obstacles, band)
+    cand, dist = cand[dist <= band], dist[dist <= band]
     none.checked = len(cand)
     if not len(cand):
         return seen, none
-    mid = _centres(grid, cand)
-    sub = (mid[:, None, :] + _OFFSETS[None, :, :] * spacing).reshape(-1, 3)
-    owner = np.repeat(np.arange(len(cand)), len(_OFFSETS))
     rays = 0
-    # A sub-centre behind a surface from its voxel's centre is rock (or water of another
-    # piece, seen from its own voxels): only those in the centre's water are judged.
-    wet = ~_blocked(obstacles, np.repeat(mid, len(_OFFSETS), axis=0), sub)
-    rays += len(sub)
-    sub, owner = sub[wet], owner[wet]
+    # Level by level: a box (the voxel, then its sub-boxes) a surface may cut hands its
+    # eight sub-centres to the next level, as a voxel of that size would be checked. A point
+    # behind a surface from its voxel's centre is rock (or water of another piece, judged
+    # from its own voxels): only those in the centre's water are judged.
+    mid = _centres(grid, cand)
+    mid_dist = dist
+    parent, owner_p = mid, np.arange(len(cand))
+    size = spacing
+    subs, owners = [], []
+    for level in range(REFINE_LEVELS):
+        if level:
+            band = REFINE_BAND * float(np.linalg.norm(size))
+            dist = surface_distance(parent, obstacles, band)
+            keep = dist <= band
+            parent, owner_p, dist = parent[keep], owner_p[keep], dist[keep]
+        if not len(parent):
+            break
+        sub = (parent[:, None, :] + _OFFSETS[None, :, :] * size).reshape(-1, 3)
+        owner = np.repeat(owner_p, len(_OFFSETS))
+        # Every point is judged from its voxel's centre, which is in water: a point on a
+        # surface (a parent, say) tells nothing of what lies past it. A segment shorter than
+        # the centre's distance to every surface crosses none: only the others cast a ray.
+        wet = np.ones(len(sub), dtype=bool)
+        close = np.linalg.norm(sub - mid[owner], axis=1) >= mid_dist[owner]
+        if close.any():
+            at = np.flatnonzero(close)
+            wet[at] = ~_blocked(obstacles, mid[owner[at]], sub[at])
+            rays += len(at)
+        subs.append(sub[wet])
+        owners.append(owner[wet])
+        parent, owner_p, size = sub, owner, size / 2
+    if not subs:   # REFINE_LEVELS = 0: the centres alone
+        return seen, none
+    sub, owner = np.concatenate(subs), np.concatenate(owners)
     ok = np.zeros(len(sub), dtype=bool)
     # Robots in the order verify.sight uses (largest spheres first): most sub-centres are
     # seen by the first robot tried; the rest go on to the next, every robot in turn.
@@ -118,8 +153,11 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     if not len(bad):
         none.rays = rays
         return seen, none
-    first = np.unique(owner[bad], return_index=True)
-    voxels, at = first
+    # The first point that fails stands for its voxel (points are in level order, then in
+    # C order of the offsets): a stable sort by voxel keeps that order.
+    by = np.argsort(owner[bad], kind="stable")
+    voxels, at = np.unique(owner[bad][by], return_index=True)
+    at = by[at]
     out = seen.copy()
     cells = cand[voxels]
     out[cells[:, 0], cells[:, 1], cells[:, 2]] = False

@@ -11,9 +11,10 @@ import vcases
 from uwcover import pipeline
 
 # One robot left of a plate that covers half the y range: behind the plate's edge a shadow
-# wedge whose boundary runs between voxel centres. Coordinates avoid grazing cases.
+# wedge whose boundary runs between voxel centres and between their first sub-centres (only
+# the second level of refinement finds it). Coordinates avoid grazing cases.
 ROBOT = np.array([1.3, 4.9, 5.1])
-LO, HI = np.array([3.0, 5.37, -1.0]), np.array([3.2, 11.0, 11.0])
+LO, HI = np.array([3.0, 5.77, -1.0]), np.array([3.2, 11.0, 11.0])
 SIGHT_TFAR = 1.0 - 1e-5
 
 
@@ -48,7 +49,7 @@ def test_refinement_finds_the_shadow_between_centres_as_the_geometry_does():
     sc, dep = _case()
     v = verify.check(dep, sc, resolution=1.0)
     got = {tuple(c) for c in v.los_holes.cells.tolist()}
-    band = float(np.sqrt(3.0))
+    band = float(np.sqrt(3.0)) / 2   # half the voxel diagonal: the voxels the plate may cut
     want, added, unsure = set(), set(), set()
     offsets = [np.array(o) for o in itertools.product((-0.25, 0.25), repeat=3)]
     for cell in itertools.product(range(10), repeat=3):
@@ -64,12 +65,22 @@ def test_refinement_finds_the_shadow_between_centres_as_the_geometry_does():
             continue
         if d > band:
             continue
+        # Level 1: the eight sub-centres a quarter voxel off; level 2: for each of them whose
+        # box (half the voxel) the plate may cut, its eight an eighth off; each judged when
+        # in the centre's water.
+        points = []
         for o in offsets:
             s = c + o
-            if not _hits_box(c, s) and _hits_box(ROBOT, s):
-                want.add(cell)
-                added.add(cell)
-                break
+            if not _hits_box(c, s):
+                points.append(s)
+            e = _box_distance(s) - band / 2
+            if abs(e) < 1e-3:
+                unsure.add(cell)
+            elif e < 0:
+                points += [s + o2 / 2 for o2 in offsets if not _hits_box(c, s + o2 / 2)]
+        if any(_hits_box(ROBOT, s) for s in points):
+            want.add(cell)
+            added.add(cell)
     assert added, "the case must hold a voxel whose centre is seen and a sub-centre is not"
     assert got - unsure == want - unsure
     figures = v.checks["los_coverage"].figures
@@ -82,10 +93,12 @@ def test_the_repair_is_handed_the_unseen_sub_centre_not_the_seen_centre():
     v = verify.check(dep, sc, resolution=1.0)
     cells, witness = v.los_witness
     assert len(cells) == v.checks["los_coverage"].figures["refined_voxels_unseen"] > 0
-    # Each witness lies in its voxel, a quarter voxel from the centre on every axis, and the
-    # robot's segment to it crosses the plate while the one to the centre does not.
+    # Each witness lies in its voxel, a quarter voxel from the centre on every axis (level 1)
+    # or an eighth from such a point (level 2), and the robot's segment to it crosses the
+    # plate while the one to the centre does not.
     centres = v.grid.centres(cells)
-    np.testing.assert_allclose(np.abs(witness - centres), 0.25, atol=1e-9)
+    off = np.abs(witness - centres)
+    assert np.all(np.isclose(off, 0.25) | np.isclose(off, 0.125) | np.isclose(off, 0.375))
     for c, w in zip(centres, witness):
         assert _hits_box(ROBOT, w) and not _hits_box(ROBOT, c)
     points = pipeline.hole_points(v, line_of_sight=True, per_hole=10_000)

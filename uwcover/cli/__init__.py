@@ -6,14 +6,16 @@ Argument parsing and printing only; the work is done by :mod:`uwcover.pipeline` 
 Exit status, every command: 0 success (and, for ``verify`` and ``run``, every check passed),
 1 a check failed, 2 bad input or an output that cannot be written (one line on stderr naming
 the file, the key and the problem), 3 an internal error (one line, and the file in the temp
-folder that holds the traceback), 130 interrupted (Ctrl-C). Never a bare traceback:
-:func:`guard` is the one place that decides.
+folder that holds the traceback), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM: the
+same cleanup), 141 stdout closed by its reader (``| head``: the work still finishes, what
+it would print is dropped). Usage errors are one line (``uwcover run: error: ... (try
+'uwcover run --help')``). Never a bare traceback: :func:`guard` is the one place that
+decides.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import os
 import sys
 from pathlib import Path
 from typing import Callable
@@ -26,44 +28,52 @@ EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 
 
 def guard(work: Callable[[], int], prog: str = "uwcover", *, last: bool = False) -> int:
     """``work()``'s exit status, with every way out mapped to the exit codes above: bad input
-    (:class:`~uwcover.errors.InputError`, :class:`RecursionError`, :class:`MemoryError`) 2,
-    Ctrl-C 130 (no traceback), an unexpected error 3 with its traceback saved to a file.
+    (:class:`~uwcover.errors.InputError`, :class:`RecursionError`, :class:`MemoryError`, a
+    missing optional dependency) 2, Ctrl-C 130 and SIGTERM 143 (no traceback), a closed
+    stdout 141 (quietly), an unexpected error 3 with its traceback saved to a file.
 
-    ``last``: the process ends after this call (the command line of the process itself), so a
-    Ctrl-C after the work ends the process quietly (:func:`~uwcover.errors.settle_late_interrupts`)."""
-    from uwcover.errors import settle_late_interrupts
+    ``last``: the process ends after this call (the command line of the process itself): SIGTERM
+    is raised as :class:`~uwcover.errors.Terminated` during the work, stdout survives its
+    reader leaving (:class:`~uwcover.errors.QuietStdout`), and a Ctrl-C after the work ends the
+    process quietly (:func:`~uwcover.errors.settle_late_interrupts`)."""
+    from uwcover.errors import (EXIT_PIPE, MissingExtra, interrupt_status, quiet_stdout, say,
+                                settle_late_interrupts, stdout_lost, take_signals)
     from uwcover.files import OutputError, save_traceback
 
     settle = settle_late_interrupts if last else (lambda: None)
     try:
         try:
-            return work()
+            if last:
+                take_signals()
+                quiet_stdout()
+            status = work()
+            return EXIT_PIPE if stdout_lost() else status
         finally:  # however the work ends; an interrupt before this settles is caught just below
             settle()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:  # Ctrl-C, and SIGTERM (Terminated)
         settle()
-        print(f"\n{prog}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        code, word = interrupt_status(err)
+        say(f"\n{prog}: {word}")
+        return code
     except (InputError, OutputError) as err:
-        print(f"{prog}: {err}", file=sys.stderr)
+        say(f"{prog}: {err}")
         return EXIT_INPUT
-    except BrokenPipeError:  # the reader left (| head): stop quietly, as other tools do
-        try:
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        except OSError:
-            pass
-        return EXIT_FAILED
+    except MissingExtra as err:
+        say(f"{prog}: {err}")
+        return EXIT_INPUT
+    except BrokenPipeError:  # the reader left (| head) while bytes went to stdout's buffer
+        stdout_lost()
+        return EXIT_PIPE
     except MemoryError:
-        print(f"{prog}: out of memory: the input is too large for this machine (see the limits in "
-              "scenes/README.md)", file=sys.stderr)
+        say(f"{prog}: out of memory: the input is too large for this machine (see the limits in "
+            "scenes/README.md)")
         return EXIT_INPUT
     except SystemExit:
         raise
     except BaseException as err:  # noqa: BLE001 - the one place that turns a bug into exit 3
         where = save_traceback()
         text = str(err).splitlines()[0][:300] if str(err) else ""
-        print(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})",
-              file=sys.stderr)
+        say(f"{prog}: internal error: {type(err).__name__}: {text} (traceback in {where})")
         return EXIT_INTERNAL
 
 
@@ -76,7 +86,10 @@ def main(argv: list[str] | None = None) -> int:
         return verify_main(argv[1:], prog="uwcover verify", last=last)
 
     def work() -> int:
-        args = parser().parse_args(argv)
+        try:
+            args = parser().parse_args(argv)
+        except SystemExit as exit_:  # --help, --version (0) or a usage error (2), printed
+            return exit_.code if isinstance(exit_.code, int) else EXIT_INPUT
         return args.func(args)
 
     return guard(work, last=last)
@@ -96,7 +109,9 @@ def scene_path(arg: str | Path) -> Path:
 def parser() -> argparse.ArgumentParser:
     from uwcover.cli import analysis, plot, run, site, sweep
 
-    p = argparse.ArgumentParser(prog="uwcover", description=__doc__.splitlines()[0])
+    from uwcover.errors import OneLineParser
+
+    p = OneLineParser(prog="uwcover", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"uwcover {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run.add_parser(sub)

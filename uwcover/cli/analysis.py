@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from uwcover.cli.sweep import add_cluster_flags, guarded, refuse_overwriting_inputs, where
-from uwcover.errors import InputError
+from uwcover.errors import InputError, path_arg
 from uwcover.scene import POLICIES
 
 
@@ -38,17 +37,17 @@ def add_parsers(sub) -> None:
                          description="Markdown tables and PNG figures from a sweep's Parquet file "
                          "alone: robots against policy, holes against noise, verified share "
                          "against failures, localization error against hops.")
-    rep.add_argument("results", type=Path, help="results file (Parquet) of uwcover sweep")
-    rep.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    rep.add_argument("results", type=path_arg, help="results file (Parquet) of uwcover sweep")
+    rep.add_argument("-o", "--out", type=path_arg, required=True, help="output folder")
     rep.set_defaults(func=guarded(_report))
 
 
 def _study_flags(p) -> None:
-    p.add_argument("scene", type=Path, help="scene TOML file, or the name of a bundled scene")
+    p.add_argument("scene", type=path_arg, help="scene TOML file, or the name of a bundled scene")
     p.add_argument("--seeds", type=int, default=20, help="runs, seeds scene.seed + 0..N-1 (default 20)")
     p.add_argument("--policy", choices=(*POLICIES, "all"), help="frontier policy (default: the scene's)")
     p.add_argument("--json", metavar="FILE", help="the figures and per-seed values as JSON ('-': stdout)")
-    p.add_argument("--out", type=Path, metavar="FILE.parquet", help="every run's row (Parquet)")
+    p.add_argument("--out", type=path_arg, metavar="FILE.parquet", help="every run's row (Parquet)")
     add_cluster_flags(p, default="this process")
 
 
@@ -86,8 +85,13 @@ def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
         rows = study(scene, args.seeds, policies, mode=mode, where=executor,
                      on_rows=store.write if store else None,
                      progress=Progress(args.seeds * len(policies), label))
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers' tasks in flight are lost anyway
+        executor.close(now=True)
+        executor = None
+        raise
     finally:
-        executor.close()
+        if executor is not None:
+            executor.close()
     if store is not None:
         store.finish()
     return scene, rows

@@ -4,16 +4,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, path_arg
 
 
 def add_parser(sub) -> None:
     plot = sub.add_parser("plot", help="draw a deployment to a PNG",
                           description="Draw a deployment file as the four-panel figure (PNG).")
-    plot.add_argument("deployment", type=Path)
-    plot.add_argument("-o", "--output", type=Path, required=True, help="PNG file ('-': stdout)")
-    plot.add_argument("--scene", type=Path, help="overrides the scene the deployment names")
-    plot.add_argument("--verdict", type=Path, help="a verdict.json of this deployment: draw its holes, "
+    plot.add_argument("deployment", type=path_arg)
+    plot.add_argument("-o", "--output", type=path_arg, required=True, help="PNG file ('-': stdout)")
+    plot.add_argument("--scene", type=path_arg, help="overrides the scene the deployment names")
+    plot.add_argument("--verdict", type=path_arg, help="a verdict.json of this deployment: draw its holes, "
                       "line-of-sight holes, verified coverage and checks")
     plot.set_defaults(func=_plot)
 
@@ -31,6 +31,10 @@ def _plot(args: argparse.Namespace) -> int:
     scene_path = named(args.scene) if args.scene else (Path(dep.scene) if dep.scene else None)
     if scene_path is None:
         raise InputError(args.deployment, "scene", "the deployment names no scene; pass --scene")
+    if not args.scene:  # a path inside the file: stat it, never open a FIFO or a device
+        from uwcover_verify.cli import named_scene_file
+
+        named_scene_file(args.deployment, scene_path)
     scene = load(scene_path)
     verdict = _read_verdict(args.verdict) if args.verdict is not None else None
     inputs = [args.deployment, scene_path, *referenced_files(scene).values()]

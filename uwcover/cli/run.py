@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, path_arg
 from uwcover.scene import POLICIES, Scene
 
 
@@ -13,15 +13,15 @@ def add_parser(sub) -> None:
                          description="Deploy robots on a scene (Algorithm 1), verify the result, "
                          "optionally repair its holes, and write deployment, verdict, recording "
                          "and figure into one folder.")
-    run.add_argument("scene", type=Path, help="scene TOML file, or the name of a bundled scene "
+    run.add_argument("scene", type=path_arg, help="scene TOML file, or the name of a bundled scene "
                      "(uwcover scenes)")
-    run.add_argument("--out", type=Path, help="output folder (default runs/<scene name>)")
+    run.add_argument("--out", type=path_arg, help="output folder (default runs/<scene name>)")
     run.add_argument("--seed", type=int, help="overrides the scene's seed")
     run.add_argument("--policy", choices=POLICIES, help="overrides policy.frontier")
     run.add_argument("--margin", type=float, help="overrides policy.margin [m]")
     run.add_argument("--break", dest="break_count", type=int, metavar="K",
                      help="overrides faults.break: K robots break after the network is built")
-    run.add_argument("--rrd", type=Path, help="recording file (default OUT/recording.rrd; with --spawn "
+    run.add_argument("--rrd", type=path_arg, help="recording file (default OUT/recording.rrd; with --spawn "
                      "or --connect, written only when given)")
     live = run.add_mutually_exclusive_group()
     live.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer (needs a display)")
@@ -112,6 +112,7 @@ def _run(args: argparse.Namespace) -> int:
             in_out = files_equal(rrd, Path(out) / "recording.rrd")
             staged_rrd = pub.path("recording.rrd") if in_out else pub.path(rrd)
         drain = Drain(pub.stage / "recording.fifo", staged_rrd, rrd) if staged_rrd is not None else None
+        ended = False
         try:
             if not args.no_record and (live or rrd is not None):
                 from uwcover.sinks.recording import Recorder
@@ -122,11 +123,14 @@ def _run(args: argparse.Namespace) -> int:
             result = _recording(lambda: pipeline.deploy(
                 scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
                 literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
-                resolution=args.resolution, record=recorder, log=None if args.quiet else print,
+                resolution=args.resolution, coarse=args.coarse, record=recorder, log=None if args.quiet else print,
                 progress=None if args.quiet else verify_progress()), rrd)
+            ended = True
         finally:
             if drain is not None:
-                drain.close()
+                # Interrupted or failed, the recording goes with the staging folder: no wait
+                # for a writer that may never close (a Recorder half built when Ctrl-C came).
+                drain.close(wait=DRAIN_WAIT if ended else ABANDON_WAIT)
         if drain is not None:
             drain.raise_error()
         if staged_rrd is not None and not is_special(staged_rrd):
@@ -177,6 +181,11 @@ def verify_progress():
     return show
 
 
+#: Seconds :meth:`Drain.close` waits for the recording's last bytes after a whole run, and
+#: after an interrupted or failed one (whose recording is discarded).
+DRAIN_WAIT, ABANDON_WAIT = 60.0, 1.0
+
+
 class Drain:
     """The recording's bytes pass through a FIFO that this process reads and writes to
     ``target``: Rerun never writes to the disk itself, so a full disk or a failing device
@@ -213,9 +222,11 @@ class Drain:
         except OSError as err:
             self.error = self.error or err
 
-    def close(self) -> None:
-        """Wait for the writer's end of the FIFO to close (the recorder is closed by now);
-        if it never opened, open it here so the reader ends."""
+    def close(self, wait: float = DRAIN_WAIT) -> None:
+        """Wait, at most ``wait`` seconds, for the writer's end of the FIFO to close (the
+        recorder is closed by now); if it never opened, open it here so the reader ends. A
+        reader still waiting after that keeps draining (a daemon thread), so a writer left
+        open never blocks on a full FIFO."""
         import os
 
         if self._thread.is_alive():
@@ -224,7 +235,7 @@ class Drain:
                 os.close(fd)
             except OSError:
                 pass
-        self._thread.join(timeout=60)
+        self._thread.join(timeout=wait)
         self.fifo.unlink(missing_ok=True)
 
     def raise_error(self) -> None:

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, path_arg
 from uwcover.scene.model import CROP_FRAMES, GRID_PROJECTIONS, GRID_VALUES
 
 
@@ -16,7 +16,7 @@ def add_parser(sub) -> None:
                        description="Read a seabed grid file (GeoTIFF, netCDF, XYZ) as a scene "
                        "would, place a square workspace on it, size the fleet and write the "
                        "scene. Only the window around the site is read.")
-    p.add_argument("file", type=Path, help="the grid file")
+    p.add_argument("file", type=path_arg, help="the grid file")
     p.add_argument("--site", nargs=2, type=float, metavar=("LON", "LAT"),
                    help="centre of the workspace [degrees] (default: the grid's centre)")
     p.add_argument("--size", type=float, default=400.0, help="workspace side [m] (default 400)")
@@ -60,6 +60,8 @@ def _site(args: argparse.Namespace) -> int:
             print(f"uwcover site: {text}", file=sys.stderr, flush=True)
 
     out = args.out
+    if not out.strip():
+        raise InputError("--out ''", "", "is empty; give a file name, or - for stdout")
     if args.robots is not None and args.robots < 1:
         raise InputError("--robots", "", f"must be >= 1, got {args.robots}")
     if out != STDOUT:

@@ -11,7 +11,7 @@ import functools
 import sys
 from pathlib import Path
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, path_arg
 
 EXIT_INTERRUPTED, EXIT_INTERNAL = 130, 3
 
@@ -20,8 +20,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("sweep", help="run every combination of a sweep file's axes, results to Parquet",
                        description="Run every combination of a sweep file's axes (one task each) "
                        "on a Dask cluster and stream one row per task to a Parquet file.")
-    p.add_argument("sweep", type=Path, help="sweep TOML file")
-    p.add_argument("--out", type=Path, required=True, help="results file (Parquet)")
+    p.add_argument("sweep", type=path_arg, help="sweep TOML file")
+    p.add_argument("--out", type=path_arg, required=True, help="results file (Parquet)")
     add_cluster_flags(p, default="a local cluster of one worker per core")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep: skip the tasks whose rows --out already has")
@@ -89,6 +89,11 @@ def _sweep(args: argparse.Namespace) -> int:
                 failed += sum(r.get("error") is not None for r in rows)
 
             run_tasks(todo, executor, on_rows=on_rows, progress=progress, collect=False)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers' tasks in flight are lost anyway
+        if executor is not None:
+            executor.close(now=True)
+            executor = None
+        raise
     finally:
         if executor is not None:
             executor.close()

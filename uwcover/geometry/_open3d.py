@@ -8,9 +8,14 @@ that casts no ray (a scene without obstacles) never pays for it.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import importlib
+import signal
+import threading
+
+from uwcover.errors import MissingExtra
 
 
 def _preload_libusb() -> None:
@@ -26,20 +31,55 @@ def _preload_libusb() -> None:
 
 
 def load():
-    """The ``open3d`` module, imported now if it is not yet."""
+    """The ``open3d`` module, imported now if it is not yet. Raises
+    :class:`~uwcover.errors.MissingExtra` (exit status 2) when Open3D is not installed."""
     module = _Open3D.module
     if module is None:
         _preload_libusb()
         try:
-            module = importlib.import_module("open3d")
+            with _signals_after():
+                module = importlib.import_module("open3d")
         except ModuleNotFoundError as err:  # Open3D is an extra: two builds share one folder
             if err.name != "open3d":
                 raise
-            raise ModuleNotFoundError("uwcover needs Open3D: pip install 'uwcover[cpu]' (open3d-cpu where "
-                                      "it exists) or 'uwcover[open3d]', or install either build yourself",
-                                      name="open3d") from None
+            raise MissingExtra('Open3D is not installed (the scene\'s obstacles need it): pip install '
+                               '"uwcover[cpu]" (open3d-cpu where it exists) or "uwcover[open3d]"',
+                               name="open3d") from None
         _Open3D.module = module
     return module
+
+
+@contextlib.contextmanager
+def _signals_after():
+    """Hold Ctrl-C and SIGTERM while Open3D's extension initialises, then deliver them.
+
+    An interrupt raised inside its module initialisation becomes ``ImportError:
+    initialization failed`` (pybind11 turns any exception there into one), an internal
+    error instead of exit 130, and leaves Open3D half-imported for good. The import takes
+    about a second; the signal is raised as it ends. Only the main thread sets handlers;
+    elsewhere the import runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous = signal.getsignal(sig)
+        if previous in (signal.SIG_IGN, None):  # ignored (a Dask worker's SIGINT): leave it
+            continue
+        saved[sig] = previous
+        signal.signal(sig, lambda signum, frame: held.append(signum))
+    try:
+        yield
+    finally:
+        for sig, previous in saved.items():
+            signal.signal(sig, previous)
+        for sig in held[:1]:
+            handler = saved[sig]
+            if callable(handler):
+                handler(sig, None)  # raises KeyboardInterrupt (or Terminated) here
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(sig)
 
 
 class _Open3D:

@@ -9,12 +9,16 @@ import copy
 import dataclasses
 import hashlib
 import math
+import os
+import re
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
 
 
 from uwcover.errors import InputError
+from uwcover.limits import MAX_ROBOTS  # robots of all ships together
 from uwcover.scene.model import (
     CROP_FRAMES,
     GRID_PROJECTIONS,
@@ -48,13 +52,28 @@ SCHEMES = ("rotation", "fibonacci")
 INT64_MAX = 2**63 - 1
 MAX_ROBOTS_PER_SHIP = 100_000
 # Limits checked before anything is allocated (each error says which key to change):
-MAX_ROBOTS = 100_000          # robots of all ships together
 MAX_COORDINATE = 1.0e7        # |any length or coordinate| [m]: 10,000 km
 MAX_TIME = 1.0e9              # any time [s]
 MAX_STEPS = 10**12            # time_limit_s / dt: simulated steps of a run
 MAX_MOVE_STEPS = 10_000_000   # steps of the longest move: workspace diagonal / (speed * dt)
+#: Steps of dt a whole run may simulate, bounded before it starts: every robot crossing the
+#: workspace's diagonal at the slowest speed (robots x the longest move). The engine takes
+#: about 300,000 steps a second, so a run stays within about a minute.
+MAX_RUN_STEPS = 20_000_000
 MAX_NAME = 255                # characters of a name (the scene's becomes a directory name)
-MAX_SCENE_BYTES = 64 * 2**20  # the TOML file itself
+#: The TOML file itself, and the values in it: the reader (tomllib, pure Python) takes about
+#: 2.5 us a value and 10 us a table, so the largest scene these allow parses in about 2 s
+#: (bench/hostile.py, "scene limits"; the bundled scenes are 0.5 to 28 KB). Values are
+#: counted from the bytes before parsing: each one needs a ',', '=', '[' or '{', and each
+#: part of a dotted key (a table of its own) a '.'; a float's '.' counts too.
+MAX_SCENE_BYTES = 2 * 2**20
+MAX_SCENE_VALUES = 250_000
+#: Parts of one dotted key (a.b.c): the reader's time grows with their square (30,000 parts
+#: took 18 s); the scene format's deepest key has 3.
+MAX_KEY_PARTS = 16
+#: Obstacles of a scene: each is a mesh in the ray caster and the verifier's geometry (1,000
+#: small spheres on a 60 m scene take 45 s and 2.2 GB to run; 3,000 crashed Open3D).
+MAX_OBSTACLES = 1_000
 MAX_FILE_BYTES = 1 * 2**30    # a mesh or grid file
 MAX_MESH_FACES = 5_000_000    # triangles of a mesh file
 MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
@@ -190,13 +209,14 @@ class _Reader:
         return tuple(self.finite(item, f"{full}[{k}]") for k, item in enumerate(value))
 
     def file(self, data: dict, name: str, key: str) -> Path:
+        """The regular file a key names (relative to the scene's folder), checked by ``stat``
+        alone: a directory, a FIFO (whose ``open`` would block), a device or a socket is
+        refused naming what it is, never opened."""
         rel = self.string(data, name, key)
         full = f"{key}.{name}"
         try:
             path = (self.path.parent / rel).resolve()
-            if not path.is_file():
-                raise self.fail(full, f"file not found: {rel}")
-            size = path.stat().st_size
+            size = regular_file(path, self.fail, full, rel)
         except (OSError, RuntimeError) as err:  # RuntimeError: a symlink loop (Python < 3.13)
             problem = getattr(err, "strerror", None) or str(err)
             raise self.fail(full, f"cannot open {rel}: {problem}") from None
@@ -204,6 +224,33 @@ class _Reader:
             raise self.fail(full, f"{rel} is {size / 2**20:,.0f} MB; the limit is "
                             f"{MAX_FILE_BYTES // 2**20:,} MB (decimate or crop the file)")
         return path
+
+
+def regular_file(path: Path, fail, key: str, shown: str | Path | None = None) -> int:
+    """The size of the regular file at ``path`` (symlinks followed), found by ``stat`` alone;
+    ``fail(key, problem)`` builds the error raised when it is missing or is something else.
+    Never opens it: opening a FIFO blocks until someone writes to it, a device may never end
+    (``/dev/zero``). Raises what ``fail`` returns, or :class:`OSError` (permission, a loop)."""
+    shown = path if shown is None else shown
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise fail(key, f"file not found: {shown}") from None
+    except NotADirectoryError:
+        raise fail(key, f"file not found: {shown} (a part of the path is a file)") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise fail(key, f"{shown} is {kind_of(st.st_mode)}, not a regular file")
+    return st.st_size
+
+
+def kind_of(mode: int) -> str:
+    """What a file of this ``st_mode`` is, in words (``a directory``, ``a FIFO``, ...)."""
+    for test, words in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                        (stat.S_ISSOCK, "a socket"), (stat.S_ISREG, "a regular file")):
+        if test(mode):
+            return words
+    return "not a regular file"
 
 
 def _typename(value: Any) -> str:
@@ -223,10 +270,14 @@ def load_scene(path: str | Path) -> Scene:
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_SCENE_BYTES + 1)
+    except IsADirectoryError:
+        raise InputError(path, "", "is a directory, not a scene file") from None
     except OSError as err:
         raise InputError(path, "", f"cannot read scene file: {err.strerror or err}") from None
     if len(raw) > MAX_SCENE_BYTES:
-        raise InputError(path, "", f"scene file is larger than the limit of {MAX_SCENE_BYTES // 2**20} MB")
+        raise InputError(path, "", f"scene file is larger than the limit of {MAX_SCENE_BYTES // 2**20} MB "
+                         "(the bundled scenes are under 30 KB; put a seabed in a grid file)")
+    check_scene_size(path, raw)
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))  # tolerate a byte-order mark
     except UnicodeDecodeError:
@@ -236,6 +287,39 @@ def load_scene(path: str | Path) -> Scene:
     except RecursionError:
         raise InputError(path, "", "TOML nested too deeply") from None
     return parse_scene(data, path=path, sha256=hashlib.sha256(raw).hexdigest())
+
+
+def check_scene_size(path: Path, raw: bytes) -> None:
+    """Refuse, before parsing, a scene whose values or dotted keys would take the reader
+    longer than a few seconds (:data:`MAX_SCENE_VALUES`, :data:`MAX_KEY_PARTS`). Counting
+    is done on the bytes, so a comma in a string or a comment counts too (never fewer)."""
+    values = sum(raw.count(c) for c in (b",", b"=", b"[", b"{", b"."))
+    if values > MAX_SCENE_VALUES:
+        raise InputError(path, "", f"holds {values:,} values or more; the limit is "
+                         f"{MAX_SCENE_VALUES:,} (a manifest repeats: list each kind of robot once)")
+    line = _long_dotted_key(raw)
+    if line is not None:
+        raise InputError(path, f"line {line}", f"a dotted key of more than {MAX_KEY_PARTS} parts; "
+                         "the scene format's deepest has 3")
+
+
+def _long_dotted_key(raw: bytes) -> int | None:
+    """The line of the first key (before an ``=``, or in a ``[table]`` header) with more than
+    :data:`MAX_KEY_PARTS` parts, or None; one linear pass, no regular expression (whose
+    backtracking on a long run of letters would take minutes)."""
+    at = 0
+    for piece in raw.split(b"=")[:-1]:  # the text before each '=': its tail is the key
+        start = max(piece.rfind(b","), piece.rfind(b"{"), piece.rfind(b"\n"))
+        if piece.count(b".", start + 1) >= MAX_KEY_PARTS:
+            return raw.count(b"\n", 0, at + start + 1) + 1
+        at += len(piece) + 1
+    for number, line in enumerate(raw.split(b"\n"), 1):
+        head = line.lstrip()
+        if head.startswith(b"["):
+            header = head[:head.find(b"]")] if b"]" in head else head
+            if b"," not in header and header.count(b".") >= MAX_KEY_PARTS:
+                return number
+    return None
 
 
 def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -> Scene:
@@ -385,6 +469,9 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
     obs_d = data.get("obstacles", [])
     if not isinstance(obs_d, list):
         raise r.fail("obstacles", "must be an array of tables ([[obstacles]])")
+    if len(obs_d) > MAX_OBSTACLES:
+        raise r.fail("obstacles", f"{len(obs_d):,} obstacles; the limit is {MAX_OBSTACLES:,} "
+                     "(merge small ones into a mesh or a heightfield)")
     out: list[Obstacle] = []
     for k, o in enumerate(obs_d):
         key = f"obstacles[{k}]"
@@ -593,6 +680,13 @@ def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
         raise r.fail(key, f"a robot at {slowest:g} m/s crossing the workspace ({diagonal:,.0f} m) "
                      f"takes {move:.3g} steps of dt = {scene.dt:g} s, more than the limit of "
                      f"{MAX_MOVE_STEPS:,}: raise the speed or dt")
+    total = move * scene.robot_count
+    if total > MAX_RUN_STEPS:
+        raise r.fail("dt", f"{scene.robot_count:,} robots each crossing the workspace "
+                     f"({diagonal:,.0f} m at {slowest:g} m/s) take {move:.3g} steps of dt = "
+                     f"{scene.dt:g} s each, {total:.3g} in all, more than the limit of "
+                     f"{MAX_RUN_STEPS:,} a run: raise dt (to {scene.dt * total / MAX_RUN_STEPS:.2g} s "
+                     "or more)")
 
 
 def _mesh_obstacle(r: _Reader, o: dict, key: str) -> MeshFile:

@@ -9,7 +9,7 @@ import numpy as np
 
 from uwcover.errors import InputError
 from uwcover.scene.model import ARRAY_SUFFIXES, RASTER_SUFFIXES
-from uwcover.sites.grid import Where
+from uwcover.sites.grid import MAX_CELLS, Where
 
 
 def read_array(path: Path, key: str | None, w: Where) -> np.ndarray:
@@ -21,6 +21,10 @@ def read_array(path: Path, key: str | None, w: Where) -> np.ndarray:
     fname = path.name
     try:
         with open(path, "rb") as fh:
+            if fh.read(len(np.lib.format.MAGIC_PREFIX)) == np.lib.format.MAGIC_PREFIX:
+                fh.seek(0)
+                _check_header(fh, fname, w)
+            fh.seek(0)
             loaded = np.load(fh, allow_pickle=False)
             if isinstance(loaded, np.lib.npyio.NpzFile):
                 with loaded:
@@ -37,6 +41,9 @@ def read_array(path: Path, key: str | None, w: Where) -> np.ndarray:
                     else:
                         raise w.fail("key", f"missing: {fname} holds {', '.join(names)}; name "
                                      "the depth grid with key")
+                    member = name if name in loaded.zip.namelist() else f"{name}.npy"
+                    with loaded.zip.open(member) as entry:
+                        _check_header(entry, fname, w, name)
                     grid = loaded[name]
             else:
                 if key is not None:
@@ -66,6 +73,35 @@ def read_array(path: Path, key: str | None, w: Where) -> np.ndarray:
         raise w.fail("file", f"depth grid must hold finite numbers; [{i}, {j}] is {grid[i, j]} "
                      f"({len(bad)} such cells)")
     return grid
+
+
+def _check_header(fh, fname: str, w: Where, name: str | None = None) -> None:
+    """Refuse, from the ``.npy`` header alone, an array too large to hold: more than
+    :data:`~uwcover.sites.grid.MAX_CELLS` cells, or not 2-D. ``np.load`` would first allocate
+    what the header claims (a header saying 100000 x 100000 asks for 74.5 GiB), whatever the
+    file holds. A header NumPy cannot read is left to ``np.load``'s own error."""
+    fmt = np.lib.format
+    try:
+        version = fmt.read_magic(fh)
+        if version == (1, 0):
+            shape, _, dtype = fmt.read_array_header_1_0(fh)
+        elif version == (2, 0):
+            shape, _, dtype = fmt.read_array_header_2_0(fh)
+        else:
+            return
+    except (ValueError, OSError, SyntaxError, TypeError):
+        return
+    what = f"{fname}[{name!r}]" if name is not None else fname
+    cells = 1
+    for n in shape:
+        cells *= int(n)
+    if cells > MAX_CELLS:
+        dims = " x ".join(f"{int(n):,}" for n in shape)
+        raise w.fail("file", f"{what} holds a {dims} array ({cells:,} cells, "
+                     f"{cells * dtype.itemsize / 2**30:,.1f} GiB); the limit is {MAX_CELLS:,} cells "
+                     "(crop or resample the grid)")
+    if len(shape) != 2:
+        raise w.fail("file", f"depth grid must be 2-D and at least 2 x 2, got shape {tuple(shape)}")
 
 
 def _suffix_hint(path: Path) -> str:

@@ -35,7 +35,7 @@ class InProcess:
         for task in tasks:
             yield [run_task(task)]
 
-    def close(self) -> None:
+    def close(self, *, now: bool = False) -> None:
         pass
 
 
@@ -74,7 +74,19 @@ class OnDask:
                 future.release()
             yield rows
 
-    def close(self) -> None:
+    def close(self, *, now: bool = False) -> None:
+        """Close the client, and the cluster started here. ``now`` (after an interrupt): end
+        that cluster's worker processes first (SIGKILL: a task in flight is lost either
+        way), instead of waiting for their tasks, which ignore Ctrl-C, to finish."""
+        _quiet_shutdown()
+        if now and self.cluster is not None:
+            import signal
+
+            for nanny in list(getattr(self.cluster, "workers", {}).values()):
+                with contextlib.suppress(Exception):
+                    pid = nanny.pid
+                    if pid:
+                        os.kill(pid, signal.SIGKILL)
         with contextlib.suppress(Exception):
             self.client.close()
         if self.cluster is not None:
@@ -100,19 +112,88 @@ def _environ(values: dict[str, str]):
 
 def local_cluster(workers: int | None = None) -> OnDask:
     """A ``distributed.LocalCluster`` on this machine: ``workers`` processes (default: the
-    cores), one thread each, bound to 127.0.0.1, no dashboard."""
+    cores), one thread each, bound to 127.0.0.1, no dashboard. The worker processes do not
+    take Ctrl-C (:func:`_workers_ignore_interrupts`): this process ends them."""
     dask, distributed = _dask()
     n = workers or _cores()
     pre = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **ONE_THREAD}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}), _environ(ONE_THREAD):
-        cluster = distributed.LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, silence_logs=logging.ERROR, env=dict(ONE_THREAD),
-            # No dashboard; the scheduler's health routes on a free loopback port (its
-            # default, 8787, may be another cluster's).
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
-    client = distributed.Client(cluster, set_as_default=False)
+    _workers_ignore_interrupts()
+    cluster = None
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}), _environ(ONE_THREAD):
+            cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=None, silence_logs=logging.ERROR, env=dict(ONE_THREAD),
+                # No dashboard; the scheduler's health routes on a free loopback port (its
+                # default, 8787, may be another cluster's).
+                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
+        client = distributed.Client(cluster, set_as_default=False)
+    except BaseException:  # Ctrl-C while it starts: the half-started cluster goes quietly
+        _quiet_shutdown()
+        if cluster is not None:
+            with contextlib.suppress(BaseException):
+                cluster.close(timeout=5)
+        # Dask's exit hook would close the half-built one and fail on its half-started
+        # workers (a traceback at exit); they exit with this process anyway.
+        with contextlib.suppress(Exception):
+            import atexit
+
+            from distributed.deploy import spec
+
+            atexit.unregister(spec.close_clusters)
+        raise
     return OnDask(client, cluster)
+
+
+def _quiet_shutdown() -> None:
+    """Dask's and asyncio's logs off for a cluster's shutdown. Closing one after an interrupt
+    (or half started) cancels its pending calls: each is logged as an ERROR with a
+    traceback (``Task exception was never retrieved``, ``Nanny failed to start``), about
+    Dask's own shutdown, nothing the user can act on."""
+    prefixes = ("distributed", "asyncio", "tornado")
+    # Dask's logging config gives some children levels of their own (``tornado.application:
+    # error``, ``distributed.client: warning``): each named logger is set, not only the roots.
+    names = [n for n in logging.root.manager.loggerDict if n.split(".")[0] in prefixes]
+    for name in (*prefixes, "tornado.application", *names):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _workers_ignore_interrupts() -> None:
+    """Every worker process ``multiprocessing`` spawns from here on (Dask's, restarted ones
+    too) starts in a session of its own, and ignores SIGINT from its first line of Python.
+
+    A terminal's Ctrl-C goes to every process of the foreground group: Dask's worker
+    processes too, each of which printed a ``KeyboardInterrupt`` traceback before the sweep's
+    ``uwcover: interrupted``; this process closes the cluster on its way out instead, and a
+    worker whose parent dies exits at once (Dask's own watch on its pipe). Ignoring SIGINT
+    here while the workers start would be inherited, but a Ctrl-C in that second would be
+    lost (another thread takes it and drops it), and Dask spawns from its own thread, where
+    no handler can be set. So the spawn itself does it: through ``setsid`` (util-linux) when
+    there is one, so no signal meant for the terminal's group reaches the worker even while
+    its interpreter starts; and the interpreter's command line sets SIGINT ignored
+    (``-c "import signal; signal.signal(...); spawn_main(...)"``), where there is no setsid."""
+    import shutil
+    from multiprocessing import spawn, util
+
+    if getattr(util.spawnv_passfds, "uwcover_own_session", False):
+        return
+    setsid = shutil.which("setsid")
+    spawn_fds, command_line = util.spawnv_passfds, spawn.get_command_line
+
+    def spawnv_passfds(path, args, passfds):
+        if setsid and "--multiprocessing-fork" in args:  # a spawned interpreter, nothing else
+            return spawn_fds(os.fsencode(setsid), [setsid, os.fsdecode(path), *args[1:]], passfds)
+        return spawn_fds(path, args, passfds)
+
+    def get_command_line(**kwds):
+        cmd = list(command_line(**kwds))
+        if "-c" in cmd[:-1]:  # a frozen executable has no -c: left as it is
+            k = cmd.index("-c") + 1
+            cmd[k] = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); " + cmd[k]
+        return cmd
+
+    spawnv_passfds.uwcover_own_session = True
+    util.spawnv_passfds, spawn.get_command_line = spawnv_passfds, get_command_line
 
 
 def _cores() -> int:

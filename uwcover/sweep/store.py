@@ -70,18 +70,25 @@ class ResultStore:
         return keys
 
     def write(self, rows: list[dict]) -> None:
-        """One part file for ``rows``, whole or absent."""
+        """One part file for ``rows``, whole or absent. A write error (a full disk) is an
+        :class:`~uwcover.files.OutputError` naming the parts folder (exit status 2); the parts
+        written before stay, for ``--resume``."""
         if not rows:
             return
-        self.parts.mkdir(parents=True, exist_ok=True)
         table = self.pa.Table.from_pylist(rows, schema=self.schema)
         name = f"part-{self._next:06d}.parquet"
         self._next += 1
         tmp = self.parts / f".{name}.tmp"
-        self.pq.write_table(table, tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.parts / name)
+        try:
+            self.parts.mkdir(parents=True, exist_ok=True)
+            self.pq.write_table(table, tmp)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.parts / name)
+        except OSError as err:
+            _unlink(tmp)
+            raise _cannot_write(self.parts, err, "; the rows written so far stay: --resume "
+                                "continues once there is room") from None
 
     def finish(self) -> int:
         """Join everything into ``out`` (one row per key, the first written); remove the
@@ -96,13 +103,34 @@ class ResultStore:
             first.setdefault(k, i)
         if len(first) != len(keys):
             table = table.take(sorted(first.values()))
-        self.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.out.with_name(f".{self.out.name}.tmp")
-        self.pq.write_table(table, tmp)
-        os.replace(tmp, self.out)
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.pq.write_table(table, tmp)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.out)
+        except OSError as err:
+            _unlink(tmp)
+            raise _cannot_write(self.out, err, f"; every row is kept in {self.parts.name}: "
+                                "--resume joins them once there is room") from None
         if self.parts.is_dir():
             shutil.rmtree(self.parts)
         return table.num_rows
+
+
+def _unlink(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def _cannot_write(path: Path, err: OSError, then: str):
+    from uwcover.files import OutputError
+
+    problem = err.strerror or (str(err).splitlines()[0][:200] if str(err) else type(err).__name__)
+    return OutputError(path, "", f"cannot write: {problem}{then}")
 
 
 def _conform(table, schema):
