@@ -5,7 +5,6 @@ line naming the file and the key, while a UTF-8 byte order mark is accepted."""
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 
@@ -59,11 +58,9 @@ def test_the_robot_limit_is_the_scene_formats():
 def test_600050_robots_are_refused_while_parsing_before_any_robot_is_built(tmp_path, capsys, built, scene_file):
     path = tmp_path / "many.json"
     path.write_text(json.dumps(doc(600_050, scene=str(scene_file))))
-    t0 = time.perf_counter()
     err = refused(path, capsys)
     assert "robots: more than 100,000 robots (parsing stopped at robot 100,001)" in err
-    assert built[0] == 0
-    assert time.perf_counter() - t0 < 20.0
+    assert built[0] == 0   # no robot record was built (how long it takes: bench/hostile_verdicts.py)
     # One robot under the limit reads (the limit is the count, not a guess).
     ok = tmp_path / "ok.json"
     ok.write_text(json.dumps(doc(3)))
@@ -162,10 +159,9 @@ def test_a_billion_seeds_are_refused_by_the_task_limit_before_any_scene_is_read(
     (tmp_path / "tiny.toml").write_text(to_toml(tiny_doc()))
     sweep = tmp_path / "s.sweep.toml"
     sweep.write_text('scenes = ["tiny.toml"]\n[axes]\nseed = {count = 1000000000}\n')
-    t0 = time.perf_counter()
     with pytest.raises(InputError) as info:
         spec.load_sweep(sweep)
-    assert time.perf_counter() - t0 < 1.0 and loaded == []
+    assert loaded == []   # refused from the axes' sizes, before any scene is read
     assert info.value.key == "axes" and f"the limit is {spec.MAX_TASKS:,}" in info.value.problem
     assert spec.MAX_TASKS == 100_000
     # The product counts: 2 scenes x 500 seeds x 101 margins is 101,000 tasks.

@@ -9,7 +9,7 @@ import json
 import os
 import subprocess
 import sys
-import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -45,13 +45,16 @@ def test_a_scene_over_the_byte_limit_is_refused_unread(tmp_path):
     refused(p, "", "larger than the limit of 2 MB")
 
 
-def test_a_key_of_millions_of_elements_is_refused_before_parsing(tmp_path):
+def test_a_key_of_millions_of_elements_is_refused_before_parsing(tmp_path, monkeypatch):
     # The case, scaled to fit the byte limit: one array of a million elements (a
-    # million commas, one "=" and one "[").
+    # million commas, one "=" and one "["). Counted, never parsed: the parser is not called.
     p = write(tmp_path, "x = [" + "0," * 1_000_000 + "]\n")
-    t0 = time.perf_counter()
+
+    def parse(text):
+        raise AssertionError("the scene was parsed")
+
+    monkeypatch.setattr(tomllib, "loads", parse)
     refused(p, "", "holds 1,000,002 values or more; the limit is 250,000")
-    assert time.perf_counter() - t0 < 1.0  # counted, not parsed (parsing takes 2.4 s)
 
 
 def test_a_deep_dotted_key_is_refused_naming_its_line(tmp_path):
@@ -64,10 +67,11 @@ def test_a_deep_dotted_key_is_refused_naming_its_line(tmp_path):
     assert load_scene(write(tmp_path, to_toml(ok), name="ok.toml")).obstacles
 
 
-def test_the_largest_allowed_scene_parses_within_seconds(tmp_path):
-    # The slowest kind of content per value measured (bench/hostile.py, "scene limits"): table
-    # headers with 15-part keys, as many as the limits allow. Parsed whole, then refused as
-    # unknown keys: the parse is what is timed.
+def test_the_largest_allowed_scene_of_the_slowest_kind_is_parsed_whole(tmp_path):
+    # The slowest kind of content per value measured: table headers with 15-part keys, as
+    # many as the limits allow. The limits admit it (it is parsed whole, then refused as an
+    # unknown key, not by a limit); how long that takes is measured by bench/hostile.py
+    # ("scene limits"), not here: timings belong in benchmarks.
     lines, n = [], 0
     while True:
         line = f"[a{n}" + ".b" * 14 + "]\n"
@@ -76,10 +80,8 @@ def test_the_largest_allowed_scene_parses_within_seconds(tmp_path):
         lines.append(line)
         n += 1
     p = write(tmp_path, "".join(lines))
-    t0 = time.perf_counter()
     refused(p, "a0", "unknown key")
-    took = time.perf_counter() - t0
-    assert n > 16_000 and took < 4.0, (n, took)
+    assert n > 16_000, n
 
 
 def test_an_obstacle_count_over_the_limit_is_refused():
@@ -154,9 +156,8 @@ def test_a_grid_header_claiming_100000_by_100000_is_refused_from_the_header(tmp_
             np.lib.format.write_array_header_1_0(
                 member, {"descr": "<f8", "fortran_order": False, "shape": (100_000, 100_000)})
     doc = tiny_doc(obstacles=[{"type": "heightfield", "file": grid.name, "cell": [1.0, 1.0]}])
-    t0 = time.perf_counter()
     err = expect_error(write(tmp_path, to_toml(doc)), "obstacles[0].file",
                        "100,000 x 100,000 array (10,000,000,000 cells, 74.5 GiB); the limit is "
                        "50,000,000 cells")
-    assert time.perf_counter() - t0 < 2.0, "the header alone decides"
+    # The file is its header alone: the header decided, no data was read or allocated.
     assert grid.stat().st_size < 1000 and "\n" not in str(err)
