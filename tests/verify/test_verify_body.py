@@ -258,8 +258,9 @@ def test_unobservable_water_is_the_same_in_slabs():
     pts = pocket_robots(sc)
     dep = vcases.deployment(pts, np.full(len(pts), 14.0))
     one = verify.check(dep, sc, resolution=1.0)
-    many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 20 * 4)
-    assert many.blocks > 1
+    # Four slabs of ten layers (each slab costs about 2.5 s here, most of it per-slab set-up).
+    many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 20 * 10)
+    assert many.blocks == 4
     assert json.dumps(many.to_json()) == json.dumps(one.to_json())
     assert np.array_equal(many.unobservable.cells, one.unobservable.cells)
     assert many.unobservable.holes == one.unobservable.holes
