@@ -285,7 +285,7 @@ def _triangle_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.nd
     big = r + 2 * hz
     for col, t in enumerate(near):
         a, b, e = tris[t] - c
-        normal = np.cross(b - a, e - a)
+        normal = _cross(b - a, e - a)
         length = float(np.linalg.norm(normal))
         h = float(normal @ a) / length if length > 0 else 0.0
         reach = max(abs(h), float(dbox[t])) - slack   # |q - c| >= reach for q near T
@@ -295,7 +295,7 @@ def _triangle_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.nd
         normal = normal / length * np.sign(h)
         bounds = [(normal, abs(h) - slack)]
         for p, q, other in ((a, b, e), (b, e, a), (e, a, b)):
-            n = np.cross(p, q)
+            n = _cross(p, q)
             ln = float(np.linalg.norm(n))
             if ln <= 1e-12 * float(np.linalg.norm(p) * np.linalg.norm(q)):
                 continue  # c on the edge's line: no plane, no bound (looser, still safe)
@@ -309,6 +309,15 @@ def _triangle_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.nd
                 _bound(tl, th, n[2], beta - n[0] * wx - n[1] * wy)
         lo[:, col], hi[:, col] = _cells(tl, th, c[2], z0, hz, big, klo, khi)
     return lo, hi
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``numpy.cross`` of two ``(3,)`` vectors, the same products in the same order (so the
+    same bits), without its per-call overhead: it is called for every triangle a robot's
+    sphere reaches."""
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
+    return np.array([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0])
 
 
 def _bound(tl: np.ndarray, th: np.ndarray, a: float, rhs: np.ndarray) -> None:
