@@ -111,6 +111,21 @@ def mutate_json(doc: dict, key: str, value) -> dict:
     return set_key(doc, key, value)
 
 
+def full_disk(folder: Path) -> bool:
+    """Mount a 64 kB tmpfs on ``folder`` and fill it to the last block (needs root): whether
+    it could be mounted."""
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", folder]).returncode != 0:
+        return False
+    try:
+        with open(folder / "filler", "wb") as f:
+            while True:
+                f.write(b"\0" * 4096)
+                f.flush()
+    except OSError:
+        pass
+    return True
+
+
 def root_available() -> bool:
     return hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("mount") is not None
 
@@ -245,14 +260,7 @@ def build(tmp: Path) -> list[Case]:
         ro = tmp / "ro"
         for m in (full, ro):
             m.mkdir(exist_ok=True)
-        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", full]).returncode == 0:
-            try:  # full to the last block
-                with open(full / "filler", "wb") as f:
-                    while True:
-                        f.write(b"\0" * 4096)
-                        f.flush()
-            except OSError:
-                pass
+        if full_disk(full):
             cases.append(Case("outputs", "run --out on a full disk",
                               uw("run", tiny, "--resolution", "4", "--out", full / "o"), (2,)))
             cases.append(Case("outputs", "run --rrd on a full disk",
@@ -504,14 +512,7 @@ def issue25_part_b(tmp: Path, tiny: Path, doc: dict, dep_doc: dict) -> list[Case
     if root_available():
         disk = work / "fulldisk"
         disk.mkdir()
-        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", disk]).returncode == 0:
-            try:
-                with open(disk / "filler", "wb") as f:
-                    while True:
-                        f.write(b"\0" * 4096)
-                        f.flush()
-            except OSError:
-                pass
+        if full_disk(disk):
             cases.append(Case("exit codes", "sweep onto a full disk (tmpfs)",
                               uw("sweep", sweep_dir / "s.sweep.toml", "--out", disk / "r.parquet", "--workers", "0"),
                               (2,), check=_says("No space left on device")))

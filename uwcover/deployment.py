@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, read_bounded
 from uwcover.files import is_special, write_text_atomic
 from uwcover.limits import MAX_ROBOTS as SCENE_MAX_ROBOTS
 
@@ -219,7 +219,7 @@ def read(path: str | Path) -> Deployment:
     refused. A UTF-8 byte order mark is skipped.
     """
     path = Path(path)
-    raw = _read_bounded(path, MAX_FILE_BYTES, "deployment file")
+    raw = read_bounded(path, MAX_FILE_BYTES, "deployment file")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as err:
@@ -234,20 +234,6 @@ def read(path: str | Path) -> Deployment:
     except ValueError as err:  # JSONDecodeError, and any conversion json itself refuses
         raise InputError(path, "", f"not valid JSON: {err}") from None
     return from_json(data, path)
-
-
-def _read_bounded(path: Path, limit: int, what: str) -> bytes:
-    """At most ``limit + 1`` bytes of ``path``; more than ``limit`` is refused. A device or
-    a pipe is read as far as that too, never to its end."""
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(limit + 1)
-    except OSError as err:
-        raise InputError(path, "", f"cannot read {what}: {err.strerror or err}") from None
-    if len(raw) > limit:
-        raise InputError(path, "", f"larger than the limit of {limit // 2**20} MB for a {what} "
-                         f"(reading stopped at {limit + 1:,} bytes)")
-    return raw
 
 
 class _Refused(Exception):
@@ -491,7 +477,7 @@ def read_robots_csv(path: str | Path) -> Deployment:
     Reading stops one byte past :data:`MAX_CSV_BYTES`; more than :data:`MAX_ROBOTS` lines of
     robots are refused before any is parsed. A UTF-8 byte order mark is skipped."""
     path = Path(path)
-    raw = _read_bounded(path, MAX_CSV_BYTES, "robots CSV")
+    raw = read_bounded(path, MAX_CSV_BYTES, "robots CSV")
     try:
         lines = raw.decode("utf-8-sig").splitlines()
     except UnicodeDecodeError:

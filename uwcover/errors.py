@@ -34,6 +34,21 @@ class InputError(ValueError):
         super().__init__(one_line(where + problem))
 
 
+def read_bounded(path: Path, limit: int, what: str) -> bytes:
+    """At most ``limit + 1`` bytes of ``path`` [bytes]; more than ``limit`` is refused, as is
+    a file that cannot be read (an :class:`InputError` naming ``what``). A device or a pipe
+    is read as far as that too, never to its end."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(limit + 1)
+    except OSError as err:
+        raise InputError(path, "", f"cannot read {what}: {err.strerror or err}") from None
+    if len(raw) > limit:
+        raise InputError(path, "", f"larger than the limit of {limit // 2**20} MB for a {what} "
+                         f"(reading stopped at {limit + 1:,} bytes)")
+    return raw
+
+
 def one_line(text: str) -> str:
     """``text`` with every character that is not printable (line breaks of any kind, a file
     name's control bytes) written as its Python escape, so a message stays on one line."""

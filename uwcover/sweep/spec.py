@@ -24,7 +24,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from uwcover.errors import InputError
+from uwcover.errors import InputError, read_bounded
 from uwcover.sweep.task import MODES, SCENE_KEYS, SETTINGS, normalise, task_key
 
 TOP_KEYS = {"name", "scenes", "axes"}
@@ -51,14 +51,7 @@ class Sweep:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check the sweep file at ``path``; raises :class:`InputError`."""
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_SWEEP_BYTES + 1)
-    except OSError as err:
-        raise InputError(path, "", f"cannot read sweep file: {err.strerror or err}") from None
-    if len(raw) > MAX_SWEEP_BYTES:
-        raise InputError(path, "", f"larger than the limit of {MAX_SWEEP_BYTES // 2**20} MB for a "
-                         "sweep file")
+    raw = read_bounded(path, MAX_SWEEP_BYTES, "sweep file")
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError:
