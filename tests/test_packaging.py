@@ -111,6 +111,7 @@ def test_the_wheel_carries_the_scenes_and_one_plugin(dist):
     assert not [n for n in names if n.startswith("uwcover/scenes/") and n.endswith(".py")]
     assert "uwcover/schemas/deployment-1.schema.json" in names and "uwcover_verify/schemas/verdict-1.schema.json" in names
     assert {"verify/__init__.py", "verify/__main__.py", "uwcover_verify/check.py"} <= names
+    assert {"uwcover/py.typed", "uwcover_verify/py.typed"} <= names   # PEP 561: typed packages
     assert "[pytest11]\nuwcover_verify = uwcover_verify_plugin" in entry_points
     version = {}
     exec((ROOT / "uwcover" / "_version.py").read_text(), version)
