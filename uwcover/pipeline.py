@@ -218,11 +218,9 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
     if witness is not None and len(witness[0]):
         # A voxel the refinement found unseen has its centre seen: the sub-centre no robot
         # sees stands for it, or the repair would serve the centre and change nothing.
-        shape = np.asarray(verdict.grid.shape, dtype=np.int64)
-        key = lambda c: (np.asarray(c, dtype=np.int64) @ np.array([shape[1] * shape[2], shape[2], 1]))
-        wkey = key(witness[0])
+        wkey = np.ravel_multi_index(np.asarray(witness[0], dtype=np.int64).T, verdict.grid.shape)
         order = np.argsort(wkey)
-        hkey = key(hs.cells)
+        hkey = np.ravel_multi_index(np.asarray(hs.cells, dtype=np.int64).T, verdict.grid.shape)
         at = np.clip(np.searchsorted(wkey[order], hkey), 0, len(order) - 1)
         hit = wkey[order][at] == hkey
         centres = centres.copy()

@@ -30,7 +30,7 @@ import numpy as np
 
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid, Window
-from uwcover_verify.sight import SIGHT_TFAR
+from uwcover_verify.sight import segments_blocked
 
 #: Seen voxels whose centre lies within this many voxel diagonals of an obstacle surface are
 #: checked at their sub-centres: one half, the voxels a surface may cut.
@@ -76,11 +76,6 @@ def surface_distance(pts: np.ndarray, obstacles: Obstacles, band: float) -> np.n
     return out
 
 
-def _centres(grid: Grid | Window, cells: np.ndarray) -> np.ndarray:
-    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
-    return np.stack([grid.axis(a)[cells[:, a]] for a in range(3)], axis=1) if len(cells) else np.zeros((0, 3))
-
-
 def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers: np.ndarray,
                 radii: np.ndarray, obstacles: Obstacles) -> tuple[np.ndarray, Refinement]:
     """``seen`` (``grid.shape`` bool, free voxels whose centre a robot sees) with the voxels
@@ -94,9 +89,11 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         return seen, none
     spacing = np.asarray(grid.spacing, dtype=np.float64)
     cand = np.argwhere(seen & free)
+    mid = grid.centres(cand)
     band = REFINE_BAND * float(np.linalg.norm(spacing))
-    dist = surface_distance(_centres(grid, cand), obstacles, band)
-    cand, dist = cand[dist <= band], dist[dist <= band]
+    dist = surface_distance(mid, obstacles, band)
+    near = dist <= band
+    cand, mid, dist = cand[near], mid[near], dist[near]
     none.checked = len(cand)
     if not len(cand):
         return seen, none
@@ -105,7 +102,6 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     # eight sub-centres to the next level, as a voxel of that size would be checked. A point
     # behind a surface from its voxel's centre is rock (or water of another piece, judged
     # from its own voxels): only those in the centre's water are judged.
-    mid = _centres(grid, cand)
     mid_dist = dist
     parent, owner_p = mid, np.arange(len(cand))
     size = spacing
@@ -127,7 +123,7 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         close = np.linalg.norm(sub - mid[owner], axis=1) >= mid_dist[owner]
         if close.any():
             at = np.flatnonzero(close)
-            wet[at] = ~_blocked(obstacles, mid[owner[at]], sub[at])
+            wet[at] = ~segments_blocked(obstacles, mid[owner[at]], sub[at])
             rays += len(at)
         subs.append(sub[wet])
         owners.append(owner[wet])
@@ -147,7 +143,7 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         todo = todo[inside]
         for s in range(0, len(todo), RAYS_PER_BATCH):
             part = todo[s:s + RAYS_PER_BATCH]
-            ok[part] = ~_blocked(obstacles, np.broadcast_to(centers[i], (len(part), 3)), sub[part])
+            ok[part] = ~segments_blocked(obstacles, np.broadcast_to(centers[i], (len(part), 3)), sub[part])
             rays += len(part)
     bad = np.flatnonzero(~ok)
     if not len(bad):
@@ -162,12 +158,3 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     cells = cand[voxels]
     out[cells[:, 0], cells[:, 1], cells[:, 2]] = False
     return out, Refinement(cells.astype(np.int64), sub[bad[at]], checked=len(cand), rays=rays)
-
-
-def _blocked(obstacles: Obstacles, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The sight rule's segment test from each ``a`` to each ``b`` (``(n, 3)`` [m]): the ray
-    stops :data:`~verify.sight.SIGHT_TFAR` short, as the centres' rays do."""
-    rays = np.empty((len(b), 6), dtype=np.float32)
-    rays[:, :3] = obstacles.local(a)
-    rays[:, 3:] = (np.asarray(b, dtype=np.float64) - np.asarray(a, dtype=np.float64)).astype(np.float32)
-    return obstacles.occluded(rays, tfar=SIGHT_TFAR)

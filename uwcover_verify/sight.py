@@ -67,6 +67,18 @@ class SightStats:
     quiet: set = field(default_factory=set)
 
 
+def segments_blocked(obstacles: Obstacles, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The sight rule's segment test off the voxel machinery: whether the segment from each
+    ``a`` to each ``b`` (``(n, 3)`` [m]) crosses an obstacle surface, the ray stopping
+    :data:`SIGHT_TFAR` short of ``b`` as every sight ray does -> ``(n,) bool``."""
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+    a = np.broadcast_to(np.asarray(a, dtype=np.float64).reshape(-1, 3), b.shape)
+    rays = np.empty((len(b), 6), dtype=np.float32)
+    rays[:, :3] = obstacles.local(a)
+    rays[:, 3:] = (b - a).astype(np.float32)
+    return obstacles.occluded(rays, tfar=SIGHT_TFAR)
+
+
 def robots_touching(obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """Whether each robot's sphere reaches some obstacle's bounding box: ``(n,) bool``."""
     if not len(obstacles):
@@ -470,12 +482,7 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
             if rays + len(who) > budget:   # not finished: these cells are not shown unobservable
                 stopped = True
                 break
-            c = grid.centres(obs)
-            p = grid.centres(cells[open_[who]])
-            r = np.empty((len(who), 6), dtype=np.float32)
-            r[:, :3] = obstacles.local(c)
-            r[:, 3:] = (p - c).astype(np.float32)
-            clear = ~obstacles.occluded(r, tfar=SIGHT_TFAR)
+            clear = ~segments_blocked(obstacles, grid.centres(obs), grid.centres(cells[open_[who]]))
             rays += len(who)
             seen[np.unique(who[clear])] = True
         open_ = open_[~seen]

@@ -243,6 +243,7 @@ class _Plan:
         self.water = water.points
         self.water_pairs = water.pairs
         self.trace = water.trace
+        self._traces: dict[tuple[int, int], np.ndarray] = {}   # (hub, hub) -> the way between
         self.see = see
         self.lo, self.hi = lo, hi
         self.margin = margin
@@ -419,8 +420,9 @@ class _Plan:
         points but no host reaches (the goals: the :data:`RELAY_GOALS` best by score). Ways through the water run along the water's
         links between the hubs. For each goal, the target is the hub a host reaches (range
         and a clear line) that lies nearest the goal along the links, if it is nearer than the
-        network already is by more than the margin (so relays make progress and end); the goal
-        worth most per hop to it wins. ``(host index, offset, the point nearest the target,
+        network already is by more than the margin (so relays make progress and end), else
+        the farthest point a host reaches on the water's own way past it (:meth:`_onward`); the
+        goal worth most per hop to it wins. ``(host index, offset, the point nearest the target,
         the goal's worth per robot it takes (weight / (1 + hops)), the hub)`` or ``None``."""
         if not self._ready:
             self._build(pts, weight, r_new, hosts, clear)
@@ -435,6 +437,8 @@ class _Plan:
         dist, route = repair.water_distances(self.graph, hubs, routes=True)   # (g, hubs) each
         live = np.flatnonzero(np.isfinite(dist).any(axis=0))
         reach = [(k, h, live[self._reaches(h, live, clear)]) for k, h in enumerate(hosts)]
+        fleet = (np.array([h.est for h in hosts]), np.array([h.pos for h in hosts]),
+                 np.array([h.r_dc for h in hosts]) - self.margin)
         best, best_value = None, 0.0
         gain = max(self.margin, 1.0)
         for w, row, way in zip(worth, dist, route):
@@ -454,7 +458,7 @@ class _Plan:
             else:
                 # The network stands at the last hub it reaches: the next ones round a bend
                 # no straight segment between hubs follows. Go on along the water itself.
-                onward = self._onward(pick[0], row, way, hosts, clear)
+                onward = self._onward(pick[0], row, way, fleet, clear)
                 if onward is None or not onward[2] < here - gain:
                     continue
                 pick, target, left = (pick[0], onward[0]), (-1, onward[1]), onward[2]
@@ -468,27 +472,33 @@ class _Plan:
         near = np.flatnonzero(avail)[int(np.argmin(np.linalg.norm(pts[avail] - point, axis=1)))]
         return k, off, pts[near], float(best_value), int(i)
 
-    def _onward(self, j: int, row: np.ndarray, way: np.ndarray, hosts: list, clear):
+    def _way(self, a: int, b: int) -> np.ndarray:
+        """The water's way from hub ``a`` to hub ``b`` (``Water.trace``), traced once a round:
+        the goals of one relay share most of their ways."""
+        if (a, b) not in self._traces:
+            self._traces[(a, b)] = self.trace(self.cand[a], self.cand[b])
+        return self._traces[(a, b)]
+
+    def _onward(self, j: int, row: np.ndarray, way: np.ndarray, fleet, clear):
         """Past hub ``j``, the farthest point along the water's way toward a goal (``row``:
         each hub's distance to it [m], ``way``: each hub's next hub on the way there) that a
         host reaches (range and a clear line, as :meth:`_reaches`): the way between the
-        next :data:`ONWARD_HUBS` hubs traced through the water (``Water.trace``). Returns
-        ``(host index, point (3,), its distance to the goal [m])`` or ``None``."""
+        next :data:`ONWARD_HUBS` hubs traced through the water (``Water.trace``). ``fleet``:
+        the hosts' ``(est, pos, span)`` arrays. Returns ``(host index, point (3,), its
+        distance to the goal [m])`` or ``None``."""
         if self.trace is None:
             return None
         chain = [j]
         while len(chain) <= ONWARD_HUBS and way[chain[-1]] >= 0:
             chain.append(int(way[chain[-1]]))
-        steps = [self.trace(self.cand[a], self.cand[b]) for a, b in zip(chain, chain[1:])]
+        steps = [self._way(a, b) for a, b in zip(chain, chain[1:])]
         steps = [p for p in steps if len(p)]
         if len(steps) < len(chain) - 1 or not steps:
             return None
         points = np.vstack(steps)
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
         left = row[chain[-1]] + (arc[-1] - arc)      # to the goal, past the last hub traced
-        est = np.array([h.est for h in hosts])
-        pos = np.array([h.pos for h in hosts])
-        span = np.array([h.r_dc for h in hosts]) - self.margin
+        est, pos, span = fleet
         # Only past the farthest point a robot already stands at (within a metre): a robot
         # sent to where one is would be progress for no one.
         from scipy.spatial import cKDTree
