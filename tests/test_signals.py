@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -211,3 +212,30 @@ def test_ctrl_c_while_the_recorder_starts_ends_the_run_within_seconds(scenes, tm
     assert res.stderr.strip().splitlines()[-1] == "uwcover: interrupted"
     assert took < 10, f"{took:.1f} s"
     assert not list((tmp_path / "o").glob(".staging-*"))
+
+
+def test_a_ctrl_c_inside_a_gc_callback_is_raised_after_it_once():
+    """The handler asks again from a timer: asked at once it re-entered itself inside the
+    callback until a RecursionError was printed there (seen in a sweep under load)."""
+    code = textwrap.dedent("""
+        import gc, os, signal, sys, time
+        from uwcover.errors import take_signals
+        take_signals()
+        def callback(phase, info):
+            if phase == "start":
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.2)   # still inside the callback when the signal is handled
+        gc.callbacks.append(callback)
+        try:
+            gc.collect()
+            gc.callbacks.remove(callback)
+            for _ in range(100):
+                time.sleep(0.01)
+        except KeyboardInterrupt:
+            print("interrupted after the callback")
+            sys.exit(0)
+        print("lost")
+    """)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.stdout.strip() == "interrupted after the callback", res.stdout + res.stderr
+    assert "Exception ignored" not in res.stderr and "RecursionError" not in res.stderr, res.stderr

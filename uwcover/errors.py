@@ -84,7 +84,8 @@ def take_signals() -> None:
     Python prints an exception raised there as "Exception ignored in ..." with its traceback
     and goes on as if nothing happened: the interrupt is lost (a sweep's Dask scheduler runs
     such a callback on every full collection). Landing there, the handler asks for the signal
-    again (:func:`_thread.interrupt_main`), to be raised once that code has returned. Only the
+    again a moment later from a timer thread (:func:`_again`), to be raised once that code has
+    returned. Only the
     main thread can set a handler; elsewhere this does nothing."""
     import signal
     import threading
@@ -105,10 +106,22 @@ def take_signals() -> None:
     signal.signal(signal.SIGTERM, _interrupt)
 
 
-def _again(signum: int) -> None:
-    import _thread
+#: How long the handler waits before asking again for a signal that landed in code that
+#: swallows exceptions [s].
+AGAIN_AFTER_S = 0.02
 
-    _thread.interrupt_main(signum)
+
+def _again(signum: int) -> None:
+    """Ask for ``signum`` again from another thread, a moment later. Asked from the handler
+    itself, the signal would be handled at once, still inside the code that swallows it, and
+    the handler would ask again without end (a RecursionError printed from the gc callback):
+    from a timer the main thread first returns from that code."""
+    import _thread
+    import threading
+
+    timer = threading.Timer(AGAIN_AFTER_S, _thread.interrupt_main, args=(signum,))
+    timer.daemon = True
+    timer.start()
 
 
 def _in_swallowing_code(frame) -> bool:
