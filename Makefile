@@ -1,12 +1,14 @@
 # `make run`: the main job. `make test`: the tests. `make test-portable`: the reproducibility
-# tests again under other BLAS settings. All create .venv on first use.
+# tests again under other BLAS settings. `make docs`: the documentation site, built strict.
+# `make docs-images`: docs/paper.png and docs/rerun.png drawn again. All create .venv on first use.
 # Open3D comes from the cpu extra (open3d-cpu on Linux x86_64); see pyproject.toml.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: run test test-portable bench docs clean
+.PHONY: run test test-portable bench docs docs-images clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -45,9 +47,20 @@ bench: $(STAMP)
 	$(BIN)/python bench/verify.py
 	$(BIN)/python bench/record.py
 
+# The site (mkdocs.yml, pages in docs/, the API reference from the docstrings) into runs/site/;
+# --strict: a warning (a broken link or anchor, a missing snippet, an object mkdocstrings cannot
+# find) fails it. The test extra pulls the docs extra too (tests/test_docs.py builds the site).
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[cpu,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	@echo "open runs/site/index.html"
+
 # docs/paper.png (the figure of `make run`) and docs/rerun.png (the Rerun viewer at the end of
 # that run, headless: needs Debian's xvfb and mesa-vulkan-drivers).
-docs: $(STAMP)
+docs-images: $(STAMP)
 	$(BIN)/uwcover run scenes/paper.toml --out runs/docs; s=$$?; [ $$s -le 1 ] || exit $$s
 	cp runs/docs/figure.png docs/paper.png
 	$(BIN)/python -c "import rerun.blueprint as b; b.Blueprint(b.Horizontal(b.Vertical(\

@@ -1,6 +1,11 @@
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
+import subprocess
+import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -16,6 +21,114 @@ if os.environ.get("CI"):
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
+
+
+# The package as a user gets it (tests/test_packaging.py, tests/test_readme_examples.py): the
+# sdist and wheel, built once per test run, and a fresh venv with the wheel installed.
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
+
+
+#: What a clone does not have: history, environments, outputs and build leftovers.
+NOT_IN_A_CLONE = {".git", ".venv", "runs", "build", "dist", ".pytest_cache", ".hypothesis", ".import_linter_cache"}
+
+
+def _checkout_copy(where: Path) -> Path:
+    """The checkout as a clone would have it, at ``where``. The build runs there, not in the
+    checkout: its sdist step rewrites uwcover.egg-info in the source tree, which a test in
+    another xdist worker may be reading (pytester lists the entry points of sys.path)."""
+    def skip(folder: str, names: list[str]) -> set[str]:
+        if Path(folder) != ROOT:
+            return set()
+        return {n for n in names if n in NOT_IN_A_CLONE or n.endswith(".egg-info")
+                or (ROOT / n / "pyvenv.cfg").exists()}
+
+    return Path(shutil.copytree(ROOT, where, ignore=skip))
+
+
+def _once(tmp_path_factory, name: str) -> tuple[Path, bool]:
+    """A folder of this test run shared by every xdist worker, and whether it is still to be
+    made. The caller holds the lock (see :func:`_made_once`) while it makes it."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # parent: this run's, every worker's
+    return root / name, not (root / name / ".done").exists()
+
+
+class _made_once:
+    """``with _made_once(tmp_path_factory, "dist") as (folder, todo):`` the first worker to
+    come makes ``folder`` (``todo`` true) while the others wait on the lock; then every one
+    uses it. A failed make leaves no ``.done``: the next worker tries again."""
+
+    def __init__(self, tmp_path_factory, name: str):
+        self.factory, self.name = tmp_path_factory, name
+
+    def __enter__(self) -> tuple[Path, bool]:
+        folder, _ = _once(self.factory, self.name)
+        self.lock = open(folder.parent / f"{self.name}.lock", "w")
+        fcntl.flock(self.lock, fcntl.LOCK_EX)
+        folder, todo = _once(self.factory, self.name)
+        if todo:
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+        self.folder = folder
+        return folder, todo
+
+    def __exit__(self, kind, value, tb) -> None:
+        if kind is None:
+            (self.folder / ".done").touch()
+        self.lock.close()
+
+
+@pytest.fixture(scope="session")
+def dist(tmp_path_factory) -> dict[str, Path]:
+    """``python -m build``: the sdist, then the wheel built from the sdist; once per test run
+    (every xdist worker uses the same files)."""
+    with _made_once(tmp_path_factory, "dist") as (folder, todo):
+        out = folder / "out"
+        if todo:
+            _build(folder / "checkout" / "uwcover", out)
+    (sdist,) = out.glob("uwcover-*.tar.gz")
+    (wheel,) = out.glob("uwcover-*.whl")
+    return {"sdist": sdist, "wheel": wheel}
+
+
+def _build(where: Path, out: Path) -> None:
+    src = _checkout_copy(where)
+    done = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(src)],
+                          capture_output=True, text=True, env=_env(), timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+@pytest.fixture(scope="session")
+def venv(dist, tmp_path_factory) -> Path:
+    """A fresh venv with the wheel installed, this environment's packages behind it; once per
+    test run. Tests run in it from their own folders and must not change it."""
+    with _made_once(tmp_path_factory, "venv") as (folder, todo):
+        where = folder / "v"
+        if todo:
+            _make_venv(where, dist["wheel"])
+    return where
+
+
+def _make_venv(where: Path, wheel: Path) -> None:
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(where)], check=True, timeout=120)
+    python = where / "bin" / "python"
+    done = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet",
+                           "--no-deps", "--no-index", "--no-cache-dir", str(wheel)],
+                          capture_output=True, text=True, env=_env(), timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    # After the install, so pip never sees this environment's own (editable) uwcover.
+    Path(site, "_uwcover_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+
+
+def run_in(venv: Path, args: list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([str(venv / "bin" / "python"), *args], cwd=cwd, capture_output=True, text=True,
+                          env=_env(), timeout=timeout)
 
 
 _TOKEN = pytest.StashKey[str]()

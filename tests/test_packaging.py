@@ -1,5 +1,7 @@
 """The package as a user gets it: the sdist, the wheel built from it, and that wheel installed
-in a fresh venv outside the repository, running a bundled scene from another folder.
+in a fresh venv outside the repository, running a bundled scene from another folder. The
+fixtures ``dist`` and ``venv`` live in tests/conftest.py (tests/test_readme_examples.py uses
+them too; they are built once per run).
 
 The venv gets uwcover alone from the wheel (``--no-deps``); numpy, Open3D, Rerun and pytest come
 from this environment's site-packages through a ``.pth`` line written after the install, so the
@@ -8,11 +10,7 @@ test downloads nothing but the build backend (``python -m build``'s isolated env
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import subprocess
-import sys
-import sysconfig
 import tarfile
 import textwrap
 import tomllib
@@ -21,68 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, _env, run_in
 from uwcover import bundled
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
-
-
-def _env() -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
-    env["PYTHONDONTWRITEBYTECODE"] = "1"
-    return env
-
-
-#: What a clone does not have: history, environments, outputs and build leftovers.
-NOT_IN_A_CLONE = {".git", ".venv", "runs", "build", "dist", ".pytest_cache", ".hypothesis", ".import_linter_cache"}
-
-
-def _checkout_copy(where: Path) -> Path:
-    """The checkout as a clone would have it, at ``where``. The build runs there, not in the
-    checkout: its sdist step rewrites uwcover.egg-info in the source tree, which a test in
-    another xdist worker may be reading (pytester lists the entry points of sys.path)."""
-    def skip(folder: str, names: list[str]) -> set[str]:
-        if Path(folder) != ROOT:
-            return set()
-        return {n for n in names if n in NOT_IN_A_CLONE or n.endswith(".egg-info")
-                or (ROOT / n / "pyvenv.cfg").exists()}
-
-    return Path(shutil.copytree(ROOT, where, ignore=skip))
-
-
-@pytest.fixture(scope="session")
-def dist(tmp_path_factory) -> dict[str, Path]:
-    """``python -m build``: the sdist, then the wheel built from the sdist."""
-    out = tmp_path_factory.mktemp("dist")
-    src = _checkout_copy(tmp_path_factory.mktemp("checkout") / "uwcover")
-    done = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(src)],
-                          capture_output=True, text=True, env=_env(), timeout=300)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    (sdist,) = out.glob("uwcover-*.tar.gz")
-    (wheel,) = out.glob("uwcover-*.whl")
-    return {"sdist": sdist, "wheel": wheel}
-
-
-@pytest.fixture(scope="session")
-def venv(dist, tmp_path_factory) -> Path:
-    """A fresh venv with the wheel installed, this environment's packages behind it."""
-    where = tmp_path_factory.mktemp("venv") / "v"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(where)], check=True, timeout=120)
-    python = where / "bin" / "python"
-    done = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet",
-                           "--no-deps", "--no-index", "--no-cache-dir", str(dist["wheel"])],
-                          capture_output=True, text=True, env=_env(), timeout=300)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    # After the install, so pip never sees this environment's own (editable) uwcover.
-    Path(site, "_uwcover_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    return where
-
-
-def run_in(venv: Path, args: list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([str(venv / "bin" / "python"), *args], cwd=cwd, capture_output=True, text=True,
-                          env=_env(), timeout=timeout)
 
 
 def test_the_sdist_has_what_rebuilds_and_tests_it(dist):
@@ -92,7 +32,7 @@ def test_the_sdist_has_what_rebuilds_and_tests_it(dist):
                  "tests/verify/conftest.py", "tests/verify/vcases.py", "scenes/paper.toml",
                  "scenes/meshes/rock.stl", "scenes/grids/georgia.npz", "uwcover/_version.py",
                  "uwcover_verify_plugin.py", "uwcover_verify/schemas/verdict-1.schema.json",
-                 "verify/__init__.py"):
+                 "verify/__init__.py", "mkdocs.yml", "CHANGELOG.md", "docs/reference.md"):
         assert need in names, need
     assert {n for n in names if n.startswith("tests/verify/test_")}, "tests/verify/ is missing"
     assert not [n for n in names if "__pycache__" in n or n.endswith((".pyc", ".rrd"))]
