@@ -1,58 +1,100 @@
-"""Line of sight under refinement: seen voxels near an obstacle surface checked again at
-half the voxel.
+"""Line of sight under refinement: the water beside an obstacle surface checked down to
+:data:`REFINE_TO` (0.25 m) for every voxel size of 1 m or less.
 
 A voxel counts as seen when its centre is (:mod:`verify.sight`). Beside a surface a shadow
-thinner than a voxel can lie between the centres: the centre is seen while part of the voxel
-is not, and the same deployment fails when verified at half the voxel size (a sliver hugging
-a sphere, a fold of a seabed). So every seen voxel whose centre lies within
-:data:`REFINE_BAND` voxel diagonals of an obstacle surface (half of one: every voxel a
-surface may cut) is checked again at its eight
-*sub-centres*, the centre moved by a quarter of the voxel along each axis (the centres of
-the grid of half the voxel size, where the two grids nest); and each sub-centre whose own
-box (half the voxel) a surface may cut in turn hands on its eight sub-centres, :data:`REFINE_LEVELS` levels in all: near a surface the verdict at
-``h`` looks where the verdict at ``h / 2`` would. A point in water (reached from its
-voxel's centre along a clear segment: one across a surface is in rock) must lie in
-some robot's Sphere^dc (the rule of :mod:`verify.cover`) and be seen by one of those robots
-along a clear segment (the rule of :mod:`verify.sight`, every such robot tried); else the
-voxel is not seen, and the first point that fails (level by level, in C order of the
-offsets) is its *witness*, where a repair must look. Shadows in voxels no surface cuts are
-left to the centres, as before (a shadow's own boundary in open water is not refined: that
-would make a voxel's answer depend on its neighbours, so on the slabs).
+thinner than a voxel can lie between the centres (a sliver hugging a sphere where two robots'
+views meet, a fold of a seabed), or in the water of a voxel whose centre is in rock, which
+the centres never look at. Both are found by the verdict at half the voxel size. So near
+every surface the verdict samples the water at the same points whatever ``h`` is (up to
+1 m): the centres of the boxes of edge :data:`REFINE_TO` (or just under: ``h / 2**k``) that
+a surface may cut, reached by halving. The grids of ``h`` and ``h / 2`` nest, so near a
+surface the verdict at ``h`` judges every point the verdict at ``h / 2`` judges. Coarser
+voxels stop at :data:`REFINE_MAX_LEVELS` halvings (a quarter voxel), which keeps a quick
+look at 2 m as cheap as the 1 m verdict's refinement.
 
-Each voxel's answer depends on its own sub-centres and on every robot, never on the slab it
-was handed in, so slabs give the whole grid's answer.
+*Boxes.* A box of edge ``s`` that a surface may cut is one whose centre lies within half its
+diagonal of a surface (:data:`REFINE_BAND`); it hands its eight sub-centres (the centre moved
+by ``s / 4`` along each axis) to the next level, and each sub-centre's box that a surface may
+cut hands on its own. The first boxes are the voxels a surface may cut of two kinds:
+
+- a *seen* free voxel (its centre is water some robot sees), which answers for its box;
+- a *rock* voxel (its centre is in an obstacle) beside a seen free voxel (one of its 26
+  neighbours), whose water no centre looks at: its free seen neighbours answer for it, so an
+  unseen point in it makes each of them unseen (the reported volume is then the voxels
+  within one voxel of the unseen water: more, never less).
+
+*Points.* A point is judged when it is water: outside every obstacle (the occupancy rule of
+:mod:`verify.geometry`; a point nearer its box's centre than the centre is to any surface
+shares the centre's side, with no query) and farther than float32's reach
+(:attr:`Obstacles.cull_slack`) from every surface, where no segment test is trusted. Such a
+point must lie in some robot's Sphere^dc (the rule of :mod:`verify.cover`) and be seen by
+one of those robots along a clear segment (the rule of :mod:`verify.sight`, every such robot
+tried); else its voxel (or, for a rock voxel, its seen free neighbours) is not seen, and the
+first point that fails (level by level, in C order of the offsets) is the *witness* where a
+repair must look. Each point's answer depends on its position alone, so the verdicts at
+``h`` and ``h / 2`` judge a shared point alike.
+
+Shadows in open water, away from surfaces, are left to the centres (a shadow's own boundary
+is not refined: that would make a voxel's answer depend on its neighbours' answers, so on the
+slabs). Each voxel's answer depends on the geometry and the robots, never on the slab it was
+handed in (a slab's rock neighbours across its faces are asked of the geometry), so slabs
+give the whole grid's answer.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid, Window
 from uwcover_verify.sight import segments_blocked
 
-#: Seen voxels whose centre lies within this many voxel diagonals of an obstacle surface are
-#: checked at their sub-centres: one half, the voxels a surface may cut.
+#: Near a surface, water is sampled at the centres of boxes of this edge [m] (or of the
+#: first halving of the voxel below it), at most :data:`REFINE_MAX_LEVELS` halvings down: a
+#: quarter of the default 1 m voxel, the same points for every voxel of 1 m or less.
+REFINE_TO = 0.25
+#: Halvings at most: coarser voxels (2 m, for a quick look) refine to a quarter of
+#: themselves, which keeps their cost that of the 1 m verdict's refinement.
+REFINE_MAX_LEVELS = 2
+#: A box whose centre lies within this many of its diagonals of an obstacle surface may be
+#: cut by it: one half.
 REFINE_BAND = 0.5
-#: Levels of halving: 2 checks the sub-centres of the half-voxel boxes that lie near a
-#: surface too (a quarter of the voxel), as the verdict at half the voxel size would.
-REFINE_LEVELS = 2
-#: Sub-centre / robot pairs cast at once (24 B a ray).
+#: Levels of halving, or ``None`` for as many as :data:`REFINE_TO` asks (see
+#: :func:`refine_levels`). 0 judges the centres alone.
+REFINE_LEVELS: int | None = None
+#: Point / robot pairs cast at once (24 B a ray).
 RAYS_PER_BATCH = 2_000_000
 _OFFSETS = np.array([(a, b, c) for a in (-0.25, 0.25) for b in (-0.25, 0.25) for c in (-0.25, 0.25)])
+_AROUND = np.ones((3, 3, 3), dtype=bool)
+#: Cells a side of the blocks whose centres are asked first for the distance to a surface.
+BLOCK = 4
 
 
 @dataclass
 class Refinement:
     """What :func:`refine_seen` did on one slab: ``cells (m, 3) int64`` (the window's
-    indices) of the voxels it found not seen after all, ``witness (m, 3)`` [m] a sub-centre
-    of each that no robot sees, the voxels checked and the rays cast."""
+    indices) of the voxels it found not seen after all, ``witness (m, 3)`` [m] a point no
+    robot sees for each, the voxels checked (seen free voxels and rock voxels) and the rays
+    cast."""
 
     cells: np.ndarray
     witness: np.ndarray
     checked: int = 0
     rays: int = 0
+
+
+def refine_levels(spacing) -> int:
+    """Halvings of a voxel of ``spacing (3,)`` [m] down to boxes no wider than
+    :data:`REFINE_TO`, at most :data:`REFINE_MAX_LEVELS` (:data:`REFINE_LEVELS` when set):
+    2 at 1 m, 1 at 0.5 m, 0 at 0.25 m, 2 at 2 m."""
+    if REFINE_LEVELS is not None:
+        return int(REFINE_LEVELS)
+    widest = float(np.max(np.asarray(spacing, dtype=np.float64)))
+    # The slack keeps 1 / 0.125 at 3 halvings whatever the last bit of the spacing.
+    return min(REFINE_MAX_LEVELS, max(0, math.ceil(math.log2(widest / REFINE_TO) - 1e-9)))
 
 
 def surface_distance(pts: np.ndarray, obstacles: Obstacles, band: float) -> np.ndarray:
@@ -76,64 +118,156 @@ def surface_distance(pts: np.ndarray, obstacles: Obstacles, band: float) -> np.n
     return out
 
 
-def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers: np.ndarray,
-                radii: np.ndarray, obstacles: Obstacles) -> tuple[np.ndarray, Refinement]:
-    """``seen`` (``grid.shape`` bool, free voxels whose centre a robot sees) with the voxels
-    near a surface that a sub-centre shows not seen taken out, and the :class:`Refinement`.
-    ``centers (n, 3)`` [m], ``radii (n,)`` [m]: every robot (any of them may see a
-    sub-centre of this slab)."""
-    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
-    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
-    none = Refinement(np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)))
-    if not len(obstacles):
-        return seen, none
+def _near_surface(grid: Grid | Window, cells: np.ndarray, obstacles: Obstacles,
+                  band: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ``cells (m, 3) int`` of ``grid`` whose centres lie within ``band`` [m] of an
+    obstacle surface (less the slack), and those distances: ``(cells (k, 3), dist (k,))``.
+
+    Asked first of the centres of blocks of :data:`BLOCK` cells a side (the parent grid's
+    blocks): a cell lies at least its block centre's distance less the block's half
+    diagonal from every surface, so blocks that far away need no query per cell. The answer
+    is each cell's own either way."""
+    offset = grid.offset if isinstance(grid, Window) else np.zeros(3, dtype=np.int64)
     spacing = np.asarray(grid.spacing, dtype=np.float64)
-    cand = np.argwhere(seen & free)
-    mid = grid.centres(cand)
-    band = REFINE_BAND * float(np.linalg.norm(spacing))
-    dist = surface_distance(mid, obstacles, band)
-    near = dist <= band
-    cand, mid, dist = cand[near], mid[near], dist[near]
-    none.checked = len(cand)
-    if not len(cand):
-        return seen, none
-    rays = 0
-    # Level by level: a box (the voxel, then its sub-boxes) a surface may cut hands its
-    # eight sub-centres to the next level, as a voxel of that size would be checked. A point
-    # behind a surface from its voxel's centre is rock (or water of another piece, judged
-    # from its own voxels): only those in the centre's water are judged.
-    mid_dist = dist
-    parent, owner_p = mid, np.arange(len(cand))
+    parent = grid.parent if isinstance(grid, Window) else grid
+    # Block indices as one integer each (np.unique over rows sorts tuples, far slower).
+    span = np.asarray(parent.shape) // BLOCK + 3
+    flat = np.ravel_multi_index(((cells + offset) // BLOCK + 1).T, span)
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    keys = np.stack(np.unravel_index(uniq, span), axis=1) - 1
+    lo = np.asarray(parent.lo, dtype=np.float64)
+    reach = 0.5 * float(np.linalg.norm(spacing * BLOCK))
+    mid = lo + (keys * BLOCK + BLOCK / 2) * spacing
+    far = surface_distance(mid, obstacles, band + reach) - reach > band
+    cells = cells[~far[inverse.reshape(-1)]]
+    dist = surface_distance(grid.centres(cells), obstacles, band)
+    keep = dist <= band
+    return cells[keep], dist[keep]
+
+
+def _water_points(mid: np.ndarray, mid_dist: np.ndarray, wet_mid: np.ndarray, spacing: np.ndarray,
+                  levels: int, obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
+    """The points to judge in the boxes centred at ``mid (m, 3)`` [m] (edge ``spacing``),
+    whose centres lie ``mid_dist (m,)`` [m] from a surface (less the slack) and are water
+    where ``wet_mid (m,)``: ``(points (p, 3) [m], owner (p,) int)``, level by level, each
+    level in C order of the offsets."""
+    pts, owners = [], []
+    parent, owner_p, dist, wet = mid, np.arange(len(mid)), mid_dist, wet_mid
     size = spacing
-    subs, owners = [], []
-    for level in range(REFINE_LEVELS):
+    for level in range(levels):
         if level:
-            band = REFINE_BAND * float(np.linalg.norm(size))
-            dist = surface_distance(parent, obstacles, band)
-            keep = dist <= band
-            parent, owner_p, dist = parent[keep], owner_p[keep], dist[keep]
+            # Only the sub-boxes a surface may cut go on; the others are one side of it.
+            keep = dist <= REFINE_BAND * float(np.linalg.norm(size))
+            parent, owner_p, dist, wet = parent[keep], owner_p[keep], dist[keep], wet[keep]
         if not len(parent):
             break
         sub = (parent[:, None, :] + _OFFSETS[None, :, :] * size).reshape(-1, 3)
         owner = np.repeat(owner_p, len(_OFFSETS))
-        # Every point is judged from its voxel's centre, which is in water: a point on a
-        # surface (a parent, say) tells nothing of what lies past it. A segment shorter than
-        # the centre's distance to every surface crosses none: only the others cast a ray.
-        wet = np.ones(len(sub), dtype=bool)
-        close = np.linalg.norm(sub - mid[owner], axis=1) >= mid_dist[owner]
-        if close.any():
-            at = np.flatnonzero(close)
-            wet[at] = ~segments_blocked(obstacles, mid[owner[at]], sub[at])
-            rays += len(at)
-        subs.append(sub[wet])
-        owners.append(owner[wet])
-        parent, owner_p, size = sub, owner, size / 2
-    if not subs:   # REFINE_LEVELS = 0: the centres alone
+        # A point nearer its parent than the parent is to any surface (less float32's
+        # reach) is on the parent's side, and at least that difference from a surface: only
+        # the others are asked of the geometry (their distance, then whether they are in
+        # rock). At the last level a distance is needed only to tell the points within
+        # float32's reach of a surface, where no segment test is trusted: those are not
+        # judged (nor asked whether they are wet).
+        step = float(np.linalg.norm(_OFFSETS[0] * size))
+        low = np.repeat(dist, len(_OFFSETS)) - step
+        last = level == levels - 1
+        sub_dist = low.copy()
+        ask = np.flatnonzero(low <= 0 if last else low <= REFINE_BAND * float(np.linalg.norm(size / 2)))
+        if len(ask):
+            sub_dist[ask] = surface_distance(sub[ask], obstacles, float(np.linalg.norm(size)))
+        side = low > 0
+        sub_wet = np.where(side, np.repeat(wet, len(_OFFSETS)), False)
+        unknown = np.flatnonzero(~side & (sub_dist > 0))
+        if len(unknown):
+            sub_wet[unknown] = ~obstacles.contains(sub[unknown])
+        judged = sub_wet & (sub_dist > 0)
+        pts.append(sub[judged])
+        owners.append(owner[judged])
+        parent, owner_p, dist, wet, size = sub, owner, sub_dist, sub_wet, size / 2
+    if not pts:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    return np.concatenate(pts), np.concatenate(owners)
+
+
+def _padded_free(grid: Grid | Window, free: np.ndarray, obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
+    """``free`` with one cell more on each side: ``(free, in_grid)``, both ``grid.shape + 2``
+    bool. Across a window's faces (inside its parent grid) the free space is the geometry's
+    (:meth:`Obstacles.solid_grid`, the rule the slab there uses); past the grid, nothing."""
+    shape = np.asarray(grid.shape)
+    pad = np.zeros(tuple(shape + 2), dtype=bool)
+    pad[1:-1, 1:-1, 1:-1] = free
+    in_grid = np.zeros_like(pad)
+    in_grid[1:-1, 1:-1, 1:-1] = True
+    if not isinstance(grid, Window):
+        return pad, in_grid
+    nx, ny, _ = grid.parent.shape
+    spans = ((grid.x0 - 1, grid.x0, 0), (grid.x0, grid.x1, 1), (grid.x1, grid.x1 + 1, shape[0] + 1))
+    for x0, x1, i in spans:
+        for y0, y1, j in ((grid.y0 - 1, grid.y0, 0), (grid.y0, grid.y1, 1), (grid.y1, grid.y1 + 1, shape[1] + 1)):
+            if (i, j) == (1, 1) or x0 < 0 or y0 < 0 or x1 > nx or y1 > ny:
+                continue
+            side = ~obstacles.solid_grid(grid.parent.window(x0, x1, y0, y1))
+            xs = slice(i, i + x1 - x0)
+            ys = slice(j, j + y1 - y0)
+            pad[xs, ys, 1:-1] = side
+            in_grid[xs, ys, 1:-1] = True
+    return pad, in_grid
+
+
+def _rock_beside(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, obstacles: Obstacles,
+                 band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rock voxels (centre in an obstacle) a surface may cut whose water the seen free voxels
+    of the window answer for: ``(cells (r, 3) int64`` (window indices, -1 or ``shape``
+    across a face), ``distance (r,)`` [m], ``own (r,) bool``).
+
+    Those of the window beside any free voxel (``own``: counted here, as on the whole
+    grid) and those across a face beside a seen free voxel of the window (judged here too,
+    counted by their own slab)."""
+    pad_free, in_grid = _padded_free(grid, free, obstacles)
+    rock = in_grid & ~pad_free
+    inner = np.zeros_like(rock)
+    inner[1:-1, 1:-1, 1:-1] = True
+    seen_pad = np.zeros_like(rock)
+    seen_pad[1:-1, 1:-1, 1:-1] = seen & free
+    own = rock & inner & ndimage.binary_dilation(pad_free, structure=_AROUND)
+    across = rock & ~inner & ndimage.binary_dilation(seen_pad, structure=_AROUND)
+    cells, dist = _near_surface(grid, np.argwhere(own | across) - 1, obstacles, band)
+    mine = own[cells[:, 0] + 1, cells[:, 1] + 1, cells[:, 2] + 1]
+    return cells, dist, mine
+
+
+def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers: np.ndarray,
+                radii: np.ndarray, obstacles: Obstacles) -> tuple[np.ndarray, Refinement]:
+    """``seen`` (``grid.shape`` bool, free voxels whose centre a robot sees) with the voxels
+    near a surface that a refined point shows not seen taken out, and the
+    :class:`Refinement`. ``centers (n, 3)`` [m], ``radii (n,)`` [m]: every robot (any of
+    them may see a point of this slab)."""
+    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    none = Refinement(np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)))
+    levels = refine_levels(grid.spacing)
+    if not len(obstacles) or levels == 0:
         return seen, none
-    sub, owner = np.concatenate(subs), np.concatenate(owners)
+    spacing = np.asarray(grid.spacing, dtype=np.float64)
+    band = REFINE_BAND * float(np.linalg.norm(spacing))
+    cand, dist = _near_surface(grid, np.argwhere(seen & free), obstacles, band)
+    rock, rock_dist, mine = _rock_beside(grid, free, seen, obstacles, band)
+    boxes = np.concatenate([cand, rock])
+    box_dist = np.concatenate([dist, rock_dist])
+    wet = np.concatenate([np.ones(len(cand), dtype=bool), np.zeros(len(rock), dtype=bool)])
+    # Boxes of this slab's own voxels: the figures count them alone, so slabs add up to the
+    # whole grid's (a rock voxel across a face is counted by its own slab).
+    counted = np.concatenate([np.ones(len(cand), dtype=bool), mine])
+    none.checked = int(counted.sum())
+    if not len(boxes):
+        return seen, none
+    sub, owner = _water_points(grid.centres(boxes), box_dist, wet, spacing, levels, obstacles)
     ok = np.zeros(len(sub), dtype=bool)
-    # Robots in the order verify.sight uses (largest spheres first): most sub-centres are
-    # seen by the first robot tried; the rest go on to the next, every robot in turn.
+    tally = counted[owner]
+    rays = 0
+    # Robots in the order verify.sight uses (largest spheres first): most points are seen by
+    # the first robot tried; the rest go on to the next, every robot in turn.
     for i in sorted(range(len(radii)), key=lambda k: (-radii[k], k)):
         todo = np.flatnonzero(~ok)
         if not len(todo):
@@ -144,17 +278,37 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         for s in range(0, len(todo), RAYS_PER_BATCH):
             part = todo[s:s + RAYS_PER_BATCH]
             ok[part] = ~segments_blocked(obstacles, np.broadcast_to(centers[i], (len(part), 3)), sub[part])
-            rays += len(part)
+            rays += int(np.count_nonzero(tally[part]))
+    none.rays = rays
     bad = np.flatnonzero(~ok)
     if not len(bad):
-        none.rays = rays
         return seen, none
-    # The first point that fails stands for its voxel (points are in level order, then in
-    # C order of the offsets): a stable sort by voxel keeps that order.
+    # The first point that fails stands for its box (points are in level order, then in C
+    # order of the offsets): a stable sort by box keeps that order.
     by = np.argsort(owner[bad], kind="stable")
-    voxels, at = np.unique(owner[bad][by], return_index=True)
-    at = by[at]
+    failed, at = np.unique(owner[bad][by], return_index=True)
+    witness = sub[bad[by[at]]]
+    # A seen voxel that fails is unseen; a rock voxel that fails makes each seen free voxel
+    # of its 26 neighbours in the window unseen, with its witness (the first such box in
+    # C order of the cells stands for a voxel two rock voxels fail).
+    cells, points = [], []
+    own = failed < len(cand)
+    cells.append(cand[failed[own]])
+    points.append(witness[own])
+    rock_cells, rock_witness = rock[failed[~own] - len(cand)], witness[~own]
+    if len(rock_cells):
+        step = np.array(list(np.ndindex(3, 3, 3))) - 1
+        around = (rock_cells[:, None, :] + step[None, :, :]).reshape(-1, 3)
+        wit = np.repeat(rock_witness, len(step), axis=0)
+        inside = np.all((around >= 0) & (around < np.asarray(grid.shape)), axis=1)
+        around, wit = around[inside], wit[inside]
+        hit = seen[around[:, 0], around[:, 1], around[:, 2]] & free[around[:, 0], around[:, 1], around[:, 2]]
+        cells.append(around[hit])
+        points.append(wit[hit])
+    cells_all, points_all = np.concatenate(cells), np.concatenate(points)
+    flat = np.ravel_multi_index(cells_all.T, grid.shape)
+    _, first = np.unique(flat, return_index=True)
+    cells_all, points_all = cells_all[first], points_all[first]
     out = seen.copy()
-    cells = cand[voxels]
-    out[cells[:, 0], cells[:, 1], cells[:, 2]] = False
-    return out, Refinement(cells.astype(np.int64), sub[bad[at]], checked=len(cand), rays=rays)
+    out[cells_all[:, 0], cells_all[:, 1], cells_all[:, 2]] = False
+    return out, Refinement(cells_all.astype(np.int64), points_all, checked=none.checked, rays=rays)

@@ -77,10 +77,11 @@ def test_paper_scene_in_slabs_equals_the_whole_grid(paper):
     sc, dep = paper
     one = verify.check(dep, sc, resolution=2.0)
     assert one.blocks == 1
-    # Algorithm 1 on the paper scene at 2 m: one 40 m^3 hole, 9 line-of-sight holes (11
-    # without the refinement near the spheres, which joins some of them).
+    # Algorithm 1 on the paper scene at 2 m: one 40 m^3 hole, 6 line-of-sight holes (11
+    # without the refinement near the spheres, which joins some of them: the water of rock
+    # voxels beside the spheres makes their seen neighbours unseen).
     assert [h.volume_m3 for h in one.holes.holes] == [40.0]
-    assert len(one.los_holes.holes) == 9
+    assert len(one.los_holes.holes) == 6
     matches_whole_grid(one, whole_grid(dep, sc, 2.0))
     for block in (100 * 100 * 7, 100 * 100 * 2):   # 15 slabs of 7 layers; 50 slabs of two
         v = verify.check(dep, sc, resolution=2.0, block_voxels=block)
