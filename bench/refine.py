@@ -1,13 +1,15 @@
 """Does the verdict hold under refinement? Default runs verified at h, then at h/2.
 
     python bench/refine.py [--scenes paper rocks harbour kelp] [--seeds 5] [--first-seed 0]
-                           [--resolution 1] [--policy NAME]
+                           [--resolution 1] [--policy NAME] [--keep DIR]
 
 For each scene and seed it runs what ``uwcover run SCENE --seed N`` runs (deploy, verify at
 ``h`` and repair until the verdict passes or the fleet is spent), then verifies the final
 deployment again at ``h / 2``, and prints per run the line-of-sight hole volume at ``h`` and
 at ``h / 2``, the voxels the refinement near surfaces found unseen (``verify.refine``), and
-whether the two verdicts agree. Ends with the count of runs whose verdicts agree.
+whether the two verdicts agree. Ends with the count of runs whose verdicts agree. ``--keep
+DIR`` writes the final deployment of each run whose verdicts disagree to
+``DIR/SCENE-SEED.json``, to be verified again (``uwcover verify``).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ def main() -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--resolution", type=float, default=1.0)
     ap.add_argument("--policy", default=None)
+    ap.add_argument("--keep", type=Path, default=None)
     args = ap.parse_args()
     h = args.resolution
     print(f"default runs at {h:g} m, verified again at {h / 2:g} m"
@@ -49,6 +52,11 @@ def main() -> int:
             la = a.checks["los_coverage"].figures
             lb = b.checks["los_coverage"].figures
             same = a.passed == b.passed
+            if not same and args.keep is not None:
+                from uwcover import deployment as records
+
+                args.keep.mkdir(parents=True, exist_ok=True)
+                records.write(res.deployment, args.keep / f"{name}-{seed}.json")
             agree += same
             total += 1
             print(f"| {name} | {seed} | {'PASS' if a.passed else 'FAIL'} | {la['reachable_hole_volume_m3']:,.1f} "

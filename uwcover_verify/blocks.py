@@ -309,7 +309,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                                  progress=lambda f: say("line of sight", (b + f) / len(parts)))
             sight.rays += st.rays
             quiet |= st.quiet
-            seen, ref = refine_seen(win, free, seen, centers, radii, obstacles)
+            seen, ref = refine_seen(win, free, seen, centers, radii, obstacles, covered=covered)
             sight.rays += ref.rays
             refined_checked += ref.checked
             if len(ref.cells):

@@ -238,11 +238,15 @@ def _rock_beside(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, obstac
 
 
 def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers: np.ndarray,
-                radii: np.ndarray, obstacles: Obstacles) -> tuple[np.ndarray, Refinement]:
+                radii: np.ndarray, obstacles: Obstacles,
+                covered: np.ndarray | None = None) -> tuple[np.ndarray, Refinement]:
     """``seen`` (``grid.shape`` bool, free voxels whose centre a robot sees) with the voxels
     near a surface that a refined point shows not seen taken out, and the
     :class:`Refinement`. ``centers (n, 3)`` [m], ``radii (n,)`` [m]: every robot (any of
-    them may see a point of this slab)."""
+    them may see a point of this slab). ``covered`` (``grid.shape`` bool, free voxels whose
+    centre lies in a Sphere^dc): a covered voxel whose centre lies within float32's reach of
+    a surface, where no segment test is trusted, is judged by its refined points alone (seen
+    when they all are), as the verdict at half the voxel judges that water."""
     centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
     radii = np.asarray(radii, dtype=np.float64).reshape(-1)
     none = Refinement(np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)))
@@ -251,6 +255,13 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         return seen, none
     spacing = np.asarray(grid.spacing, dtype=np.float64)
     band = REFINE_BAND * float(np.linalg.norm(spacing))
+    if covered is not None:
+        # Unseen centres on a surface (within float32's reach): judged by their points.
+        edge, edge_dist = _near_surface(grid, np.argwhere(free & covered & ~seen), obstacles, band)
+        edge = edge[edge_dist <= 0]
+        if len(edge):
+            seen = seen.copy()
+            seen[edge[:, 0], edge[:, 1], edge[:, 2]] = True
     cand, dist = _near_surface(grid, np.argwhere(seen & free), obstacles, band)
     rock, rock_dist, mine = _rock_beside(grid, free, seen, obstacles, band)
     boxes = np.concatenate([cand, rock])

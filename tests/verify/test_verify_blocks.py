@@ -44,7 +44,7 @@ def whole_grid(dep, sc, h):
     ships = np.array([s.position for s in sc.ships], dtype=float)
     reach = reachable_space(grid, free, seed_cells(grid, free, ships))
     seen, stats = seen_mask(grid, free, cov, c, r, obs, cull=False)
-    seen, _ = refine_seen(grid, free, seen, c, r, obs)
+    seen, _ = refine_seen(grid, free, seen, c, r, obs, covered=cov)
     _, pockets = label(free & ~reach)
     return {"holes": find_holes(grid, free & ~cov, reach), "los_holes": find_holes(grid, free & ~seen, reach),
             "free": int(free.sum()), "reach": int(reach.sum()), "pockets": pockets}
