@@ -107,7 +107,7 @@ def test_every_entry_point_refuses_the_same_coarse_input(files, tmp_path, capsys
 
 def test_the_escape_hatches_still_give_an_inconclusive_verdict(files, capsys):
     _, _, _, _, dep_path = files
-    assert verify_main([str(dep_path), "--resolution", str(COARSE), "--coarse", "--quiet"]) in (0, 1)
+    assert verify_main([str(dep_path), "--resolution", str(COARSE), "--coarse"]) in (0, 1)
     assert "the verdict is inconclusive" in capsys.readouterr().out
 
 

@@ -271,7 +271,7 @@ def test_coarse_is_accepted_when_asked_and_said_so(good, capsys):
     from uwcover_verify.cli import main
 
     folder, _ = good
-    rc = main([str(folder / "deployment.json"), "--resolution", "1000", "--coarse", "--quiet",
+    rc = main([str(folder / "deployment.json"), "--resolution", "1000", "--coarse",
                "--json", str(folder / "v.json")])
     out = capsys.readouterr().out
     assert rc in (0, 1) and "inconclusive" in out

@@ -202,7 +202,7 @@ def test_blueprint_is_saved(run):
     views = {e: (c["ViewBlueprint:class_identifier"][0][0], c["ViewBlueprint:space_origin"][0][0])
              for e, c in bp.items() if "ViewBlueprint:class_identifier" in c}
     assert sorted(views.values()) == sorted([
-        ("3D", "/world"), ("TextLog", "/log"), ("TextLog", "/world/verify/summary"),
+        ("3D", "/world"), ("TextLog", "/"), ("TextDocument", "/world/verify/verdict"),
         ("TimeSeries", "/metrics/coverage_estimate"), ("TimeSeries", "/metrics/localization_error"),
         ("TimeSeries", "/metrics/robots_placed"), ("TimeSeries", "/metrics/pings")])
     # In the 3D view, labels on the failing (one-way) links only, never on the graph's.
@@ -213,6 +213,7 @@ def test_blueprint_is_saved(run):
             entity = e[len(f"{view3d}/ViewContents/overrides"):].split("/visualizers")[0]
             shown[entity] = c["LineStrips3D:show_labels"][0]
     assert shown == {"/world/verify/links/one_way": [True], "/world/graph": [False]}
+    # (the rest of the blueprint: tests/test_recording_blueprint.py)
 
 
 # -- the static geometry's arrays ---------------------------------------------------------

@@ -5,12 +5,15 @@ independent verifier lives in the sibling package :mod:`verify`. The public face
 notebook or a script::
 
     import uwcover
-    scene = uwcover.load_scene("scenes/paper.toml").with_(seed=7, policy="random")
-    result = uwcover.deploy(scene, repair=True, record="out.rrd")
+    scene = uwcover.load_scene("paper").with_(seed=7, policy="random")  # a bundled name, or a path
+    result = uwcover.deploy(scene, record="out.rrd")
     result.deployment.positions(), result.verdict.passed
-    fig = uwcover.figure(result)
+    fig = uwcover.figure(result)           # displays inline in a notebook
+    uwcover.show("out.rrd")                # the recording in Rerun's viewer, inside the notebook
+    uwcover.bundled.names()                # the scenes that ship with uwcover
 
-Everything is imported on first use, so ``import uwcover`` (and ``import verify``) stay cheap.
+Everything is imported on first use, so ``import uwcover`` (and ``import verify``) stay cheap;
+``dir(uwcover)`` lists every public name all the same (tab completion).
 """
 from __future__ import annotations
 
@@ -32,9 +35,13 @@ _LAZY = {
     "InputError": ("uwcover.errors", "InputError"),
     "Engine": ("uwcover.sim.engine", "Engine"),
     "Recorder": ("uwcover.sinks.recording", "Recorder"),
+    "show": ("uwcover.sinks.notebook", "show"),
 }
 
-__all__ = ["__version__", "figure", "verify", *_LAZY]
+#: Submodules reachable as attributes without their own import (``uwcover.bundled.names()``).
+_SUBMODULES = ("bundled",)
+
+__all__ = ["__version__", "figure", "verify", *_LAZY, *_SUBMODULES]
 
 
 def __getattr__(name: str):
@@ -43,7 +50,14 @@ def __getattr__(name: str):
         value = getattr(importlib.import_module(module), attr)
         globals()[name] = value
         return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")  # the import binds it here too
     raise AttributeError(f"module 'uwcover' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # The lazy names are not in globals() until used: without this, tab completion is empty.
+    return sorted(set(globals()) | set(__all__))
 
 
 def verify(deployment, scene, **options):
@@ -53,8 +67,10 @@ def verify(deployment, scene, **options):
 
 
 def figure(result, scene=None, *, verdict=None):
-    """The four-panel figure (a matplotlib ``Figure``) of a :class:`RunResult`, or of a
-    deployment with its ``scene`` (and optionally its ``verdict``)."""
+    """The seven-panel figure (a matplotlib ``Figure``: configuration in 3D, top and side
+    views, paths, coverage, localization error, the checks) of a :class:`RunResult`, or of a
+    deployment with its ``scene`` (and optionally its ``verdict``). It displays inline in a
+    notebook, pyplot or not; ``fig.savefig("run.png")`` writes it."""
     draw = importlib.import_module("uwcover.sinks.figure").figure
     if hasattr(result, "deployment"):
         return draw(result.deployment, result.scene, verdict=result.verdict if verdict is None else verdict)

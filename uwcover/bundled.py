@@ -75,6 +75,34 @@ def scene_file(arg: str | Path) -> Path:
         return path
 
 
+def description(name: str) -> str:
+    """The first sentence of the scene file's leading comment, whole (it may run over several
+    comment lines: they are joined), or ``""``. ``uwcover scenes`` prints it."""
+    words: list[str] = []
+    for line in resolve(name).read_text(encoding="utf-8").splitlines():
+        text = line.lstrip("#").strip() if line.startswith("#") else ""
+        if not text:  # the end of the comment, or of its first paragraph
+            if words:
+                break
+            if not line.startswith("#"):
+                return ""
+            continue
+        words.append(text)
+        sentence = _first_sentence(" ".join(words))
+        if sentence is not None:
+            return sentence
+    return " ".join(words)
+
+
+def _first_sentence(text: str) -> str | None:
+    """``text`` up to its first full stop that ends a sentence (a ``.`` at the end or before a
+    space: ``49.1857`` and ``cave.stl`` go on), or ``None``."""
+    for i, ch in enumerate(text):
+        if ch == "." and (i + 1 == len(text) or text[i + 1] == " "):
+            return text[:i + 1]
+    return None
+
+
 def summary(name: str) -> str:
     """The first line of the scene file's leading comment (what the scene is), or ``""``."""
     for line in resolve(name).read_text(encoding="utf-8").splitlines():

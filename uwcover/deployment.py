@@ -149,6 +149,23 @@ class Deployment:
                 f"robots={len(self.robots)}, placed={placed}, edges={len(self.edges)}, "
                 f"mission_time_s={self.mission_time_s})")
 
+    def _repr_html_(self) -> str:
+        """A notebook's view: a compact table of the scene, seed, status, robots placed (of
+        those carried), links and mission time."""
+        from html import escape
+
+        placed = sum(r.status == "placed" for r in self.robots)
+        broken = sum(r.status == "broken" for r in self.robots)
+        rows = [("scene", Path(self.scene).stem if self.scene else "(none named)"), ("seed", self.seed),
+                ("status", self.status),
+                ("robots placed", f"{placed} of {len(self.robots)}" + (f" ({broken} broken)" if broken else "")),
+                ("links (edges)", len(self.edges)),
+                ("mission time", "" if self.mission_time_s is None else f"{self.mission_time_s:,.0f} s"),
+                ("policy", self.policy or "")]
+        body = "".join(f"<tr><th style='text-align:left'>{escape(k)}</th><td style='text-align:left'>"
+                       f"{escape(str(v))}</td></tr>" for k, v in rows if v not in (None, ""))
+        return f"<table class='uwcover-deployment'><caption style='text-align:left'><b>Deployment</b></caption>{body}</table>"
+
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         order = ["schema", "scene", "scene_sha256", "seed", "engine_version", "status",

@@ -4,12 +4,23 @@ problem), and how a command's process meets signals and a closed stdout: SIGTERM
 left a pipe (``| head``) turned into a quiet end (:class:`QuietStdout`), and a Ctrl-C once
 the work is done ending the process at once (:func:`settle_late_interrupts`). Every
 command's guard (``uwcover.cli.guard``, ``uwcover_verify.cli.main``) maps these to the exit
-statuses below."""
+statuses below.
+
+And how a command meets its terminal, the one place for both command lines (``uwcover`` and
+``verify``, which may import nothing else of the engine): ``-q`` and ``-v``
+(:func:`add_output_flags`, :func:`setup_output`; ``-q`` prints nothing but errors, ``-v``
+adds log lines through :mod:`logging`), what a command prints (:func:`echo`), and progress
+bars with an ETA on stderr (:func:`progress_bar`, drawn by ``rich``), off when stderr is not
+a terminal or under ``-q``, so pipes and CI logs stay clean."""
 from __future__ import annotations
 
 import argparse
+import logging
+import re
 import sys
+import time
 from pathlib import Path
+from typing import Any
 
 #: Exit statuses of the shell's convention, 128 + the signal: Ctrl-C (SIGINT), SIGTERM, and
 #: a closed stdout (SIGPIPE: what ``yes | head -1`` reports for ``yes``).
@@ -284,3 +295,220 @@ def path_arg(text: str) -> Path:
     if not text.strip():
         raise argparse.ArgumentTypeError("must not be empty: give a path")
     return Path(text)
+
+
+# -- the terminal: -q, -v, what a command prints, progress bars ---------------------------
+
+#: The loggers ``-v`` turns on (every module logs under one of them: ``uwcover.cli.run``).
+LOGGERS = ("uwcover", "uwcover_verify")
+
+
+class _Output:
+    quiet = False      # -q: nothing but errors
+    verbose = 0        # -v: log lines (INFO), -vv: debug lines too
+    bars: bool | None = None  # None: when stderr is a terminal (tests force it either way)
+
+
+def add_output_flags(p: argparse.ArgumentParser) -> None:
+    """``-q/--quiet`` and ``-v/--verbose``, the same on every command."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("-q", "--quiet", action="store_true",
+                       help="print nothing but errors (the exit status tells the outcome; data sent "
+                       "to '-' still goes to stdout)")
+    group.add_argument("-v", "--verbose", action="count", default=0,
+                       help="add log lines on stderr (-vv: debug lines too)")
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a line is logged (a live progress bar puts
+    its own there, which prints lines above the bar), never to a closed stream."""
+
+    def __init__(self) -> None:
+        super().__init__(sys.stderr)
+
+    @property  # type: ignore[override]
+    def stream(self):  # noqa: D401 - logging reads the attribute
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:  # logging sets it in __init__; the property decides
+        pass
+
+    def handleError(self, record) -> None:  # stderr closed (2>&1 | head): drop the line
+        pass
+
+
+def setup_output(quiet: bool = False, verbose: int = 0, *, prog: str = "uwcover") -> None:
+    """Apply ``-q`` / ``-v`` for this command: what :func:`echo`, :func:`progress_bar` and
+    the loggers under :data:`LOGGERS` do from now on. ``-v`` logs INFO lines, ``-vv`` DEBUG
+    ones, as ``PROG: [logger] message`` on stderr; without it only warnings, and under ``-q``
+    only errors."""
+    _Output.quiet, _Output.verbose = bool(quiet), int(verbose or 0)
+    level = logging.ERROR if quiet else {0: logging.WARNING, 1: logging.INFO}.get(_Output.verbose, logging.DEBUG)
+    for name in LOGGERS:
+        logger = logging.getLogger(name)
+        for handler in [h for h in logger.handlers if isinstance(h, _StderrHandler)]:
+            logger.removeHandler(handler)
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter(f"{prog}: [%(name)s] %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(level)
+        logger.propagate = False
+
+
+def is_quiet() -> bool:
+    """``-q`` was given: print nothing but errors."""
+    return _Output.quiet
+
+
+def echo(*parts: object, file=None, **kwargs: Any) -> None:
+    """``print``, unless ``-q``: what a command says (its summary, "wrote FILE")."""
+    if not _Output.quiet:
+        print(*parts, file=file, **kwargs)
+
+
+def bars_on(stream=None) -> bool:
+    """Whether progress bars are drawn: not under ``-q``, and only on a terminal."""
+    if _Output.quiet:
+        return False
+    if _Output.bars is not None:
+        return _Output.bars
+    stream = sys.stderr if stream is None else stream
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # closed, or not a file
+        return False
+
+
+#: Seconds between two redraws of a bar (the work calls far more often).
+BAR_REDRAW_S = 0.1
+_COUNT = re.compile(r"(\d[\d,]*)\s*/\s*(\d[\d,]*)")
+
+
+class Bar:
+    """One progress bar on stderr, with the time spent and an ETA (``rich``). Use it as a
+    context manager; every method is a no-op when the bar is off (:func:`bars_on`).
+
+    - :meth:`stage` ``(name, fraction)``: the verifier's callback; a new stage starts the bar
+      (and its ETA) again;
+    - :meth:`text` ``(line)``: a planner's status line; its first ``n/N`` sets the bar;
+    - :meth:`rows` ``(rows)``: a sweep's callback, one step a row, failed rows counted.
+    """
+
+    def __init__(self, label: str, total: float | None = None, *, counts: bool = False, on: bool | None = None):
+        self.label, self.total, self.counts = label, total, counts
+        self.on = bars_on() if on is None else on
+        self.done = 0.0
+        self.failed = 0
+        self._stage: str | None = None
+        self._last = 0.0
+        self._progress = self._task = None
+        self._closed = False
+
+    def __enter__(self) -> Bar:
+        return self  # drawn from the first update on: a step that reports nothing draws nothing
+
+    def _start(self) -> None:
+        if self._progress is not None or not self.on or self._closed:
+            return
+        try:
+            self._begin()
+        except ImportError:  # rich missing from an odd install: no bar, same work
+            self.on = False
+
+    def _begin(self) -> None:
+        from rich.console import Console
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn,
+                                   TextColumn, TimeElapsedColumn, TimeRemainingColumn)
+
+        done = MofNCompleteColumn() if self.counts else TaskProgressColumn()
+        # No refresh thread (redrawn by the work itself, at most every BAR_REDRAW_S), and stdout
+        # left alone: it may be a pipe, or the bytes of '-o -'.
+        self._progress = Progress(TextColumn("{task.description}"), BarColumn(), done, TimeElapsedColumn(),
+                                  TextColumn("ETA"), TimeRemainingColumn(),
+                                  console=Console(file=sys.stderr, force_terminal=_Output.bars or None),
+                                  auto_refresh=False,
+                                  redirect_stdout=False, redirect_stderr=True, transient=False)
+        self._progress.start()
+        self._task = self._progress.add_task(self.label, total=self.total)
+
+    def __exit__(self, *exc) -> None:
+        self._closed = True
+        if self._progress is not None:
+            try:
+                self._progress.refresh()
+                self._progress.stop()
+            except (OSError, ValueError):  # stderr closed under us
+                pass
+            self._progress = None
+
+    def update(self, done: float, total: float | None = None, description: str | None = None,
+               *, force: bool = False) -> None:
+        """Set the bar to ``done`` of ``total``."""
+        self.done = done
+        if total is not None:
+            self.total = total
+        self._start()
+        if self._progress is None:
+            return
+        self._progress.update(self._task, completed=done, total=self.total,
+                              description=description)
+        now = time.monotonic()
+        if force or now - self._last >= BAR_REDRAW_S:
+            self._last = now
+            try:
+                self._progress.refresh()
+            except (OSError, ValueError):
+                pass
+
+    def echo(self, text: str) -> None:
+        """Print ``text`` on stdout (not under ``-q``), above the bar when both are one
+        terminal (a line printed under it would be drawn over)."""
+        if _Output.quiet:
+            return
+        if self._progress is not None and _same_terminal():
+            try:
+                self._progress.console.print(text, markup=False, highlight=False, soft_wrap=True)
+                return
+            except (OSError, ValueError):
+                pass
+        print(text)
+
+    def stage(self, name: str, fraction: float) -> None:
+        self._start()
+        if self._progress is not None and name != self._stage:
+            self._stage = name
+            self._progress.reset(self._task, total=1.0, description=f"{self.label}: {name}")
+        self.update(min(max(fraction, 0.0), 1.0), 1.0, force=fraction >= 1.0)
+
+    def text(self, line: str) -> None:
+        self._start()
+        found = _COUNT.search(line)
+        if found is None:
+            self.update(self.done, description=f"{self.label}: {line}")
+            return
+        n, total = (int(g.replace(",", "")) for g in found.groups())
+        if self._progress is not None and total != self.total:
+            self._progress.reset(self._task, total=total)
+        self.update(n, total, description=f"{self.label}: {line}")
+
+    def rows(self, rows: list[dict]) -> None:
+        self.failed += sum(r.get("error") is not None for r in rows)
+        failed = f" ({self.failed} failed)" if self.failed else ""
+        self.update(self.done + len(rows), description=f"{self.label}{failed}",
+                    force=self.total is not None and self.done + len(rows) >= self.total)
+
+
+def _same_terminal() -> bool:
+    import os
+
+    try:
+        return sys.stdout.isatty() and os.path.samestat(os.fstat(sys.stdout.fileno()), os.fstat(sys.stderr.fileno()))
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def progress_bar(label: str, total: float | None = None, *, counts: bool = False) -> Bar:
+    """A :class:`Bar` for one long step (``with progress_bar("sweep", 800, counts=True) as
+    bar: ... on_rows=bar.rows``); drawn only on a terminal and not under ``-q``."""
+    return Bar(label, total, counts=counts)

@@ -4,13 +4,15 @@ Exit status: 0 every enforced check passed, 1 a check failed, 2 bad input or an 
 cannot be written (one line on stderr naming the file, the key and the problem; usage errors
 also give 2, in one line), 3 an internal error (one line; the traceback saved to a file), 130
 interrupted (Ctrl-C), 143 terminated (SIGTERM), 141 stdout closed by its reader. The
-readable summary goes to stdout; progress lines go to stderr, only when stderr is a terminal
-and ``--quiet`` is not given, so pipes and CI logs stay clean.
+readable summary goes to stdout; a progress bar goes to stderr, only when stderr is a
+terminal; ``-q`` prints nothing but errors (a JSON sent to ``--json -`` still goes to stdout),
+``-v`` adds log lines.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 import time
@@ -22,6 +24,7 @@ from uwcover.scene import load_scene
 from uwcover_verify.resolution import COARSE_FRACTION, check_resolution  # noqa: F401 (the one rule)
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+log = logging.getLogger(__name__)
 # --max-memory: the slab's working arrays take about this many bytes a voxel (verify.blocks),
 # and the process itself (Python, numpy, Open3D, the scene) about MIN_MEMORY before any.
 BYTES_PER_BLOCK_VOXEL = 24
@@ -75,16 +78,19 @@ def _number(text: str) -> float:
     return value
 
 
-def parser(prog: str = "verify") -> argparse.ArgumentParser:
+def parser(prog: str = "verify", *, add_help: bool = True) -> argparse.ArgumentParser:
+    """The verifier's flags (``add_help=False``: as a parent of ``uwcover verify``'s entry in
+    ``uwcover``'s parser, for its shell completion)."""
     from uwcover._version import __version__
 
-    from uwcover.errors import OneLineParser, path_arg
+    from uwcover.errors import OneLineParser, add_output_flags, path_arg
 
     p = OneLineParser(
         prog=prog, description="Independently verify an underwater sensor-network deployment: "
         "geometric and line-of-sight coverage, reachable free space, connectivity, localization, "
-        "safe paths. Exit 0 all pass, 1 a check failed, 2 bad input.")
-    p.add_argument("--version", action="version", version=f"{prog} (uwcover {__version__})")
+        "safe paths. Exit 0 all pass, 1 a check failed, 2 bad input.", add_help=add_help)
+    if add_help:
+        p.add_argument("--version", action="version", version=f"{prog} (uwcover {__version__})")
     p.add_argument("deployment", type=path_arg, help="deployment.json (uwcover.deployment/1) or a CSV of x,y,z,r_dc")
     p.add_argument("--scene", type=path_arg, help="scene TOML or the name of a bundled scene (required for a CSV; "
                                               "overrides the one the JSON names)")
@@ -115,7 +121,7 @@ def parser(prog: str = "verify") -> argparse.ArgumentParser:
     p.add_argument("--json", type=path_arg, metavar="FILE", help="write the verdict as JSON")
     p.add_argument("--rrd", type=path_arg, metavar="FILE", help="write a Rerun recording of the verdict")
     p.add_argument("--force", action="store_true", help="verify even when the scene file changed since the run")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_output_flags(p)
     return p
 
 
@@ -136,13 +142,13 @@ def load_inputs(args: argparse.Namespace):
         raise InputError(path, "scene", "the deployment names no scene: give --scene SCENE.toml")
     if args.scene is None:  # a path inside the file: stat it, never open a FIFO or a device
         named_scene_file(path, scene_path)
-    if args.scene is not None:
-        from uwcover import bundled
+    if args.scene is not None:  # a path or a bundled scene's name, by the rule load_scene follows
+        from uwcover.scene.load import scene_path as resolve
 
         try:
-            scene_path = args.scene = bundled.scene_file(args.scene)
-        except LookupError as err:
-            raise InputError(args.scene, "--scene", f"no such file, and {err}") from None
+            scene_path = args.scene = resolve(args.scene)
+        except InputError as err:
+            raise InputError(args.scene, "--scene", err.problem) from None
     scene = load_scene(scene_path)
     mismatch = dep.scene_sha256 is not None and dep.scene_sha256 != "" and dep.scene_sha256 != scene.sha256
     if mismatch and not args.force:
@@ -232,14 +238,19 @@ def main(argv: list[str] | None = None, prog: str = "verify", *, last: bool | No
 
 
 def _main(argv: list[str] | None, prog: str) -> int:
+    from uwcover.errors import echo, progress_bar, setup_output
+
     try:
         args = parser(prog).parse_args(argv)
     except SystemExit as exit_:  # argparse: --help (0) or a usage error (2)
         return int(exit_.code or 0) if not isinstance(exit_.code, str) else EXIT_INPUT
+    setup_output(args.quiet, args.verbose, prog=prog)
     dep, scene, mismatch = load_inputs(args)
+    log.info("deployment %s: %d robots placed; scene %s (%s)", args.deployment, len(dep.placed()),
+             scene.name, scene.path)
     if mismatch:
-        print(f"{prog}: warning: {args.deployment}: the scene or a file it names does not match "
-              "the run; verifying anyway (--force)", file=sys.stderr)
+        echo(f"{prog}: warning: {args.deployment}: the scene or a file it names does not match "
+             "the run; verifying anyway (--force)", file=sys.stderr)
     inputs = [args.deployment] + ([args.scene] if args.scene else []) + (
         [Path(dep.scene)] if dep.scene else [])
     refuse_outputs(args, scene, inputs)
@@ -252,22 +263,14 @@ def _main(argv: list[str] | None, prog: str) -> int:
     block_voxels = args.block_voxels or DEFAULT_BLOCK_VOXELS
     if args.max_memory is not None:
         block_voxels = max(1, (args.max_memory - MIN_MEMORY) // BYTES_PER_BLOCK_VOXEL)
-    show = not args.quiet and sys.stderr.isatty()
-    last: list = [None]
-
-    def progress(stage: str, fraction: float) -> None:
-        # One line per stage and tenth: a few dozen lines for a whole run.
-        key = (stage, int(fraction * 10))
-        if key != last[0]:
-            last[0] = key
-            print(f"verify: {stage} {key[1] * 10:3d} %", file=sys.stderr, flush=True)
-
+    log.info("voxels of %g m, slabs of at most %s voxels", args.resolution, f"{block_voxels:,}")
     t0 = time.perf_counter()
     try:
-        verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
-                        hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
-                        progress=progress if show else None, require_uplink=args.require_uplink,
-                        block_voxels=block_voxels, body_radius=args.body_radius, coarse=coarse)
+        with progress_bar("verify") as bar:
+            verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
+                            hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
+                            progress=bar.stage if bar.on else None, require_uplink=args.require_uplink,
+                            block_voxels=block_voxels, body_radius=args.body_radius, coarse=coarse)
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise
@@ -278,23 +281,24 @@ def _main(argv: list[str] | None, prog: str) -> int:
     data["inputs"]["forced_scene_mismatch"] = bool(mismatch)
     data["inputs"]["coarse"] = bool(coarse)
     say = sys.stderr if str(args.json) == "-" else sys.stdout  # stdout is the JSON's alone
-    print(verdict.summary(), file=say)
+    log.info("verdict %s in %.2f s", "pass" if verdict.passed else "FAIL", elapsed)
+    echo(verdict.summary(), file=say)
     if coarse:
-        print(f"{prog}: --coarse: voxels above a quarter of the smallest r_dc; the verdict is "
-              "inconclusive", file=say)
-    print(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""),
-          file=say)
+        echo(f"{prog}: --coarse: voxels above a quarter of the smallest r_dc; the verdict is "
+             "inconclusive", file=say)
+    echo(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""),
+         file=say)
     from uwcover.files import write_text
 
     if args.json is not None:
         write_text(args.json, json.dumps(data, indent=1, allow_nan=False) + "\n")
         if str(args.json) != "-":
-            print(f"wrote {args.json}")
+            echo(f"wrote {args.json}")
     if args.rrd is not None:
         from uwcover_verify.record import write_recording
 
         write_verdict_recording(args.rrd, verdict, scene, write_recording)
-        print(f"wrote {args.rrd}", file=say)
+        echo(f"wrote {args.rrd}", file=say)
     return EXIT_OK if verdict.passed else EXIT_FAILED
 
 

@@ -105,6 +105,11 @@ class Verdict:
             out["unobservable"] = dict(self.observability, where=where[:MAX_WHERE], where_total=len(where))
         return out
 
+    def _repr_html_(self) -> str:
+        """A notebook's view: a compact table of the inputs, every check (pass or fail, its
+        note) and the largest holes (:func:`html`)."""
+        return html(self)
+
     def summary(self) -> str:
         """A readable multi-line summary: the verdict, then one line per check, then the
         largest holes."""
@@ -141,3 +146,46 @@ class Verdict:
             if len(hs.holes) > 5:
                 lines.append(f"    ... and {len(hs.holes) - 5} more")
         return "\n".join(lines)
+
+
+#: Holes a notebook table lists per kind (the rest are counted).
+HTML_HOLES = 5
+_STATUS_HTML = {"pass": ("pass", "#1a7f37"), "fail": ("FAIL", "#cf222e"), "not_applicable": ("n/a", "#6e7781")}
+
+
+def html(verdict: Verdict, *, title: bool = True) -> str:
+    """``verdict`` as an HTML fragment for a notebook: the verdict and its inputs (scene,
+    robots placed, voxels), one row a check (status, enforced or only reported, note), then
+    the largest holes of each kind (volume [m^3], centroid [m], reachable). ``title=False``
+    leaves out the first line, for a table that embeds it (a run's)."""
+    from html import escape
+
+    i = verdict.inputs
+    rows = []
+    if title:
+        shape = " x ".join(str(s) for s in i.get("grid_shape", ()))
+        size = " x ".join(f"{s:g}" for s in i.get("voxel_size_m", ()))
+        rows.append(f"<caption style='text-align:left'><b>verify: {'PASS' if verdict.passed else 'FAIL'}</b> "
+                    f"scene {escape(str(i.get('scene')))}, {i.get('robots_placed')} robots placed, "
+                    f"{shape} voxels of {size} m</caption>")
+    rows.append("<tr><th style='text-align:left'>check</th><th style='text-align:left'>status</th>"
+                "<th style='text-align:left'>figures</th></tr>")
+    for name, c in verdict.checks.items():
+        word, colour = _STATUS_HTML[c.status]
+        if c.status == "fail" and not c.enforced:
+            word, colour = "fail (reported, not enforced)", "#9a6700"
+        rows.append(f"<tr><td>{escape(name)}</td><td style='color:{colour}'><b>{escape(word)}</b></td>"
+                    f"<td style='text-align:left'>{escape(c.note)}</td></tr>")
+    for kind, hs in (("hole", verdict.holes), ("line-of-sight hole", verdict.los_holes),
+                     ("unobservable water", verdict.unobservable)):
+        if hs is None or not hs.holes:
+            continue
+        for h in hs.holes[:HTML_HOLES]:
+            centre = ", ".join(f"{v:.1f}" for v in h.centroid)
+            tag = "" if h.reachable else " (unreachable)"
+            rows.append(f"<tr><td>largest {escape(kind)}</td><td>{h.volume_m3:,.1f} m<sup>3</sup></td>"
+                        f"<td style='text-align:left'>at ({centre}) m{tag}</td></tr>")
+        if len(hs.holes) > HTML_HOLES:
+            rows.append(f"<tr><td></td><td></td><td style='text-align:left'>... and "
+                        f"{len(hs.holes) - HTML_HOLES} more {escape(kind)}s</td></tr>")
+    return "<table class='uwcover-verdict'>" + "".join(rows) + "</table>"

@@ -147,7 +147,7 @@ def test_a_lie_is_exit_1_on_the_command_line(paper, tmp_path, capsys):
     dep.scene = str(PAPER)
     path = tmp_path / "lie.json"
     dio.write(dep, path)
-    assert main([str(path), "--resolution", "4", "--no-los", "--quiet"]) == 1
+    assert main([str(path), "--resolution", "4", "--no-los"]) == 1
     out = capsys.readouterr().out
     assert "consistency" in out and "the geometry gives" in out
 

@@ -188,12 +188,11 @@ def test_progress_goes_to_a_terminal_stderr_only(files, capsys, monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     code, out, err = run_cli(dep_path, "--resolution", "3", capsys=capsys)
     assert code == 0
-    lines = err.strip().splitlines()
-    assert "verify: line of sight 100 %" in lines and lines[-1] == "verify: done 100 %"
-    assert "verify: line of sight" not in out
+    assert "verify: line of sight" in err and "verify: done" in err and "ETA" in err
+    assert "verify: line of sight" not in out and "ETA" not in out
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     code, out, err = run_cli(dep_path, "--resolution", "3", "--quiet", capsys=capsys)
-    assert code == 0 and err == ""
+    assert code == 0 and err == "" and out == ""
 
 
 def test_slab_flags_bound_memory_and_keep_the_verdict(files, tmp_path, capsys):

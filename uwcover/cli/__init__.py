@@ -11,6 +11,13 @@ same cleanup), 141 stdout closed by its reader (``| head``: the work still finis
 it would print is dropped). Usage errors are one line (``uwcover run: error: ... (try
 'uwcover run --help')``). Never a bare traceback: :func:`guard` is the one place that
 decides.
+
+Every command takes ``-q`` (nothing but errors) and ``-v`` (log lines through
+:mod:`logging`), and draws its long steps as progress bars on a terminal's stderr
+(:mod:`uwcover.errors`: :func:`~uwcover.errors.setup_output`,
+:func:`~uwcover.errors.progress_bar`). ``--print-completion bash|zsh`` prints the shell's
+completion script (shtab). The environment gives defaults: ``UWCOVER_SCHEDULER`` the Dask
+scheduler of sweep, estimate and stats, ``UWCOVER_OUT`` the folder runs are written under.
 """
 from __future__ import annotations
 
@@ -86,36 +93,69 @@ def main(argv: list[str] | None = None) -> int:
         return verify_main(argv[1:], prog="uwcover verify", last=last)
 
     def work() -> int:
+        from uwcover.errors import setup_output
+
         try:
-            args = parser().parse_args(argv)
+            args = parser(completion="--print-completion" in argv).parse_args(argv)
         except SystemExit as exit_:  # --help, --version (0) or a usage error (2), printed
             return exit_.code if isinstance(exit_.code, int) else EXIT_INPUT
+        setup_output(args.quiet, args.verbose, prog=f"uwcover {args.command}")
         return args.func(args)
 
     return guard(work, last=last)
 
 
 def scene_path(arg: str | Path) -> Path:
-    """A scene argument as a path (:func:`uwcover.bundled.scene_file`: the file, else the bundled
-    scene of that name). Raises :class:`InputError` when it is neither."""
-    from uwcover import bundled
+    """A scene argument as a path, by the rule ``uwcover.load_scene`` follows too
+    (:func:`uwcover.scene.load.scene_path`: the file, else the bundled scene of that name).
+    Raises :class:`InputError` when it is neither."""
+    from uwcover.scene.load import scene_path as resolve
 
-    try:
-        return bundled.scene_file(arg)
-    except LookupError as err:
-        raise InputError(str(arg), "", f"no such file, and {err}") from None
+    return resolve(arg)
 
 
-def parser() -> argparse.ArgumentParser:
+#: The environment's defaults, and the flags they stand for (``uwcover --help`` lists them).
+ENV_SCHEDULER, ENV_OUT = "UWCOVER_SCHEDULER", "UWCOVER_OUT"
+
+EPILOG = f"""\
+Every command takes -q (nothing but errors) and -v (log lines on stderr); progress bars
+are drawn on stderr when it is a terminal. Run "uwcover COMMAND --help" for a command's flags.
+
+environment:
+  {ENV_SCHEDULER}   default --scheduler of sweep, estimate and stats (tcp://HOST:PORT), when
+                      neither --scheduler nor --workers is given
+  {ENV_OUT}         the output root: run writes to $UWCOVER_OUT/<scene name> when --out is not
+                      given (default runs/<scene name>)
+
+exit status: 0 success (every check passed), 1 a check failed, 2 bad input, 3 internal error,
+130 interrupted, 143 terminated, 141 stdout closed by its reader.
+shell completion: eval "$(uwcover --print-completion bash)" (or zsh)."""
+
+
+def env_default(name: str) -> str | None:
+    """The environment variable ``name``, or ``None`` when it is unset or blank."""
+    import os
+
+    value = os.environ.get(name, "").strip()
+    return value or None
+
+
+def parser(*, completion: bool = False) -> argparse.ArgumentParser:
+    """``uwcover``'s parser; ``completion``: with the verifier's flags under ``verify``, for
+    ``--print-completion`` (they cost the verifier's import, which ``--help`` need not pay)."""
     from uwcover.cli import analysis, plot, run, site, sweep
 
-    from uwcover.errors import OneLineParser
+    from uwcover.errors import OneLineParser, add_output_flags
 
-    p = OneLineParser(prog="uwcover", description=__doc__.splitlines()[0])
+    p = OneLineParser(prog="uwcover", description="uwcover: build 3D underwater sensor networks "
+                      "without sensing holes (Algorithm 1 of Kim, Appl. Sci. 2021), and check them "
+                      "with an independent verifier.", epilog=EPILOG,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"uwcover {__version__}")
+    _completion(p)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run.add_parser(sub)
-    sub.add_parser("verify", help="check a deployment (see: uwcover verify --help)")
+    _verify_placeholder(sub, completion)
     analysis.add_parsers(sub)
     plot.add_parser(sub)
     sweep.add_parser(sub)
@@ -124,4 +164,31 @@ def parser() -> argparse.ArgumentParser:
         from uwcover.cli import scenes
 
         scenes.add_parser(sub)
+    for name, command in sub.choices.items():
+        if name != "verify":  # the verifier's own parser has them
+            add_output_flags(command)
     return p
+
+
+def _verify_placeholder(sub, completion: bool) -> None:
+    """``uwcover verify`` runs the verifier's own command line (:func:`main` hands it the
+    arguments); for ``--print-completion`` its flags are copied here."""
+    help = "check a deployment (see: uwcover verify --help)"
+    if not completion:
+        sub.add_parser("verify", help=help)
+        return
+    from uwcover_verify.cli import parser as verify_parser
+
+    sub.add_parser("verify", help=help, parents=[verify_parser("uwcover verify", add_help=False)],
+                   add_help=False)
+
+
+def _completion(p: argparse.ArgumentParser) -> None:
+    """``--print-completion bash|zsh|tcsh``: the shell's completion script for every command
+    and flag (shtab), e.g. ``eval "$(uwcover --print-completion bash)"``."""
+    try:
+        import shtab
+    except ImportError:  # an install without it: no completion, every command still works
+        return
+    shtab.add_argument_to(p, ["--print-completion"], help="print the shell's completion script "
+                          "and exit")

@@ -7,7 +7,7 @@ import argparse
 import json
 
 from uwcover.cli.sweep import add_cluster_flags, guarded, refuse_overwriting_inputs, where
-from uwcover.errors import InputError, path_arg
+from uwcover.errors import InputError, echo, path_arg, progress_bar
 from uwcover.scene import POLICIES
 
 
@@ -59,8 +59,8 @@ def _policies(args: argparse.Namespace, scene) -> tuple[str, ...]:
 
 def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
     """The study's rows; ``before(scene)`` checks the loaded scene before any run."""
+    from uwcover.errors import progress_bar
     from uwcover.pipeline import load
-    from uwcover.sweep.execute import Progress
     from uwcover.sweep.studies import study
 
     from uwcover.cli import scene_path
@@ -82,9 +82,9 @@ def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
         store = ResultStore(args.out)
     executor = where(args, default_local=False)
     try:
-        rows = study(scene, args.seeds, policies, mode=mode, where=executor,
-                     on_rows=store.write if store else None,
-                     progress=Progress(args.seeds * len(policies), label))
+        with progress_bar(f"{label}: seeds", args.seeds * len(policies), counts=True) as bar:
+            rows = study(scene, args.seeds, policies, mode=mode, where=executor,
+                         on_rows=store.write if store else None, progress=bar.rows)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers' tasks in flight are lost anyway
         executor.close(now=True)
         executor = None
@@ -105,7 +105,6 @@ def _emit_json(args, doc: dict) -> None:
 
 def _estimate(args: argparse.Namespace) -> int:
     import dataclasses
-    import sys
 
     from uwcover.analysis.estimate import HEADER, PAPER_ROBOTS, estimate_from_rows, open_scene
     from uwcover.analysis.limits import limits
@@ -125,8 +124,6 @@ def _estimate(args: argparse.Namespace) -> int:
 
     scene, rows = _run_study(args, "estimate", "estimate", before=fine_enough)
     results = [estimate_from_rows(r, policy) for policy, r in rows.items()]
-    say = (lambda text: print(f"\r{text:<70}", end="", file=sys.stderr, flush=True)) \
-        if sys.stderr.isatty() else None
     # The estimate's own workspace (obstacles removed, supply unlimited), and, when the scene
     # has obstacles, the same fleet with them known to the planner.
     cases = [("", open_scene(scene))]
@@ -138,30 +135,29 @@ def _estimate(args: argparse.Namespace) -> int:
         if h is None:  # the default grid, made fine enough for the fleet where a site is large
             h = min(default_resolution(case), coarse_limit(fleet_radii(case)) or float("inf"))
         try:
-            found[key] = limits(case, resolution=h, planned=not args.no_plan,
-                                fit=not args.no_fit, progress=say)
+            with progress_bar("plan" + (" (obstacles known)" if key else "")) as bar:
+                found[key] = limits(case, resolution=h, planned=not args.no_plan,
+                                    fit=not args.no_fit, progress=bar.text if bar.on else None)
         except PlanTooLarge as err:
             raise InputError(scene.path, "", f"{err}; run with --no-plan") from None
         except ValueError as err:  # a check grid the verifier refuses (too many voxels)
             raise InputError("--resolution", "", str(err)) from None
-    if say:
-        print(f"\r{'':<70}\r", end="", file=sys.stderr, flush=True)
     paper = PAPER_ROBOTS.get(scene.name)
     if args.json != "-":  # stdout is the JSON's alone
-        print(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
+        echo(f"{scene.name}: robots dropped until no frontierPoint is left, obstacles removed "
               f"(Section 4.1)")
         if paper is not None:
-            print(f"  {'paper (Section 4.1, Figure 4)':<34} {paper:>4}")
+            echo(f"  {'paper (Section 4.1, Figure 4)':<34} {paper:>4}")
         for key, lim in found.items():
             indent = "  "
             if key == "known":
-                print(f"  with the scene's {len(scene.obstacles)} obstacles known:")
+                echo(f"  with the scene's {len(scene.obstacles)} obstacles known:")
                 indent = "    "
             for line in _limit_lines(lim, 34 - len(indent) + 2):
-                print(indent + line)
-        print(HEADER)
+                echo(indent + line)
+        echo(HEADER)
         for result in results:
-            print(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
+            echo(result.row() + (f"  ({result.exhausted} runs ran out of robots)" if result.exhausted else ""))
     if args.json:
         doc = {"schema": "uwcover.estimate/1", "scene": scene.name, "scene_sha256": scene.sha256,
                "paper_robots": paper,
@@ -209,10 +205,10 @@ def _stats(args: argparse.Namespace) -> int:
     scene, rows = _run_study(args, "deploy", "stats")
     results = [stats_from_rows(r, policy) for policy, r in rows.items()]
     if args.json != "-":
-        print(f"{scene.name}: robots that moved and mission time (simulated) per run")
-        print(STATS_HEADER)
+        echo(f"{scene.name}: robots that moved and mission time (simulated) per run")
+        echo(STATS_HEADER)
         for result in results:
-            print(result.row())
+            echo(result.row())
     if args.json:
         _emit_json(args, {"schema": "uwcover.stats/1", "scene": scene.name, "scene_sha256": scene.sha256,
                           "policies": [{"policy": s.policy, "seeds": list(s.seeds),
@@ -227,5 +223,5 @@ def _report(args: argparse.Namespace) -> int:
 
     refuse_overwriting_inputs(args.out, args.results)
     for path in write_report(args.results, args.out):
-        print(f"wrote {path}")
+        echo(f"wrote {path}")
     return 0

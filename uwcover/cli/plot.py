@@ -4,12 +4,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uwcover.errors import InputError, path_arg
+from uwcover.errors import InputError, echo, path_arg
 
 
 def add_parser(sub) -> None:
-    plot = sub.add_parser("plot", help="draw a deployment to a PNG",
-                          description="Draw a deployment file as the four-panel figure (PNG).")
+    plot = sub.add_parser("plot", help="draw a deployment to a PNG (the seven-panel figure)",
+                          description="Draw a deployment file as the seven-panel figure (PNG, "
+                          "1800 x 1550 pixels): (a) the final configuration in 3D, (b) the top view "
+                          "and (c) the side view, (d) the robots' paths by ship, (e) coverage "
+                          "against robots placed, (f) localization error by hop count, (g) the "
+                          "run's figures and, with --verdict, every check and the holes it found.")
     plot.add_argument("deployment", type=path_arg)
     plot.add_argument("-o", "--output", type=path_arg, required=True, help="PNG file ('-': stdout)")
     plot.add_argument("--scene", type=path_arg, help="overrides the scene the deployment names")
@@ -41,7 +45,7 @@ def _plot(args: argparse.Namespace) -> int:
     refuse_inputs(args.output, inputs + ([args.verdict] if args.verdict else []), "-o")
     write_with(args.output, lambda tmp: plot_deployment(dep, scene, tmp, verdict=verdict), suffix=".png")
     if str(args.output) != STDOUT:
-        print(f"wrote {args.output}")
+        echo(f"wrote {args.output}")
     return 0
 
 

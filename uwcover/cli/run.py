@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 from uwcover.errors import InputError, path_arg
 from uwcover.scene import POLICIES, Scene
+
+log = logging.getLogger(__name__)
 
 
 def add_parser(sub) -> None:
@@ -15,7 +18,8 @@ def add_parser(sub) -> None:
                          "and figure into one folder.")
     run.add_argument("scene", type=path_arg, help="scene TOML file, or the name of a bundled scene "
                      "(uwcover scenes)")
-    run.add_argument("--out", type=path_arg, help="output folder (default runs/<scene name>)")
+    run.add_argument("--out", type=path_arg, help="output folder (default $UWCOVER_OUT/<scene name>, "
+                     "or runs/<scene name> when UWCOVER_OUT is not set)")
     run.add_argument("--seed", type=int, help="overrides the scene's seed")
     run.add_argument("--policy", choices=POLICIES, help="overrides policy.frontier")
     run.add_argument("--margin", type=float, help="overrides policy.margin [m]")
@@ -29,8 +33,6 @@ def add_parser(sub) -> None:
                       help="stream to a running Rerun viewer: rerun+http://HOST:PORT/proxy, HOST:PORT or PORT")
     run.add_argument("--sonar-rays", action="store_true",
                      help="record the newest robot's sonar rays that found free space (world/sonar)")
-    run.add_argument("-q", "--quiet", action="store_true",
-                     help="print nothing but errors (the exit status is the verdict)")
     run.add_argument("--no-record", action="store_true", help="write no recording")
     run.add_argument("--no-verify", action="store_true", help="skip the verifier")
     run.add_argument("--no-plot", action="store_true", help="write no figure")
@@ -47,6 +49,14 @@ def add_parser(sub) -> None:
     run.add_argument("--repair-rounds", type=int, default=None, metavar="N",
                      help="at most N verify-and-repair rounds (default 10)")
     run.set_defaults(func=_run)
+
+
+def output_root() -> Path:
+    """Where a run writes when ``--out`` is not given: ``$UWCOVER_OUT``, else ``runs``."""
+    from uwcover.cli import ENV_OUT, env_default
+
+    root = env_default(ENV_OUT)
+    return Path(root) if root is not None else Path("runs")
 
 
 #: Flag -> the scene key it overrides (every flag has a scene key).
@@ -79,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     from uwcover import deployment as deployment_io
     from uwcover import pipeline
     from uwcover.cli import EXIT_FAILED, EXIT_OK, scene_path
+    from uwcover.errors import echo, progress_bar
     from uwcover.files import (RUN_OUTPUTS, OutputError, Publication, check_target, is_special,
                                publish, referenced_files, referenced_files_sha256, refuse_inputs,
                                write_text)
@@ -95,7 +106,9 @@ def _run(args: argparse.Namespace) -> int:
 
         check_resolution(scene, [spec.r_dc for ship in scene.ships for spec in ship.robots],
                          args.resolution, coarse=args.coarse, certify=False)
-    out = args.out or Path("runs") / scene.name
+    out = args.out or output_root() / scene.name
+    log.info("scene %s from %s (sha256 %s...), seed %d; output folder %s", scene.name, scene.path,
+             scene.sha256[:12], scene.seed, out)
     inputs = [p for p in [scene.path, *referenced_files(scene).values()] if p is not None]
     refuse_inputs(out, inputs, "--out")
     live = args.spawn or args.connect is not None
@@ -120,11 +133,12 @@ def _run(args: argparse.Namespace) -> int:
                 recorder = _recording(lambda: Recorder(
                     scene, rrd=drain.fifo if drain else None, spawn=args.spawn, connect=args.connect,
                     sonar_rays=args.sonar_rays), rrd)
-            result = _recording(lambda: pipeline.deploy(
-                scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
-                literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
-                resolution=args.resolution, coarse=args.coarse, record=recorder, log=None if args.quiet else print,
-                progress=None if args.quiet else verify_progress()), rrd)
+            with progress_bar("verify") as bar:
+                result = _recording(lambda: pipeline.deploy(
+                    scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
+                    literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
+                    resolution=args.resolution, coarse=args.coarse, record=recorder, log=bar.echo,
+                    progress=bar.stage if bar.on else None), rrd)
             ended = True
         finally:
             if drain is not None:
@@ -151,34 +165,16 @@ def _run(args: argparse.Namespace) -> int:
             writers["figure.png"] = lambda p: plot_deployment(result.deployment, result.scene, p,
                                                               verdict=result.verdict)
         written = publish(out, writers, publication=pub)
-    if args.quiet:
-        return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
+    log.info("engine %.2f s, verifier %.2f s, %d repair rounds; published %s", result.engine_s,
+             result.verify_s, len(result.rounds), ", ".join(p.name for p in written))
     if result.verdict is not None:
-        print(result.verdict.summary())
+        echo(result.verdict.summary())
     names = [p.name for p in written]
     shown = [p for p in written if p.parent == Path(out) and p.name != "recording.rrd"]
     order = shown[:2] + ([rrd] if rrd is not None and (Path(rrd).name in names or is_special(rrd)) else []) + shown[2:]
     for path in order:
-        print(f"wrote {path}")
+        echo(f"wrote {path}")
     return EXIT_OK if result.passed in (None, True) else EXIT_FAILED
-
-
-def verify_progress():
-    """The verifier's stages on one stderr line that rewrites itself, with the time spent,
-    when stderr is a terminal; ``None`` otherwise (piped output stays clean)."""
-    import sys
-    import time
-
-    if not sys.stderr.isatty():
-        return None
-    start = time.perf_counter()
-
-    def show(stage: str, fraction: float) -> None:
-        end = "\r" if stage != "done" else "\r" + " " * 60 + "\r"
-        print(f"verifying: {stage} {100 * fraction:3.0f} % ({time.perf_counter() - start:.1f} s)",
-              end=end, file=sys.stderr, flush=True)
-
-    return show
 
 
 #: Seconds :meth:`Drain.close` waits for the recording's last bytes after a whole run, and

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uwcover.errors import InputError, path_arg
+from uwcover.errors import InputError, echo, path_arg, progress_bar
 from uwcover.scene.model import CROP_FRAMES, GRID_PROJECTIONS, GRID_VALUES
 
 
@@ -41,7 +41,6 @@ def add_parser(sub) -> None:
                    help="for lon/lat grids: UTM zone of the centre, or a local tangent plane")
     p.add_argument("--resample", type=float, metavar="CELL", help="new cell [m]")
     p.add_argument("--crs", help="XYZ files: the CRS of x, y (EPSG:4326 for lon/lat)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_site)
 
 
@@ -56,8 +55,7 @@ def _site(args: argparse.Namespace) -> int:
     from uwcover.sites.writer import locate, scene_text, write_scene
 
     def say(text: str) -> None:
-        if not args.quiet:
-            print(f"uwcover site: {text}", file=sys.stderr, flush=True)
+        echo(f"uwcover site: {text}", file=sys.stderr, flush=True)
 
     out = args.out
     if not out.strip():
@@ -99,7 +97,8 @@ def _site(args: argparse.Namespace) -> int:
             say(text)
 
     try:
-        fleet = size_fleet(scene, robots=args.robots, progress=planning)
+        with progress_bar("plan") as bar:  # on a terminal; else one line per planner setting
+            fleet = size_fleet(scene, robots=args.robots, progress=bar.text if bar.on else planning)
     except ValueError as err:  # no free water in the box
         raise InputError(args.file, "site", str(err)) from None
     say(fleet.line)

@@ -32,15 +32,31 @@ def add_cluster_flags(p, default: str) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N",
                        help=f"worker processes of a local cluster, 0 for this process (default: {default})")
-    where.add_argument("--scheduler", metavar="ADDR", help="a running Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--scheduler", metavar="ADDR", help="a running Dask scheduler, tcp://HOST:PORT "
+                       "(default: $UWCOVER_SCHEDULER when set and --workers is not given)")
 
 
 def where(args: argparse.Namespace, *, default_local: bool):
+    import logging
+
     from uwcover.sweep.execute import executor
 
     if args.workers is not None and args.workers < 0:
         raise InputError("--workers", "", f"must be >= 0, got {args.workers}")
-    return executor(args.workers, args.scheduler, default_local=default_local)
+    address = scheduler(args)
+    found = executor(args.workers, address, default_local=default_local)
+    logging.getLogger(__name__).info("tasks run on %s", f"the scheduler {address}" if address else
+                                     type(found).__name__)
+    return found
+
+
+def scheduler(args: argparse.Namespace) -> str | None:
+    """``--scheduler``, else ``$UWCOVER_SCHEDULER`` unless ``--workers`` chose a local cluster."""
+    from uwcover.cli import ENV_SCHEDULER, env_default
+
+    if args.scheduler is not None or args.workers is not None:
+        return args.scheduler
+    return env_default(ENV_SCHEDULER)
 
 
 def guarded(command):
@@ -63,7 +79,8 @@ def refuse_overwriting_inputs(out: Path, *inputs: Path) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from uwcover.sweep.execute import Progress, run_tasks
+    from uwcover.errors import echo, progress_bar
+    from uwcover.sweep.execute import run_tasks
     from uwcover.sweep.spec import load_sweep
     from uwcover.sweep.store import ResultStore
 
@@ -78,17 +95,16 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         if todo:
             executor = where(args, default_local=True)
-        print(f"sweep {sweep.name}: {len(sweep.tasks)} tasks"
-              + (f", {skipped} done already, {len(todo)} to run" if args.resume else ""), file=sys.stderr)
+        echo(f"sweep {sweep.name}: {len(sweep.tasks)} tasks"
+             + (f", {skipped} done already, {len(todo)} to run" if args.resume else ""), file=sys.stderr)
         if todo:
-            progress = Progress(len(todo))
-
             def on_rows(rows: list[dict]) -> None:
                 nonlocal failed
                 store.write(rows)
                 failed += sum(r.get("error") is not None for r in rows)
 
-            run_tasks(todo, executor, on_rows=on_rows, progress=progress, collect=False)
+            with progress_bar("sweep: tasks", len(todo), counts=True) as bar:
+                run_tasks(todo, executor, on_rows=on_rows, progress=bar.rows, collect=False)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers' tasks in flight are lost anyway
         if executor is not None:
             executor.close(now=True)
@@ -98,6 +114,6 @@ def _sweep(args: argparse.Namespace) -> int:
         if executor is not None:
             executor.close()
     rows = store.finish()
-    print(f"wrote {args.out}: {rows} rows" + (f" ({failed} failed this time: see the error column)"
+    echo(f"wrote {args.out}: {rows} rows" + (f" ({failed} failed this time: see the error column)"
                                               if failed else ""))
     return 0

@@ -4,7 +4,8 @@ Open3D's wheels link against ``libusb-1.0`` and fail at import on machines witho
 the system has none, load the copy shipped by the ``libusb-package`` wheel into the global
 symbol table first. Everyone imports Open3D as ``from uwcover.geometry._open3d import o3d``;
 ``o3d`` loads Open3D (about a second) the first time one of its attributes is read, so a run
-that casts no ray (a scene without obstacles) never pays for it.
+that casts no ray (a scene without obstacles) never pays for it. In a Jupyter kernel the
+import prints no "WebVisualizer" banner (:func:`_no_web_visualizer`).
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import importlib
+import os
 import signal
 import threading
 
@@ -37,7 +39,7 @@ def load():
     if module is None:
         _preload_libusb()
         try:
-            with _signals_after():
+            with _signals_after(), _no_web_visualizer():
                 module = importlib.import_module("open3d")
         except ModuleNotFoundError as err:  # Open3D is an extra: two builds share one folder
             if err.name != "open3d":
@@ -47,6 +49,24 @@ def load():
                                name="open3d") from None
         _Open3D.module = module
     return module
+
+
+@contextlib.contextmanager
+def _no_web_visualizer():
+    """Open3D's import, in a Jupyter kernel, prints "Jupyter environment detected. Enabling
+    Open3D WebVisualizer." and switches its window system to WebRTC; uwcover draws nothing
+    with Open3D, so neither is wanted. Its own switch is the environment variable
+    ``OPEN3D_DISABLE_WEB_VISUALIZER``, read once by that import: set for it, then put back
+    (a value the user set is left alone)."""
+    key = "OPEN3D_DISABLE_WEB_VISUALIZER"
+    if key in os.environ:
+        yield
+        return
+    os.environ[key] = "true"
+    try:
+        yield
+    finally:
+        os.environ.pop(key, None)
 
 
 @contextlib.contextmanager

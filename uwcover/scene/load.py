@@ -264,9 +264,23 @@ def _describe(value: Any) -> str:
     return _typename(value)
 
 
+def scene_path(arg: str | Path) -> Path:
+    """The one rule for what a scene argument means, in ``uwcover.load_scene`` and on every
+    command line: the file ``arg`` when it exists or when the text has a folder in it
+    (``scenes/paper.toml``), else the bundled scene of that name (``paper-open``,
+    :func:`uwcover.bundled.scene_file`). Raises :class:`InputError` when it is neither."""
+    from uwcover import bundled
+
+    try:
+        return bundled.scene_file(arg)
+    except LookupError as err:
+        raise InputError(str(arg), "", f"no such file, and {err}") from None
+
+
 def load_scene(path: str | Path) -> Scene:
-    """Read and validate the scene file at ``path``. Raises :class:`InputError`."""
-    path = Path(path)
+    """Read and validate the scene file at ``path``, or the bundled scene of that name
+    (:func:`scene_path`: ``load_scene("paper-open")``). Raises :class:`InputError`."""
+    path = scene_path(path)
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_SCENE_BYTES + 1)

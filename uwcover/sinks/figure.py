@@ -168,10 +168,8 @@ def figure(deployment: Deployment, scene: Scene, *, verdict=None,
     (a ``dict`` with ``checks``); reachable holes are marked in panels (a) to (c) and every
     check is listed in panel (g). ``fig.axes`` are the panels in order (a) to (g).
     """
-    from matplotlib.figure import Figure
-
     curve = coverage_curve(deployment, scene) if curve is None else curve
-    fig = Figure(figsize=FIGSIZE, dpi=DPI)
+    fig = _figure_class()(figsize=FIGSIZE, dpi=DPI)
     grid = fig.add_gridspec(3, 3, height_ratios=(1.35, 1.0, 0.78), width_ratios=(1.25, 1.0, 1.0),
                             hspace=0.22, wspace=0.16, left=0.035, right=0.985, top=0.945, bottom=0.015)
     ax_a = fig.add_subplot(grid[0, 0], projection="3d")
@@ -191,6 +189,42 @@ def figure(deployment: Deployment, scene: Scene, *, verdict=None,
     fig.suptitle(f"uwcover: scene {scene.name}, seed {deployment.seed if deployment.seed is not None else scene.seed}, "
                  f"status {deployment.status}", fontsize=13, y=0.99)
     return fig
+
+
+#: Pixels per inch of the PNG a notebook shows (the file's are :data:`DPI`): 1080 x 930.
+NOTEBOOK_DPI = 60
+
+
+def _figure_class():
+    """A matplotlib ``Figure`` that a notebook shows as a PNG.
+
+    The figure is made without pyplot (no global state, no backend window, nothing to close),
+    and IPython shows a bare ``Figure`` as an image only once pyplot's inline backend has
+    registered its formatter: in a fresh kernel ``uwcover.figure(result)`` printed
+    ``<Figure size 1800x1550 with 7 Axes>``. ``_repr_png_`` draws it with Agg whatever the
+    backend; pyplot's formatter, when registered, takes precedence and draws the same."""
+    global _FIGURE
+    if _FIGURE is not None:
+        return _FIGURE
+    from matplotlib.figure import Figure
+
+    class UwcoverFigure(Figure):
+        def _repr_png_(self) -> bytes:
+            import io
+
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+            if not isinstance(self.canvas, FigureCanvasAgg):
+                FigureCanvasAgg(self)
+            buf = io.BytesIO()
+            self.savefig(buf, format="png", dpi=NOTEBOOK_DPI, metadata={"Software": None})
+            return buf.getvalue()
+
+    _FIGURE = UwcoverFigure
+    return _FIGURE
+
+
+_FIGURE = None  # the class, made on first use (matplotlib is imported then)
 
 
 def plot_deployment(deployment: Deployment, scene: Scene, out: Path, *, verdict=None) -> Path:

@@ -157,30 +157,90 @@ def moving_path(robot: int) -> str:
     return f"{MOVING}/{robot}"
 
 
+#: The obstacles' alpha in the 3D view (of 255): translucent, so that holes under a seabed or
+#: inside a rock, and their labels, show through.
+OBSTACLE_VIEW_ALPHA = 80
+#: The verdict's whole summary as a text document (the "Verdict" view); the TextLog row at
+#: :data:`VERDICT` stays too, in the event log.
+VERDICT_TEXT = "world/verify/verdict"
+#: Heights of the top row (3D view and time series) and of the verdict below it.
+VERDICT_ROW_SHARES = (1.6, 1.0)
+#: Boxes of the verifier's holes, whose labels (volume) the 3D view always shows.
+HOLE_BOXES = tuple(f"world/verify/{kind}/components" for kind in ("holes", "los_holes", "unobservable"))
+
+
 def blueprint() -> rrb.Blueprint:
     """The layout saved in every recording: the 3D world left; right, the time series, the
-    verdict and the event log. In the 3D view only failing links carry labels: the
-    verifier's one-way links always show theirs, the graph's links never."""
+    verdict and the event log.
+
+    It opens on the final state: the time panel follows the newest data, so the cursor
+    stands at the end of the run once the file is loaded (scrub back to replay). In the 3D
+    view the obstacles and a seabed are translucent (:data:`OBSTACLE_VIEW_ALPHA`) and every
+    hole's box carries its label, so holes under the terrain show; only failing links carry
+    labels: the verifier's one-way links always, the graph's links never. The verdict is a
+    text document, every line of it in view (a text log shows one line an entry)."""
+    labelled = rr.Boxes3D.from_fields(show_labels=True)
+    overrides = {
+        ONE_WAY: rr.LineStrips3D.from_fields(show_labels=True),
+        GRAPH: rr.LineStrips3D.from_fields(show_labels=False),
+        "world/obstacles": rr.Mesh3D.from_fields(albedo_factor=_rgba(OBSTACLE_COLOR, OBSTACLE_VIEW_ALPHA)),
+        **{path: labelled for path in HOLE_BOXES},
+    }
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="Deployment", overrides={
-                ONE_WAY: rr.LineStrips3D.from_fields(show_labels=True),
-                GRAPH: rr.LineStrips3D.from_fields(show_labels=False),
-            }),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/metrics/coverage_estimate", name="Coverage estimate (lattice)"),
-                rrb.TimeSeriesView(origin="/metrics/localization_error",
-                                   name="Localization error [m]"),
-                rrb.TimeSeriesView(origin="/metrics/robots_placed", name="Robots placed"),
-                rrb.TimeSeriesView(origin="/metrics/pings", name="Pings"),
-                rrb.TextLogView(origin="/" + VERDICT, name="Verdict"),
-                rrb.TextLogView(origin="/log", name="Events"),
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="/world", name="Deployment", overrides=overrides),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/metrics/coverage_estimate", name="Coverage estimate (lattice)"),
+                    rrb.TimeSeriesView(origin="/metrics/localization_error",
+                                       name="Localization error [m]"),
+                    rrb.TimeSeriesView(origin="/metrics/robots_placed", name="Robots placed"),
+                    rrb.TimeSeriesView(origin="/metrics/pings", name="Pings"),
+                    rrb.TextLogView(origin="/", contents=[f"+ /{LOG}/**", f"+ /{VERDICT}"], name="Events"),
+                ),
+                column_shares=[3, 2],
             ),
-            column_shares=[3, 2],
+            # Across the whole window: the summary's lines are up to 150 characters long.
+            rrb.TextDocumentView(origin="/" + VERDICT_TEXT, name="Verdict"),
+            row_shares=[VERDICT_ROW_SHARES[0], VERDICT_ROW_SHARES[1]],
         ),
-        rrb.TimePanel(timeline="sim_time"),
-        collapse_panels=False,
+        rrb.TimePanel(timeline="sim_time", play_state="following"),
+        # The blueprint and selection panels take a third of the window and say nothing a
+        # first look needs; a click opens them.
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
     )
+
+
+#: Holes named per kind on the verdict's line of largest holes.
+VERDICT_HOLES = 3
+
+
+def verdict_text(verdict) -> str:
+    """The verdict as Markdown, short enough for the "Verdict" view to show whole: the
+    verdict and its grid; every check's status on one line; one line per kind of hole naming
+    the largest (volume [m^3], centroid [m]). The full summary, every check's note, is the
+    text log row at :data:`VERDICT` (in "Events")."""
+    words = {"pass": "pass", "fail": "FAIL", "not_applicable": "n/a"}
+    lines = [verdict.summary().splitlines()[0], ""]
+    lines.append("checks: " + ", ".join(
+        f"`{name}` " + ("fail (reported only)" if c.status == "fail" and not c.enforced else words[c.status])
+        for name, c in verdict.checks.items()))
+    lines.append("")
+    for title, hs in (("holes", verdict.holes), ("line-of-sight holes", getattr(verdict, "los_holes", None)),
+                      ("unobservable water", getattr(verdict, "unobservable", None))):
+        if hs is None or not hs.holes:
+            continue
+        named = "; ".join(f"{h.volume_m3:,.1f} m^3 at ({', '.join(f'{v:.0f}' for v in h.centroid)})"
+                          + ("" if h.reachable else " unreachable") for h in hs.holes[:VERDICT_HOLES])
+        more = f"; {len(hs.holes) - VERDICT_HOLES} more" if len(hs.holes) > VERDICT_HOLES else ""
+        lines.append(f"- largest {title}: {_md(named + more)}")
+    return "\n".join(lines)
+
+
+def _md(text: str) -> str:
+    """``text`` with Markdown's emphasis characters escaped (``m^3`` stays as it is)."""
+    return "".join("\\" + ch if ch in "*_`[]<>#" else ch for ch in text)
 
 
 def obstacle_arrays(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -504,6 +564,15 @@ class Recorder:
             self.stream.set_time("sim_time", duration=np.timedelta64(round(t * 1e9), "ns"))
             self.stream.set_time("deployment", sequence=self._drops)
             self._stream_drops = self._drops
+
+    def verdict(self, verdict, prefix: str = "world/verify") -> None:
+        """Log ``verdict`` into the run's recording at the current time: what the verifier
+        draws (:func:`uwcover_verify.record.log_verdict`: holes, failing links, the summary as
+        a text log) and the whole summary as a text document for the "Verdict" view."""
+        from uwcover_verify.record import log_verdict
+
+        log_verdict(self.stream, verdict, prefix=prefix)
+        self.stream.log(VERDICT_TEXT, rr.TextDocument(verdict_text(verdict), media_type=rr.MediaType.MARKDOWN))
 
     def close(self) -> None:
         """Send everything still buffered, flush and finish the sinks (idempotent)."""
