@@ -61,8 +61,11 @@ def test_the_wheel_carries_the_scenes_and_one_plugin(dist):
     assert all("extra ==" in r for r in requires if "open3d" in r)
     assert [r for r in requires if "open3d-cpu" in r and 'extra == "cpu"' in r]
     assert [r for r in requires if r.startswith("Requires-Dist: open3d>=") and 'extra == "open3d"' in r]
-    (rerun,) = [r for r in requires if "rerun-sdk" in r]
+    # rerun-sdk pinned to 0.41 everywhere: the dependency, and the notebook extra's widget.
+    (rerun,) = [r for r in requires if "rerun-sdk" in r and "extra ==" not in r]
     assert "<0.42" in rerun and ">=0.41" in rerun
+    (widget,) = [r for r in requires if "rerun-sdk[notebook]" in r]
+    assert "<0.42" in widget and ">=0.41" in widget and 'extra == "notebook"' in widget
 
 
 def test_pyproject_pins_and_extras():
