@@ -45,7 +45,8 @@ def test_paper_scene_culled_equals_every_ray_at_2_m(paper):
     assert s_culled.robots_without_rays == s_every.robots_without_rays == 6
     v_every = verify.check(dep, sc, resolution=2.0, cull=False)
     v_culled = verify.check(dep, sc, resolution=2.0)
-    assert v_culled.los_holes.holes == v_every.los_holes.holes and len(v_every.los_holes.holes) == 9
+    # 6 line-of-sight holes at 2 m (11 before the refinement near the spheres joined some).
+    assert v_culled.los_holes.holes == v_every.los_holes.holes and len(v_every.los_holes.holes) == 6
     assert np.array_equal(v_culled.los_holes.cells, v_every.los_holes.cells)
     every_json, culled_json = v_every.to_json(), v_culled.to_json()
     for v in (every_json, culled_json):   # the one figure that differs, by design
