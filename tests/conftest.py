@@ -144,6 +144,17 @@ def pytest_configure(config):
 
 
 @pytest.fixture(scope="session", autouse=True)
+def plans_cached_for_this_run_alone(tmp_path_factory):
+    """Plans kept on disk (uwcover.cache) in a folder of this run, shared by its workers and
+    the processes its tests start: never the user's cache, never an earlier run's (make
+    test-portable must make its plans again under its own BLAS settings)."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    os.environ["UWCOVER_CACHE"] = str(root / "uwcover-cache")
+    yield
+
+
+@pytest.fixture(scope="session", autouse=True)
 def no_process_outlives_the_session(pytestconfig):
     """Fails the run (an error at teardown of this worker's last test, exit status 1) when a
     process the tests started is still running at the end, after killing it: a leaked viewer

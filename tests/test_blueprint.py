@@ -64,9 +64,10 @@ def test_the_paper_box_plan_covers_it_with_every_robot_in_reach(plan):
 
 
 def test_the_plan_is_a_function_of_the_box_and_fleet_alone(plan):
-    from uwcover.algorithm.blueprint import blueprint
+    from uwcover.algorithm.blueprint import fit_blueprint
 
-    again = blueprint(PAPER_OPEN.workspace.min, PAPER_OPEN.workspace.max,
+    # Fitted again, not read from the cache: the planner itself gives the same sites.
+    again = fit_blueprint(PAPER_OPEN.workspace.min, PAPER_OPEN.workspace.max,
                       [s.position for s in PAPER_OPEN.ships],
                       [[r.r_dc for r in s.robots] for s in PAPER_OPEN.ships], PAPER_OPEN.policy.margin)
     assert np.array_equal(again.sites, plan.sites) and np.array_equal(again.ship, plan.ship)

@@ -8,7 +8,7 @@ import numpy as np
 import uwcover_verify as verify
 from tests.scene_files import to_toml, tiny_doc
 from uwcover.analysis import fitted
-from uwcover.analysis.planned import plan
+from uwcover.analysis.planned import place, plan
 from uwcover.pipeline import load
 
 
@@ -41,7 +41,7 @@ def test_the_fit_needs_fewer_robots_than_the_greedy_and_passes_the_verifier(tmp_
 
 def test_the_fit_is_deterministic(tmp_path):
     scene = box_scene(tmp_path, 120.0)   # measured: greedy 6, fit 5
-    a, b = plan(scene, resolution=3.0), plan(scene, resolution=3.0)
+    a, b = place(scene, resolution=3.0), place(scene, resolution=3.0)   # not from the cache
     assert a.robots == 5
     assert a.deployment.to_json() == b.deployment.to_json()
 

@@ -12,7 +12,7 @@ import uwcover_verify as verify
 from tests.conftest import ROOT
 from tests.scene_files import to_toml, tiny_doc
 from uwcover import deployment as dep_io
-from uwcover.analysis.planned import bcc_sites, cell_centres, plan
+from uwcover.analysis.planned import bcc_sites, cell_centres, place, plan
 from uwcover.pipeline import load
 
 SCHEMA = json.loads((ROOT / "uwcover/schemas/deployment-1.schema.json").read_text())
@@ -72,7 +72,8 @@ def test_two_ships_and_an_obstacle(tmp_path, monkeypatch):
 
 def test_the_record_is_a_deployment_file_and_the_plan_is_deterministic(tmp_path):
     scene = scene_file(tmp_path, tiny_doc(robots=9))
-    a, b = plan(scene, resolution=3.0), plan(scene, resolution=3.0)
+    # Placed twice, not read back from the cache: the planner itself is deterministic.
+    a, b = place(scene, resolution=3.0), place(scene, resolution=3.0)
     assert a.deployment.to_json() == b.deployment.to_json()
     jsonschema.validate(json.loads(json.dumps(a.deployment.to_json())), SCHEMA)
     out = tmp_path / "planned.json"

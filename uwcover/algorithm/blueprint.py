@@ -233,6 +233,33 @@ def in_reach(sites: np.ndarray, radius: np.ndarray, ship: np.ndarray, margin: fl
 
 
 def blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Blueprint | None:
+    """:func:`fit_blueprint`, kept on disk (:mod:`uwcover.cache`): the same box, ships,
+    fleet and margin give the entry a first call made, on any later run."""
+    from uwcover import cache
+
+    key = ([float(v) for v in lo], [float(v) for v in hi],
+           [[float(v) for v in r] for r in np.asarray(roots, dtype=float).reshape(-1, 3)],
+           [[float(r) for r in rs] for rs in radii], float(margin))
+    return cache.remember("blueprint", key, lambda: fit_blueprint(lo, hi, roots, radii, margin),
+                          _dump, _load, ".npz")
+
+
+def _dump(plan: Blueprint | None, path) -> None:
+    with open(path, "wb") as f:
+        if plan is None:
+            np.savez(f, none=np.ones(1, dtype=bool))
+        else:
+            np.savez(f, sites=plan.sites, ship=plan.ship, index=plan.index, radius=plan.radius)
+
+
+def _load(path) -> Blueprint | None:
+    with np.load(path, allow_pickle=False) as z:
+        if "none" in z.files:
+            return None
+        return Blueprint(z["sites"], z["ship"], z["index"], z["radius"])
+
+
+def fit_blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Blueprint | None:
     """The plan for ships at ``roots: (s, 3)`` [m] carrying robots of r_dc ``radii[s]`` [m] in
     drop order, over the box ``lo, hi``: the fewest robots this planner finds (steps 1 and 2
     of the module's docstring), or None when the greedy start needs more robots than the

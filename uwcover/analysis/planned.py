@@ -263,6 +263,43 @@ class _Network:
 
 def plan(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
          progress: Callable[[str], None] | None = None) -> PlannedPlacement:
+    """:func:`place`, kept on disk (:mod:`uwcover.cache`, keyed by the whole scene with the
+    files it names, the resolution and ``fit``): a second call for the same scene costs a
+    file read, and says so through ``progress``."""
+    if not (resolution > 0 and math.isfinite(resolution)):
+        raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
+    from uwcover import cache
+
+    return cache.remember("planned", (scene, float(resolution), bool(fit)),
+                          lambda: place(scene, resolution=resolution, fit=fit, progress=progress),
+                          _dump, _load, ".json", say=progress)
+
+
+def _dump(placed: PlannedPlacement, path) -> None:
+    import json
+
+    data = {"deployment": placed.deployment.to_json(), "per_ship": list(placed.per_ship),
+            "uncovered": int(placed.uncovered), "resolution": float(placed.resolution),
+            "method": placed.method}
+    with open(path, "w") as f:
+        json.dump(data, f)
+
+
+def _load(path) -> PlannedPlacement:
+    import json
+
+    from uwcover.deployment import from_json
+
+    with open(path) as f:
+        data = json.load(f)
+    deployment = from_json(data["deployment"], path)
+    deployment.scene = data["deployment"]["scene"]   # as the scene was named, not resolved from the cache
+    return PlannedPlacement(deployment, tuple(int(n) for n in data["per_ship"]),
+                            int(data["uncovered"]), float(data["resolution"]), str(data["method"]))
+
+
+def place(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
+          progress: Callable[[str], None] | None = None) -> PlannedPlacement:
     """Place ``scene``'s fleet with full knowledge of its workspace and obstacles (see the
     module docstring), hole-free at ``resolution`` [m] where the fleet can reach: the best
     of the greedy runs with :data:`SETTINGS` (fewest check points left uncovered, then fewest
