@@ -18,8 +18,19 @@ Everything is imported on first use, so ``import uwcover`` (and ``import verify`
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING, Any
 
 from uwcover._version import __version__
+
+if TYPE_CHECKING:  # for the annotations only: nothing is imported at run time
+    from collections.abc import Callable
+
+    from matplotlib.figure import Figure
+
+    from uwcover.deployment import Deployment
+    from uwcover.pipeline import RunResult
+    from uwcover.scene import Scene
+    from uwcover_verify.verdict import Verdict
 
 #: Public name -> (module, attribute), imported when first asked for.
 _LAZY = {
@@ -44,7 +55,9 @@ _SUBMODULES = ("bundled",)
 __all__ = ["__version__", "figure", "verify", *_LAZY, *_SUBMODULES]
 
 
-def __getattr__(name: str):
+# Any: the lazy names are of many kinds (functions, classes, a module), looked up by a name
+# known only at run time; no annotation can tie each name to its own type.
+def __getattr__(name: str) -> Any:
     if name in _LAZY:
         module, attr = _LAZY[name]
         value = getattr(importlib.import_module(module), attr)
@@ -60,20 +73,25 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
 
-def verify(deployment, scene, **options):
+def verify(deployment: Deployment, scene: Scene, **options: Any) -> Verdict:
     """Verify ``deployment`` in ``scene`` with the independent verifier; ``options`` are
     :func:`verify.check`'s (``resolution`` [m], ``los``, ``certify_eps``, ...). -> Verdict."""
-    return importlib.import_module("verify").check(deployment, scene, **options)
+    check: Callable[..., Verdict] = importlib.import_module("verify").check
+    return check(deployment, scene, **options)
 
 
-def figure(result, scene=None, *, verdict=None):
+def figure(result: RunResult | Deployment, scene: Scene | None = None, *,
+           verdict: Verdict | dict[str, Any] | None = None) -> Figure:
     """The seven-panel figure (a matplotlib ``Figure``: configuration in 3D, top and side
     views, paths, coverage, localization error, the checks) of a :class:`RunResult`, or of a
     deployment with its ``scene`` (and optionally its ``verdict``). It displays inline in a
     notebook, pyplot or not; ``fig.savefig("run.png")`` writes it."""
-    draw = importlib.import_module("uwcover.sinks.figure").figure
+    draw: Callable[..., Figure] = importlib.import_module("uwcover.sinks.figure").figure
     if hasattr(result, "deployment"):
-        return draw(result.deployment, result.scene, verdict=result.verdict if verdict is None else verdict)
+        # hasattr() tells a run from a deployment here, but mypy does not narrow a union by
+        # hasattr() to the item that declares the attribute: result is a RunResult.
+        return draw(result.deployment, result.scene,
+                    verdict=result.verdict if verdict is None else verdict)  # type: ignore[union-attr]
     if scene is None:
         raise ValueError("figure(deployment, scene): give the scene the deployment was made in")
     return draw(result, scene, verdict=verdict)

@@ -16,7 +16,7 @@ import os
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -33,6 +33,14 @@ RUN_STATUSES = ("complete", "out_of_robots", "stalled", "time_limit", "external"
 ESTIMATE_METHODS = ("literal", "chain", "cooperative")
 
 Vec = list[float]
+
+if TYPE_CHECKING:  # for the annotations only
+    from collections.abc import Callable
+
+    from numpy.typing import DTypeLike
+
+    #: What :func:`from_json` hands its readers: ``fail(key, problem)`` builds the error to raise.
+    _Fail = Callable[[str, str], InputError]
 
 
 @dataclass
@@ -125,11 +133,11 @@ class Deployment:
         ``speed`` [m/s], ``x``, ``y``, ``z`` and ``est_x``, ``est_y``, ``est_z`` [m] (NaN in
         the ship), ``t_drop``, ``t_arrive`` [s] (NaN when not), ``host``, ``hops`` (-1 when
         none)."""
-        def col(name, dtype, missing):
+        def col(name: str, dtype: DTypeLike, missing: float | str) -> np.ndarray:
             return np.array([missing if getattr(r, name) is None else getattr(r, name)
                              for r in self.robots], dtype=dtype)
 
-        def xyz(name):
+        def xyz(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             v = np.array([getattr(r, name) if getattr(r, name) is not None else [np.nan] * 3
                           for r in self.robots], dtype=float).reshape(-1, 3)
             return v[:, 0], v[:, 1], v[:, 2]
@@ -197,7 +205,7 @@ def write(deployment: Deployment, path: str | Path, *, relative_to: str | Path |
 _NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-+0-9.eE]*(?:,\s*-?[0-9][-+0-9.eE]*)*)\s*\]")
 
 
-def _inline(match: re.Match) -> str:
+def _inline(match: re.Match[str]) -> str:
     return "[" + ", ".join(x.strip() for x in match.group(1).split(",")) + "]"
 
 
@@ -285,8 +293,8 @@ class _ObjectHook:
         self.robots = 0
         self.surrogates = surrogates
 
-    def __call__(self, pairs: list[tuple[str, Any]]) -> dict:
-        obj: dict = {}
+    def __call__(self, pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        obj: dict[str, Any] = {}
         for key, value in pairs:
             if key in obj:
                 raise _Refused(_safe_key(key), "given twice in one object (a duplicate JSON key: "
@@ -503,7 +511,7 @@ def read_robots_csv(path: str | Path) -> Deployment:
     if rows > MAX_ROBOTS + 1:
         raise InputError(path, "", f"{rows:,} lines of robots; the limit is {MAX_ROBOTS:,} robots "
                          "(one a line, after an optional header), the scene format's")
-    robots = []
+    robots: list[RobotRecord] = []
     for lineno, row in enumerate(csv.reader(lines), start=1):
         if not row or all(not c.strip() for c in row):
             continue
@@ -540,7 +548,7 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def _number(value: Any, key: str, fail, *, positive: bool = False, nonnegative: bool = False,
+def _number(value: object, key: str, fail: _Fail, *, positive: bool = False, nonnegative: bool = False,
             limit: float = MAX_COORDINATE) -> float:
     if isinstance(value, _HugeInt):
         raise fail(key, f"{value!r} is beyond the limit of {limit:g} in magnitude")
@@ -561,7 +569,7 @@ def _number(value: Any, key: str, fail, *, positive: bool = False, nonnegative: 
     return value
 
 
-def _count(value: Any, key: str, fail, *, minimum: int = 0) -> int:
+def _count(value: Any, key: str, fail: _Fail, *, minimum: int = 0) -> int:
     """An integer in ``minimum .. 2^63 - 1`` (a float with no fraction counts, as in JSON
     Schema)."""
     if isinstance(value, float) and math.isfinite(value) and value.is_integer():
@@ -575,7 +583,7 @@ def _count(value: Any, key: str, fail, *, minimum: int = 0) -> int:
     return value
 
 
-def _estimates(value: Any, key: str, fail) -> dict[str, Vec] | None:
+def _estimates(value: Any, key: str, fail: _Fail) -> dict[str, Vec] | None:
     """``{method: [x, y, z]}`` with methods from :data:`ESTIMATE_METHODS`, in that order."""
     if value is None:
         return None
@@ -588,7 +596,16 @@ def _estimates(value: Any, key: str, fail) -> dict[str, Vec] | None:
     return {m: _vec(value[m], f"{key}.{m}", fail, required=True) for m in ESTIMATE_METHODS if m in value}
 
 
-def _vec(value: Any, key: str, fail, *, required: bool) -> Vec | None:
+# required=True never gives None: the overloads say so.
+@overload
+def _vec(value: Any, key: str, fail: _Fail, *, required: Literal[True]) -> Vec: ...
+
+
+@overload
+def _vec(value: Any, key: str, fail: _Fail, *, required: bool) -> Vec | None: ...
+
+
+def _vec(value: Any, key: str, fail: _Fail, *, required: bool) -> Vec | None:
     if value is None:
         if required:
             raise fail(key, "missing (required)")

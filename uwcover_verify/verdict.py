@@ -8,12 +8,17 @@ same bytes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uwcover_verify.grid import Grid
 from uwcover_verify.holes import HoleSet
 from uwcover_verify.links import Links
+
+if TYPE_CHECKING:  # for the annotations only
+    from uwcover_verify.paths import PathFailure
+    from uwcover_verify.reach import ReachMap
 
 SCHEMA = "uwcover.verdict/1"
 STATUSES = ("pass", "fail", "not_applicable")
@@ -28,15 +33,15 @@ class CheckResult:
 
     name: str
     status: str
-    figures: dict = field(default_factory=dict)
-    where: list = field(default_factory=list)
+    figures: dict[str, Any] = field(default_factory=dict)
+    where: list[Any] = field(default_factory=list)
     enforced: bool = True
     note: str = ""
     #: Further readable lines the summary prints under ``note`` (the figures hold the numbers;
     #: not in the JSON).
     lines: list[str] = field(default_factory=list)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
 
@@ -45,7 +50,7 @@ class CheckResult:
         """Failed and enforced: this check fails the verdict."""
         return self.status == "fail" and self.enforced
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"status": self.status, "enforced": self.enforced, "note": self.note,
                 "figures": self.figures, "where": self.where[:MAX_WHERE],
                 "where_total": len(self.where)}
@@ -61,26 +66,26 @@ class Verdict:
     """
 
     checks: dict[str, CheckResult]
-    inputs: dict
+    inputs: dict[str, Any]
     grid: Grid
     holes: HoleSet
     los_holes: HoleSet | None
     links: Links
     robot_ids: np.ndarray
     positions: np.ndarray
-    path_failures: list = field(default_factory=list)
-    timings: dict = field(default_factory=dict)
+    path_failures: list[PathFailure] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
     # Slabs the voxel checks ran in (verify.blocks); not in the JSON: any count gives the same verdict.
     blocks: int = 1
     # Unobservable water (reachable water no reachable robot position sees within range,
     # verify.sight): its components, and the search's figures. Reported, never failed.
     unobservable: HoleSet | None = None
-    observability: dict = field(default_factory=dict)
+    observability: dict[str, Any] = field(default_factory=dict)
     # The reachable robot positions, one bit a voxel (verify.reach.ReachMap); not in the JSON.
-    reach: object | None = None
+    reach: ReachMap | None = None
     # Line-of-sight hole voxels found by refinement (verify.refine): ``(cells (m, 3) int64,
     # witness (m, 3) [m])``, a sub-centre of each that no robot sees; not in the JSON.
-    los_witness: tuple | None = None
+    los_witness: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def passed(self) -> bool:
@@ -96,10 +101,10 @@ class Verdict:
     def failed_checks(self) -> list[str]:
         return [name for name, c in self.checks.items() if c.failed]
 
-    def to_json(self) -> dict:
-        out = {"schema": SCHEMA, "passed": self.passed, "failed": self.failed_checks,
-               "inputs": self.inputs,
-               "checks": {name: c.to_json() for name, c in self.checks.items()}}
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"schema": SCHEMA, "passed": self.passed, "failed": self.failed_checks,
+                                 "inputs": self.inputs,
+                                 "checks": {name: c.to_json() for name, c in self.checks.items()}}
         if self.unobservable is not None:
             where = [h.to_json() for h in self.unobservable.holes]
             out["unobservable"] = dict(self.observability, where=where[:MAX_WHERE], where_total=len(where))
@@ -138,11 +143,12 @@ class Verdict:
                 continue
             lines.append(f"  largest {title}:")
             for h in hs.holes[:5]:
-                c = ", ".join(f"{v:.1f}" for v in h.centroid)
+                # Not c: that names the CheckResult of the loop above, and a name keeps one type.
+                centre = ", ".join(f"{v:.1f}" for v in h.centroid)
                 lo = ", ".join(f"{v:.0f}" for v in h.bbox_min)
                 hi = ", ".join(f"{v:.0f}" for v in h.bbox_max)
                 tag = "" if h.reachable else "  (unreachable)"
-                lines.append(f"    {h.volume_m3:12.1f} m^3 at ({c}), box ({lo}) to ({hi}){tag}")
+                lines.append(f"    {h.volume_m3:12.1f} m^3 at ({centre}), box ({lo}) to ({hi}){tag}")
             if len(hs.holes) > 5:
                 lines.append(f"    ... and {len(hs.holes) - 5} more")
         return "\n".join(lines)

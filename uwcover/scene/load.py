@@ -14,7 +14,7 @@ import re
 import stat
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 
 from uwcover.errors import InputError
@@ -106,6 +106,17 @@ RASTER_KEYS = ("values", "variable", "crop", "resample", "projection", "crs")
 CROP_KEYS = {"min", "max", "crs"}
 
 
+if TYPE_CHECKING:  # for the annotations only
+    from collections.abc import Callable
+    from typing import TypedDict
+
+    class _TimeLimits(TypedDict):
+        """The options of :meth:`_Reader.number` every delay shares."""
+
+        nonnegative: bool
+        maximum: float
+
+
 class _Reader:
     """Typed access to a TOML table that knows its file and key path for error messages."""
 
@@ -115,7 +126,7 @@ class _Reader:
     def fail(self, key: str, problem: str) -> InputError:
         return InputError(self.path, key, problem)
 
-    def check_keys(self, data: Any, key: str, allowed: set[str]) -> dict:
+    def check_keys(self, data: Any, key: str, allowed: set[str]) -> dict[str, Any]:
         if not isinstance(data, dict):
             raise self.fail(key, f"must be a table, got {_typename(data)}")
         unknown = sorted(set(data) - allowed)
@@ -124,7 +135,7 @@ class _Reader:
             raise self.fail(where, f"unknown key (allowed: {', '.join(sorted(allowed))})")
         return data
 
-    def number(self, data: dict, name: str, key: str, default: float | None = None, *,
+    def number(self, data: dict[str, Any], name: str, key: str, default: float | None = None, *,
                positive: bool = False, nonnegative: bool = False,
                maximum: float = MAX_COORDINATE) -> float:
         full = f"{key}.{name}" if key else name
@@ -155,7 +166,7 @@ class _Reader:
                             "(metres or seconds); give a value in range")
         return out
 
-    def integer(self, data: dict, name: str, key: str, default: int | None = None, *,
+    def integer(self, data: dict[str, Any], name: str, key: str, default: int | None = None, *,
                 minimum: int | None = None, maximum: int | None = INT64_MAX) -> int:
         full = f"{key}.{name}" if key else name
         if name not in data:
@@ -171,7 +182,7 @@ class _Reader:
             raise self.fail(full, f"must be <= {maximum}, got {value}")
         return value
 
-    def string(self, data: dict, name: str, key: str, default: str | None = None,
+    def string(self, data: dict[str, Any], name: str, key: str, default: str | None = None,
                choices: tuple[str, ...] | None = None, *, nonempty: bool = False) -> str:
         full = f"{key}.{name}" if key else name
         if name not in data:
@@ -189,14 +200,23 @@ class _Reader:
             raise self.fail(full, "must not be empty")
         return value
 
-    def boolean(self, data: dict, name: str, key: str, default: bool) -> bool:
+    def boolean(self, data: dict[str, Any], name: str, key: str, default: bool) -> bool:
         full = f"{key}.{name}" if key else name
         value = data.get(name, default)
         if not isinstance(value, bool):
             raise self.fail(full, f"must be true or false, got {_typename(value)}")
         return value
 
-    def vector(self, data: dict, name: str, key: str, n: int = 3,
+    # The length of the tuple is n: two overloads give the two lengths the format uses.
+    @overload
+    def vector(self, data: dict[str, Any], name: str, key: str, n: Literal[2],
+               default: tuple[float, float] | None = None) -> tuple[float, float]: ...
+
+    @overload
+    def vector(self, data: dict[str, Any], name: str, key: str, n: Literal[3] = 3,
+               default: tuple[float, float, float] | None = None) -> tuple[float, float, float]: ...
+
+    def vector(self, data: dict[str, Any], name: str, key: str, n: int = 3,
                default: tuple[float, ...] | None = None) -> tuple[float, ...]:
         full = f"{key}.{name}" if key else name
         if name not in data:
@@ -208,7 +228,7 @@ class _Reader:
             raise self.fail(full, f"must be a list of {n} numbers, got {_describe(value)}")
         return tuple(self.finite(item, f"{full}[{k}]") for k, item in enumerate(value))
 
-    def file(self, data: dict, name: str, key: str) -> Path:
+    def file(self, data: dict[str, Any], name: str, key: str) -> Path:
         """The regular file a key names (relative to the scene's folder), checked by ``stat``
         alone: a directory, a FIFO (whose ``open`` would block), a device or a socket is
         refused naming what it is, never opened."""
@@ -226,7 +246,8 @@ class _Reader:
         return path
 
 
-def regular_file(path: Path, fail, key: str, shown: str | Path | None = None) -> int:
+def regular_file(path: Path, fail: Callable[[str, str], Exception], key: str,
+                 shown: str | Path | None = None) -> int:
     """The size of the regular file at ``path`` (symlinks followed), found by ``stat`` alone;
     ``fail(key, problem)`` builds the error raised when it is missing or is something else.
     Never opens it: opening a FIFO blocks until someone writes to it, a device may never end
@@ -336,7 +357,7 @@ def _long_dotted_key(raw: bytes) -> int | None:
     return None
 
 
-def parse_scene(data: dict, *, path: str | Path = "<scene>", sha256: str = "") -> Scene:
+def parse_scene(data: dict[str, Any], *, path: str | Path = "<scene>", sha256: str = "") -> Scene:
     """Validate an already-parsed TOML document (``dict``) into a :class:`Scene`."""
     path = Path(path)
     r = _Reader(path)
@@ -407,7 +428,7 @@ def override(scene: Scene, changes: dict[str, Any]) -> Scene:
     return parse_scene(data, path=scene.path or "<scene>", sha256=scene.sha256)
 
 
-def _scene_name(r: _Reader, data: dict, path: Path) -> str:
+def _scene_name(r: _Reader, data: dict[str, Any], path: Path) -> str:
     # The name becomes a directory (runs/<name>): it must be one path component.
     name = r.string(data, "name", "", default=path.stem, nonempty=True)
     if any(c in name for c in "/\\") or name in (".", "..") or not name.isprintable():
@@ -415,7 +436,7 @@ def _scene_name(r: _Reader, data: dict, path: Path) -> str:
     return name
 
 
-def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
+def _ships(r: _Reader, data: dict[str, Any], ws: Workspace) -> tuple[Ship, ...]:
     ships_d = data.get("ships")
     if ships_d is None:
         raise r.fail("ships", "missing (required): at least one [[ships]] table")
@@ -445,7 +466,7 @@ def _ships(r: _Reader, data: dict, ws: Workspace) -> tuple[Ship, ...]:
     return tuple(ships)
 
 
-def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
+def _manifest(r: _Reader, ship_d: dict[str, Any], key: str) -> tuple[RobotSpec, ...]:
     manifest = ship_d.get("manifest", "paper")
     if isinstance(manifest, str):
         if manifest != "paper":
@@ -479,7 +500,7 @@ def _manifest(r: _Reader, ship_d: dict, key: str) -> tuple[RobotSpec, ...]:
     return tuple(specs[i % len(specs)] for i in range(count))
 
 
-def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
+def _obstacles(r: _Reader, data: dict[str, Any]) -> tuple[Obstacle, ...]:
     obs_d = data.get("obstacles", [])
     if not isinstance(obs_d, list):
         raise r.fail("obstacles", "must be an array of tables ([[obstacles]])")
@@ -509,7 +530,8 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
             out.append(Cylinder(center=r.vector(o, "center", key),
                                 radius=r.number(o, "radius", key, positive=True),
                                 height=r.number(o, "height", key, positive=True),
-                                axis=tuple(a / norm for a in axis)))
+                                # tuple() of a generator has no length for mypy; it has 3 items, as axis
+                                axis=tuple(a / norm for a in axis)))  # type: ignore[arg-type]
         elif kind == "mesh":
             out.append(_mesh_obstacle(r, o, key))
         elif isinstance(o.get("file"), str) and Path(o["file"]).suffix.lower() in RASTER_SUFFIXES:
@@ -533,7 +555,7 @@ def _obstacles(r: _Reader, data: dict) -> tuple[Obstacle, ...]:
     return tuple(out)
 
 
-def _raster_heightfield(r: _Reader, o: dict, key: str) -> Heightfield:
+def _raster_heightfield(r: _Reader, o: dict[str, Any], key: str) -> Heightfield:
     """A heightfield on a GeoTIFF, netCDF or XYZ file: the keys are recorded and checked here;
     the file is read by the geometry layer (uwcover.geometry.heightfield)."""
     path = r.file(o, "file", key)
@@ -564,7 +586,7 @@ def _raster_heightfield(r: _Reader, o: dict, key: str) -> Heightfield:
                                            choices=GRID_PROJECTIONS))
 
 
-def _crop(r: _Reader, o: dict, key: str) -> GridCrop | None:
+def _crop(r: _Reader, o: dict[str, Any], key: str) -> GridCrop | None:
     if "crop" not in o:
         return None
     k = f"{key}.crop"
@@ -583,7 +605,7 @@ def _crop(r: _Reader, o: dict, key: str) -> GridCrop | None:
     return GridCrop(min=lo, max=hi, crs=frame)
 
 
-def _resample(r: _Reader, o: dict, key: str) -> tuple[float, float] | None:
+def _resample(r: _Reader, o: dict[str, Any], key: str) -> tuple[float, float] | None:
     if "resample" not in o:
         return None
     k = f"{key}.resample"
@@ -598,7 +620,7 @@ def _resample(r: _Reader, o: dict, key: str) -> tuple[float, float] | None:
     return cell
 
 
-def _sensing(r: _Reader, data: dict) -> Sensing:
+def _sensing(r: _Reader, data: dict[str, Any]) -> Sensing:
     d = r.check_keys(data.get("sensing", {}), "sensing", TABLE_KEYS["sensing"])
     scheme = r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES)
     # Each scheme reads one count; the other one given would be silently ignored.
@@ -615,7 +637,7 @@ def _sensing(r: _Reader, data: dict) -> Sensing:
                                         maximum=MAX_BODY_RADIUS))
 
 
-def _noise(r: _Reader, data: dict) -> Noise:
+def _noise(r: _Reader, data: dict[str, Any]) -> Noise:
     d = r.check_keys(data.get("noise", {}), "noise", TABLE_KEYS["noise"])
     k = "noise"
     return Noise(placement_sigma=r.number(d, "placement_sigma", k, default=1.0, nonnegative=True),
@@ -626,7 +648,7 @@ def _noise(r: _Reader, data: dict) -> Noise:
                  if "elevation_sigma_deg" in d else None)
 
 
-def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
+def _policy(r: _Reader, data: dict[str, Any], noise: Noise) -> Policy:
     d = r.check_keys(data.get("policy", {}), "policy", TABLE_KEYS["policy"])
     return Policy(frontier=r.string(d, "frontier", "policy", default="first", choices=POLICIES),
                   margin=r.number(d, "margin", "policy", default=3.0 * noise.placement_sigma,
@@ -634,15 +656,15 @@ def _policy(r: _Reader, data: dict, noise: Noise) -> Policy:
                   correct_arrival=r.boolean(d, "correct_arrival", "policy", default=True))
 
 
-def _delays(r: _Reader, data: dict) -> Delays:
+def _delays(r: _Reader, data: dict[str, Any]) -> Delays:
     d = r.check_keys(data.get("delays", {}), "delays", TABLE_KEYS["delays"])
-    t = {"nonnegative": True, "maximum": MAX_TIME}
+    t: _TimeLimits = {"nonnegative": True, "maximum": MAX_TIME}
     return Delays(path_search_s=r.number(d, "path_search_s", "delays", default=0.0, **t),
                   per_hop_s=r.number(d, "per_hop_s", "delays", default=0.0, **t),
                   ack_timeout_s=r.number(d, "ack_timeout_s", "delays", default=30.0, **t))
 
 
-def _faults(r: _Reader, data: dict) -> Faults:
+def _faults(r: _Reader, data: dict[str, Any]) -> Faults:
     d = r.check_keys(data.get("faults", {}), "faults", TABLE_KEYS["faults"])
     ids = d.get("ids", [])
     if not isinstance(ids, list):
@@ -661,7 +683,7 @@ def _faults(r: _Reader, data: dict) -> Faults:
                   at_s=r.number(d, "at_s", "faults", default=None, nonnegative=True) if "at_s" in d else None)
 
 
-def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:
+def _check_margin(r: _Reader, data: dict[str, Any], scene: Scene) -> None:
     """Targets lie at r_dc - margin from their host: the margin must leave a positive radius."""
     smallest = min(spec.r_dc for ship in scene.ships for spec in ship.robots)
     if scene.policy.margin >= smallest:
@@ -671,7 +693,7 @@ def _check_margin(r: _Reader, data: dict, scene: Scene) -> None:
                      f"got {scene.policy.margin:g}{how}")
 
 
-def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
+def _check_steps(r: _Reader, data: dict[str, Any], scene: Scene) -> None:
     """Steps of dt the run may simulate, and the steps of the longest move (its waypoints are
     arrays of that length), within the limits, before the engine allocates anything."""
     steps = scene.time_limit_s / scene.dt
@@ -703,7 +725,7 @@ def _check_steps(r: _Reader, data: dict, scene: Scene) -> None:
                      "or more)")
 
 
-def _mesh_obstacle(r: _Reader, o: dict, key: str) -> MeshFile:
+def _mesh_obstacle(r: _Reader, o: dict[str, Any], key: str) -> MeshFile:
     """A mesh obstacle: its file, how it is placed (``up_axis``, ``scale``, ``rotate``,
     ``translate``) and how an open mesh is closed (``pitch`` only with ``close = "voxel"`` or
     ``"below"``, ``thickness`` only with ``"surface"``, each required there; ``fill_holes``
@@ -734,7 +756,7 @@ def _modes(modes: tuple[str, ...]) -> str:
     return " or ".join(f'close = "{m}"' for m in modes)
 
 
-def _mesh_scale(r: _Reader, o: dict, key: str) -> float | tuple[float, float, float]:
+def _mesh_scale(r: _Reader, o: dict[str, Any], key: str) -> float | tuple[float, float, float]:
     """``scale``: one factor, or one per scene axis ([sx, sy, sz], as a Gazebo ``<scale>``)."""
     value = o.get("scale", 1.0)
     if not isinstance(value, list):
@@ -749,7 +771,7 @@ def _mesh_scale(r: _Reader, o: dict, key: str) -> float | tuple[float, float, fl
     return factors
 
 
-def _mesh_rotate(r: _Reader, o: dict, key: str) -> tuple[float, float, float]:
+def _mesh_rotate(r: _Reader, o: dict[str, Any], key: str) -> tuple[float, float, float]:
     """``rotate``: three angles [deg], each in -360..360."""
     angles = r.vector(o, "rotate", key, default=(0.0, 0.0, 0.0))
     for a, angle in enumerate(angles):
@@ -759,7 +781,7 @@ def _mesh_rotate(r: _Reader, o: dict, key: str) -> tuple[float, float, float]:
     return angles
 
 
-def _mesh_file(r: _Reader, o: dict, key: str) -> Path:
+def _mesh_file(r: _Reader, o: dict[str, Any], key: str) -> Path:
     """The mesh file, with its triangle count checked from its header where the format gives
     one (binary STL, PLY) or by counting face lines (OBJ), before any mesh is built."""
     path = r.file(o, "file", key)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Union
+from typing import Any, Callable, Union
 
 Vec3 = tuple[float, float, float]
 
@@ -317,14 +317,14 @@ class Scene:
     faults: Faults = Faults()
     #: The parsed TOML document the scene came from (``None`` for a scene built in code);
     #: :meth:`with_` edits it and validates it again. Not part of equality or the hash.
-    source: dict | None = field(default=None, compare=False, repr=False)
+    source: dict[str, Any] | None = field(default=None, compare=False, repr=False)
 
     @property
     def robot_count(self) -> int:
         """Robots carried by all ships together."""
         return sum(len(s.robots) for s in self.ships)
 
-    def with_(self, **changes) -> "Scene":
+    def with_(self, **changes: Any) -> "Scene":
         """This scene with some keys changed, validated exactly as the file would be.
 
         Keywords are the scene file's keys: top-level ones (``seed``, ``dt``, ...), dotted
