@@ -10,14 +10,17 @@ every surface the verdict samples the water at the same points whatever ``h`` is
 a surface may cut, reached by halving. The grids of ``h`` and ``h / 2`` nest, so near a
 surface the verdict at ``h`` judges every point the verdict at ``h / 2`` judges. Coarser
 voxels stop at :data:`REFINE_MAX_LEVELS` halvings (a quarter voxel), which keeps a quick
-look at 2 m as cheap as the 1 m verdict's refinement.
+look at 2 m no dearer than the 1 m verdict's refinement.
 
 *Boxes.* A box of edge ``s`` that a surface may cut is one whose centre lies within half its
 diagonal of a surface (:data:`REFINE_BAND`); it hands its eight sub-centres (the centre moved
 by ``s / 4`` along each axis) to the next level, and each sub-centre's box that a surface may
 cut hands on its own. The first boxes are the voxels a surface may cut of two kinds:
 
-- a *seen* free voxel (its centre is water some robot sees), which answers for its box;
+- a *seen* free voxel (its centre is water some robot sees), which answers for its box; a
+  covered voxel whose centre lies within float32's reach of a surface counts as seen until
+  its points say otherwise (no segment test to that centre is trusted, and the verdict at
+  ``h / 2`` judges that water by other points);
 - a *rock* voxel (its centre is in an obstacle) beside a seen free voxel (one of its 26
   neighbours), whose water no centre looks at: its free seen neighbours answer for it, so an
   unseen point in it makes each of them unseen (the reported volume is then the voxels
@@ -57,7 +60,7 @@ from uwcover_verify.sight import segments_blocked
 #: quarter of the default 1 m voxel, the same points for every voxel of 1 m or less.
 REFINE_TO = 0.25
 #: Halvings at most: coarser voxels (2 m, for a quick look) refine to a quarter of
-#: themselves, which keeps their cost that of the 1 m verdict's refinement.
+#: themselves, which keeps their cost no more than the 1 m verdict's refinement.
 REFINE_MAX_LEVELS = 2
 #: A box whose centre lies within this many of its diagonals of an obstacle surface may be
 #: cut by it: one half.
