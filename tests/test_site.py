@@ -149,6 +149,9 @@ def test_the_fleet_is_the_planned_placement_with_its_margin(raster, tmp_path, ca
                                  "bound 1), more than 2 x planned placement 6")
     # ... and when no plan can be made, the bound alone, and the line says it is coarse.
     monkeypatch.setattr(planned, "MAX_PAIRS", 1)
+    # A limit changed under the running code is no input of the plan's cache entry: asked
+    # again, the cache would hand back the plan made above.
+    monkeypatch.setenv("UWCOVER_CACHE", "off")
     sized = fleet.size_fleet(scene)
     assert (sized.robots, sized.rule, sized.planned) == (40, "bound", None)
     assert sized.line.startswith("fleet: 40 robots = 20 x BCC covering bound 2 (ball-volume "

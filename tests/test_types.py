@@ -22,7 +22,7 @@ CONFIG = ROOT / "pyproject.toml"
 PUBLIC_FACE: list[str] = tomllib.loads(CONFIG.read_text())["tool"]["mypy"]["files"]
 #: Checked with the others (their types feed them) but their errors not failed yet: still being
 #: annotated. Empty it (``PENDING = ()``) to hold the whole public face to zero errors.
-PENDING = ("uwcover/pipeline.py", "uwcover_verify/check.py")
+PENDING: tuple[str, ...] = ()
 #: Files and folders whose errors fail the test.
 CLEAN = [f for f in PUBLIC_FACE if f not in PENDING]
 

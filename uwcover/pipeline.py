@@ -15,7 +15,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Any, Callable, Literal, overload
 
 import numpy as np
 
@@ -28,12 +28,22 @@ from uwcover.scene import Scene, load_scene
 from uwcover.sim.engine import Engine
 from uwcover.sim.sensors import Sensors
 
+if TYPE_CHECKING:  # for the annotations only
+    from uwcover.algorithm.repair import Water
+    from uwcover.sinks.recording import Recorder
+    from uwcover_verify.check import Progress
+    from uwcover_verify.verdict import Verdict
+
 Log = Callable[[str], None]
 #: Hole points the repair loop sends per hole, at most (see :func:`hole_points`).
 POINTS_PER_HOLE = 64
 #: Verify-and-repair rounds of a default run, at most; a run stops earlier when it is
 #: verified, when the fleet is spent or when no robot can be sent.
 DEFAULT_REPAIR_ROUNDS = 10
+#: Repair rounds in a row that may send robots and leave the water the repair is after (the
+#: failing holes' volume) no smaller before the run stops: the repair pays robots for
+#: progress, not for rounds (a relay chain still under way gets this many rounds to arrive).
+STALL_ROUNDS = 2
 #: Points of reachable water handed to the repair with the hole points, about (see
 #: :func:`water_points`).
 WATER_POINTS = 8000
@@ -66,12 +76,24 @@ class RunResult:
 
     scene: Scene
     deployment: Deployment
-    verdict: object | None = None
+    verdict: Verdict | None = None
     rounds: list[RepairRound] = field(default_factory=list)
     engine_s: float = 0.0
     verify_s: float = 0.0
     literal: bool = False
     stopped: str = ""         # why the run ended, in words (see :func:`deploy`)
+    recording: Path | None = None   # the .rrd written, when ``record`` was a path
+
+    def _repr_html_(self) -> str:
+        from uwcover.sinks.html import run_html
+
+        return run_html(self)
+
+    def show(self, **size: int) -> object:
+        """The recording in a notebook, as Rerun's viewer widget (:func:`uwcover.show`)."""
+        from uwcover.sinks.notebook import show
+
+        return show(self, **size)
 
     @property
     def passed(self) -> bool | None:
@@ -89,14 +111,15 @@ class RunResult:
 
 def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
            repair_rounds: int = DEFAULT_REPAIR_ROUNDS, resolution: float = 1.0,
-           record: str | Path | object | None = None, literal: bool = False,
-           log: Log | None = None, progress=None, coarse: bool = False) -> RunResult:
+           record: str | Path | Recorder | None = None, literal: bool = False,
+           log: Log | None = None, progress: Progress | None = None, coarse: bool = False) -> RunResult:
     """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
     ``repair`` (the default), send robots to the reachable holes (geometric first, then line
     of sight) and verify again, until the verdict passes, the fleet is spent, no robot can be
-    sent, or ``repair_rounds`` rounds are done. ``literal``: the paper's Algorithm 1 alone
-    (:data:`LITERAL` off, no repair), to show what it leaves. ``result.stopped`` says why the
-    run ended.
+    sent, ``repair_rounds`` rounds are done, or :data:`STALL_ROUNDS` rounds in a row sent
+    robots and left the failing holes no smaller (by a voxel) than before them. ``literal``:
+    the paper's Algorithm 1 alone (:data:`LITERAL` off, no repair), to show what it leaves.
+    ``result.stopped`` says why the run ended.
 
     ``record``: a ``.rrd`` path, or a :class:`~uwcover.sinks.recording.Recorder` (live
     viewers), or ``None``. ``log(line)`` receives the run's progress as text lines;
@@ -120,14 +143,16 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         t0 = time.perf_counter()  # the engine's time includes a blueprint's planning
         engine = Engine(scene, recorder, sensors=Sensors(world, scene.noise, np.random.default_rng(scene.seed)))
         dep = engine.run()
-        result = RunResult(scene, dep, engine_s=time.perf_counter() - t0, literal=literal)
+        result = RunResult(scene, dep, engine_s=time.perf_counter() - t0, literal=literal,
+                           recording=Path(record) if isinstance(record, (str, Path)) else None)
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
             result.verdict = _verify(result, say, resolution, progress, coarse)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
-            water_cache: dict = {}  # the reachable water's blocks, the same for every round
+            water_cache: dict[str | int, Any] = {}  # the reachable water's blocks, the same for every round
+            best, stalled = None, 0  # the least failing volume seen [m^3], rounds since it fell
             while repair and not result.verdict.passed:
                 if len(result.rounds) >= repair_rounds:
                     result.stopped = f"{repair_rounds} repair rounds done"
@@ -143,6 +168,8 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                 if len(points) == 0:
                     result.stopped = "no reachable hole to send a robot to"
                     break
+                if best is None or best[0] != see:   # a new kind of hole: progress counts from here
+                    best, stalled = (see, failing_volume(result.verdict, see)), 0
                 water = water_points(result.verdict, points, max_range(scene), cache=water_cache)
                 dropped = _dropped(result.deployment)
                 t0 = time.perf_counter()
@@ -160,14 +187,30 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                     break
                 result.verdict = _verify(result, say, resolution, progress, coarse)
                 result.stopped = "verified" if result.verdict.passed else result.stopped
+                if result.verdict.passed:
+                    continue
+                left = failing_volume(result.verdict, see)
+                vv = result.verdict.grid.voxel_volume
+                say(f"repair round {len(result.rounds)} left {left:,.1f} m^3 of failing "
+                    f"{'line-of-sight ' if see else ''}holes")
+                if left <= best[1] - vv:   # at least a voxel less: progress
+                    best, stalled = (see, left), 0
+                else:
+                    stalled += 1
+                    if stalled >= STALL_ROUNDS:
+                        n = len(result.rounds)
+                        spent = sum(r.robots_sent for r in result.rounds[-stalled:])
+                        when = f"after round {n - stalled}" if n > stalled else "before the repair"
+                        result.stopped = (f"no progress: repair rounds {n - stalled + 1}-{n} sent {spent} robots "
+                                          f"and left {left:,.1f} m^3 of {'line-of-sight ' if see else ''}holes "
+                                          f"(the least, {best[1]:,.1f} m^3, {when})")
+                        break
             if result.rounds:
                 n = len(result.rounds)
                 say(f"after {n} repair round{'s' if n > 1 else ''}:")
                 say(summary(result.deployment, result.engine_s))
             if recorder is not None:
-                from uwcover_verify.record import log_verdict
-
-                log_verdict(recorder.stream, result.verdict, prefix="world/verify")  # in the 3D view
+                recorder.verdict(result.verdict)   # in the 3D view and the "Verdict" panel
         say(outcome(result))
     finally:
         if recorder is not None:
@@ -175,7 +218,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
     return result
 
 
-def _recorder(scene: Scene, record):
+def _recorder(scene: Scene, record: str | Path | Recorder | None) -> Recorder | None:
     if record is None:
         return None
     if isinstance(record, (str, Path)):
@@ -189,7 +232,8 @@ def _dropped(dep: Deployment) -> int:
     return sum(s.dropped for s in dep.ships)
 
 
-def _verify(result: RunResult, say: Log, resolution: float, progress=None, coarse: bool = False):
+def _verify(result: RunResult, say: Log, resolution: float, progress: Progress | None = None,
+            coarse: bool = False) -> Verdict:
     import uwcover_verify as verify
 
     t0 = time.perf_counter()
@@ -202,8 +246,18 @@ def _verify(result: RunResult, say: Log, resolution: float, progress=None, coars
     return verdict
 
 
-def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE,
-                weights: bool = False):
+@overload
+def hole_points(verdict: Verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE,
+                weights: Literal[False] = False) -> np.ndarray: ...
+
+
+@overload
+def hole_points(verdict: Verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE, *,
+                weights: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def hole_points(verdict: Verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER_HOLE,
+                weights: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Points for the repair loop: for each reachable hole (geometric, or line-of-sight
     ones), largest first, up to ``per_hole`` of its voxel centres (for a voxel the
     verifier's refinement found unseen, its unseen sub-centre), the one nearest its
@@ -218,9 +272,11 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
     if witness is not None and len(witness[0]):
         # A voxel the refinement found unseen has its centre seen: the sub-centre no robot
         # sees stands for it, or the repair would serve the centre and change nothing.
-        wkey = np.ravel_multi_index(np.asarray(witness[0], dtype=np.int64).T, verdict.grid.shape)
+        # numpy's stubs give ravel_multi_index of any integer array one intp; a (3, m) array
+        # of indices gives (m,) keys.
+        wkey: np.ndarray = np.ravel_multi_index(np.asarray(witness[0], dtype=np.int64).T, verdict.grid.shape)  # type: ignore[assignment]
         order = np.argsort(wkey)
-        hkey = np.ravel_multi_index(np.asarray(hs.cells, dtype=np.int64).T, verdict.grid.shape)
+        hkey: np.ndarray = np.ravel_multi_index(np.asarray(hs.cells, dtype=np.int64).T, verdict.grid.shape)  # type: ignore[assignment]
         at = np.clip(np.searchsorted(wkey[order], hkey), 0, len(order) - 1)
         hit = wkey[order][at] == hkey
         centres = centres.copy()
@@ -242,13 +298,23 @@ def hole_points(verdict, line_of_sight: bool = False, per_hole: int = POINTS_PER
     return (out, np.array(shares, dtype=float)) if weights else out
 
 
+def failing_volume(verdict: Verdict, line_of_sight: bool) -> float:
+    """The water a repair round is after [m^3]: the reachable holes (line-of-sight ones with
+    ``line_of_sight``) that fail the verdict (over its hole tolerance)."""
+    hs = verdict.los_holes if line_of_sight else verdict.holes
+    if hs is None:
+        return 0.0
+    tol = float(verdict.inputs.get("hole_tolerance_m3", 0.0))
+    return float(sum(h.volume_m3 for h in hs.holes if h.reachable and h.volume_m3 > tol))
+
+
 def max_range(scene: Scene) -> float:
     """The largest r_dc [m] of the scene's robots (0 without robots)."""
     return max((spec.r_dc for ship in scene.ships for spec in ship.robots), default=0.0)
 
 
-def water_points(verdict, points: np.ndarray, within: float, limit: int = WATER_POINTS,
-                 cache: dict | None = None):
+def water_points(verdict: Verdict, points: np.ndarray, within: float, limit: int = WATER_POINTS,
+                 cache: dict[str | int, Any] | None = None) -> Water | None:
     """Reachable water for the repair, from the verifier's reachable robot positions
     (``verdict.reach``): the grid cut into blocks of k voxels per axis, one point per piece
     of reachable water in a block, and which pieces touch
@@ -333,10 +399,12 @@ def write_outputs(result: RunResult, out: Path, *, plot: bool = True) -> list[Pa
     recording already in ``out`` is left alone. Returns the paths written, in that order."""
     if result.deployment.files_sha256 is None:
         result.deployment.files_sha256 = referenced_files_sha256(result.scene) or None
-    writers = {"deployment.json": lambda p: deployment_io.write(result.deployment, p, relative_to=out)}
+    writers: dict[str, Callable[[Path], object]] = {
+        "deployment.json": lambda p: deployment_io.write(result.deployment, p, relative_to=out)}
     if result.verdict is not None:
+        # result.verdict is not None here, but mypy does not carry that into the lambda
         writers["verdict.json"] = lambda p: write_text(
-            p, json.dumps(result.verdict.to_json(), indent=1, allow_nan=False) + "\n")
+            p, json.dumps(result.verdict.to_json(), indent=1, allow_nan=False) + "\n")  # type: ignore[union-attr]
     if plot:
         from uwcover.sinks.figure import plot_deployment
 

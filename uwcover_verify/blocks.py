@@ -22,7 +22,7 @@ few numbers per piece. Nothing else crosses a slab face:
   hole is reachable when its free component is (any of its voxels names it). Seed voxels
   need the 3 x 3 x 3 cells around a point (more with a body wider than a cell), found on a
   small window of their own. With a body the robot positions (:mod:`verify.reach`: free
-  voxels at least the erosion radius from every obstacle, decided per centre) are labelled
+  voxels holding a sample (centre or sub-box centre, `verify.reach.BODY_LEVELS` halvings) whose clearance from rock and the sea surface is at least the erosion radius, decided per voxel) are labelled
   and joined across faces the same way, and kept one bit a voxel
   (:class:`verify.reach.ReachMap`, relabelled slab by slab once the joins are known).
 

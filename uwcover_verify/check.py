@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -72,10 +73,16 @@ from uwcover_verify.paths import path_failures
 from uwcover_verify.sight import unobservable_cells
 from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
 
+if TYPE_CHECKING:  # for the annotations only
+    from uwcover.deployment import Deployment, RobotRecord
+    from uwcover.scene import Scene, Workspace
+    from uwcover_verify.holes import HoleSet
+    from uwcover_verify.paths import PathFailure
+
 Progress = Callable[[str, float], None]
 
 
-def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
+def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los: bool = True,
           certify_eps: float | None = None, hole_tolerance: float = 0.0,
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
@@ -159,15 +166,17 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
                                      found.free_voxels, vv, hole_tolerance,
                                      apart=0 if apart is None else int(apart(found.holes).sum()))
     if los:
-        result = _hole_check("los_coverage", "line-of-sight coverage", los_holes,
+        # scan() sets los_holes, sight, refined_cells and refined_witness when los is true: a
+        # link between an argument and fields of Scan that Scan's type does not state.
+        result = _hole_check("los_coverage", "line-of-sight coverage", los_holes,  # type: ignore[arg-type]
                              found.free_voxels, vv, hole_tolerance,
                              apart=0 if apart is None else int(apart(found.los_holes).sum()))
-        result.figures["rays_cast"] = found.sight.rays
-        result.figures["robots_without_rays"] = found.sight.robots_without_rays
+        result.figures["rays_cast"] = found.sight.rays  # type: ignore[union-attr]
+        result.figures["robots_without_rays"] = found.sight.robots_without_rays  # type: ignore[union-attr]
         result.figures["los_only_hole_volume_m3"] = float(found.los_only_voxels * vv)
         # Refinement (verify.refine): seen voxels near a surface checked at half the voxel.
         result.figures["refined_voxels_checked"] = int(found.refined_checked)
-        result.figures["refined_voxels_unseen"] = int(len(found.refined_cells))
+        result.figures["refined_voxels_unseen"] = int(len(found.refined_cells))  # type: ignore[arg-type]
         checks["los_coverage"] = result
     else:
         checks["los_coverage"] = CheckResult("los_coverage", "not_applicable",
@@ -232,10 +241,11 @@ def check(deployment, scene, *, resolution: float = 1.0, los: bool = True,
                    links=links, robot_ids=ids, positions=positions, path_failures=failures[1],
                    timings=timings, blocks=len(found.slabs), unobservable=unobs,
                    observability=unobservable, reach=found.reach,
-                   los_witness=(found.refined_cells, found.refined_witness) if los else None)
+                   # set when los is true (see the line-of-sight figures above)
+                   los_witness=(found.refined_cells, found.refined_witness) if los else None)  # type: ignore[arg-type]
 
 
-def _observability(found: Scan, unseen: list, r_max: float, obstacles) -> dict:
+def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: Obstacles) -> dict[str, Any]:
     """The search for unobservable water (:func:`verify.sight.unobservable_cells`) over the
     hole voxels of ``unseen`` (hole sets) that lie in reachable water and are no reachable
     robot position. Returns the figures and ``apart``: ``None`` when nothing is unobservable,
@@ -251,7 +261,8 @@ def _observability(found: Scan, unseen: list, r_max: float, obstacles) -> dict:
             cand.append(hs.cells[reach[hs.component]])
     cells = np.unique(np.concatenate(cand), axis=0) if cand else np.zeros((0, 3), dtype=np.int64)
     if len(cells):
-        cells = cells[~found.reach.contains(cells)]
+        # scan() maps the robot positions whenever it erodes (erosion_m > 0, checked above)
+        cells = cells[~found.reach.contains(cells)]  # type: ignore[union-attr]
     figures["candidate_voxels"] = int(len(cells))
     if not len(cells):
         return dict(figures, apart=None)
@@ -263,16 +274,16 @@ def _observability(found: Scan, unseen: list, r_max: float, obstacles) -> dict:
     nx, ny, nz = found.grid.shape
     keys = np.sort((shown[:, 0] * ny + shown[:, 1]) * nz + shown[:, 2])
 
-    def apart(hs) -> np.ndarray:
+    def apart(hs: HoleSet) -> np.ndarray:
         c = hs.cells.astype(np.int64)
         k = (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2]
         at = np.clip(np.searchsorted(keys, k), 0, len(keys) - 1)
-        return keys[at] == k
+        return keys[at] == k  # type: ignore[no-any-return]  # numpy types == of two arrays as Any
 
     return dict(figures, apart=apart)
 
 
-def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: float,
+def _hole_check(name: str, title: str, hs: HoleSet, free_voxels: int, vv: float, tol: float,
                 apart: int = 0) -> CheckResult:
     """``apart``: voxels of this check's holes set apart as unobservable (not in ``hs``)."""
     failing = [h for h in hs.holes if h.reachable and h.volume_m3 > tol]
@@ -300,8 +311,9 @@ def _hole_check(name: str, title: str, hs, free_voxels: int, vv: float, tol: flo
     return CheckResult(name, "fail" if failing else "pass", figures, where, note=note)
 
 
-def _reach_check(found: Scan, scene, ids, positions, vv, body_radius: float) -> CheckResult:
-    where = []
+def _reach_check(found: Scan, scene: Scene, ids: np.ndarray, positions: np.ndarray, vv: float,
+                 body_radius: float) -> CheckResult:
+    where: list[dict[str, Any]] = []
     for k, s in enumerate(scene.ships):
         if found.ship_cells[k][0] < 0:
             where.append({"ship": s.name, "position": list(s.position),
@@ -310,6 +322,10 @@ def _reach_check(found: Scan, scene, ids, positions, vv, body_radius: float) -> 
         if c[0] >= 0 and not found.robot_reachable[k]:
             where.append({"robot": int(ids[k]), "position": [float(v) for v in positions[k]],
                           "problem": "placed in free water no ship can reach"})
+        elif c[0] < 0 and found.erosion_m > 0:
+            # No robot position near it: water thinner than the body, or rock (verify.reach).
+            where.append({"robot": int(ids[k]), "position": [float(v) for v in positions[k]],
+                          "problem": "placed where its body does not fit (no robot position near it)"})
     pockets_total = found.pockets
     free_v = float(found.free_voxels) * vv
     reach_v = float(found.reachable_voxels) * vv
@@ -329,19 +345,20 @@ def _reach_check(found: Scan, scene, ids, positions, vv, body_radius: float) -> 
     return CheckResult("reachability", "fail" if where else "pass", figures, where, note=note)
 
 
-def drop_tolerance(scene) -> float:
+def drop_tolerance(scene: Scene) -> float:
     """How far a first robot, or a path's first waypoint, may lie from its ship's drop point
     [m]: 3 placement sigma, at least 1 mm."""
     return max(1e-3, 3.0 * float(scene.noise.placement_sigma))
 
 
-def _roots(placed, positions, radii, ships, obstacles, tol) -> tuple[np.ndarray, str]:
+def _roots(placed: list[RobotRecord], positions: np.ndarray, radii: np.ndarray, ships: np.ndarray,
+           obstacles: Obstacles, tol: float) -> tuple[np.ndarray, str]:
     first = [k for k, r in enumerate(placed) if r.index == 1]
     if first:
         at_ship = [k for k in first if _at_drop_point(placed[k], ships, tol)]
         return (np.array(at_ship, dtype=np.int64),
                 f"index == 1 at the ship's drop point (within {tol:g} m)")
-    roots = set()
+    roots: set[int] = set()
     for s in ships:
         d = np.linalg.norm(positions - s, axis=1)
         near = np.flatnonzero(d <= radii)
@@ -351,7 +368,8 @@ def _roots(placed, positions, radii, ships, obstacles, tol) -> tuple[np.ndarray,
     return np.array(sorted(roots), dtype=np.int64), "within own r_dc of a ship, on a safe segment"
 
 
-def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckResult:
+def _reach_robots(name: str, what: str, hops: np.ndarray, ids: np.ndarray, positions: np.ndarray,
+                  net: dict[str, Any], *, enforced: bool) -> CheckResult:
     bad = np.flatnonzero(hops < 0)
     where = [{"robot": int(ids[k]), "position": [float(v) for v in positions[k]]} for k in bad]
     figures = dict(net, failing=int(len(bad)),
@@ -365,8 +383,9 @@ def _reach_robots(name, what, hops, ids, positions, net, *, enforced) -> CheckRe
     return CheckResult(name, "fail" if len(bad) else "pass", figures, where, enforced=enforced, note=note)
 
 
-def _safe_paths(deployment, obstacles, ws):
-    routes = []
+def _safe_paths(deployment: Deployment, obstacles: Obstacles,
+                ws: Workspace) -> tuple[CheckResult, list[PathFailure]]:
+    routes: list[tuple[int, np.ndarray]] = []
     for r in deployment.robots:
         if r.position is None:
             continue

@@ -1,31 +1,45 @@
 """Where a robot dropped by a ship can be: free space eroded by the robot's body, flooded
 from the drop points.
 
-A robot is a ball of radius ``b`` (the scene's ``sensing.body_radius``). A voxel is a
-*robot position* when its centre is free and at least ``t`` from every obstacle surface,
-the erosion radius
+A robot is a ball of radius ``b`` (the scene's ``sensing.body_radius``) that stays in the
+water: at least ``b`` from every obstacle surface and below the sea surface (z = 0) by ``b``.
+Call a point's *clearance* the smaller of its distance to the nearest obstacle surface and
+its depth ``z`` [m]. A voxel is a *robot position* when it is free (its centre is) and some
+sample point of it has clearance at least the erosion radius
 
-    t = max(0, b - rho),    rho = half the voxel diagonal,
+    t = max(0, b - rho_L),    rho_L = half the voxel diagonal / 2^L,  L = BODY_LEVELS,
 
-and the *reachable positions* are the robot positions 26-connected to a drop point's (the
-ship's seed voxel, :func:`seed_cells_near`). Erosion by ``b`` itself would be wrong in the
-dangerous direction: a slit a robot just fits through (width 2b plus a little) holds centres
-at least ``b`` from both walls only in a band thinner than a voxel, which the voxel centres
-may miss, and the slit would be sealed. With ``t = b - rho`` it never is: along any path of
-the robot's centre that keeps ``b`` from the obstacles, the voxel centre nearest each point
-lies within ``rho`` of it, so at least ``b - rho = t`` from every surface, and as the point
-moves those nearest centres step to 26-neighbours. So every passage a robot can travel keeps
-a 26-connected chain of robot positions; only slits narrower than ``2 t`` are sure to be
-sealed. When ``b <= rho`` (a 0.5 m body on 1 m voxels) the grid cannot resolve the body:
-``t = 0`` and the reachable positions are the free voxels of the free components that hold
-a drop point, as without a body. Distances come from Open3D (float32); a centre within
-float32's reach of ``t`` counts as a robot position (the slack of :attr:`verify.geometry.Obstacles.cull_slack`), again the
-side that seals nothing a robot could pass.
+the samples being its centre and the centres of its sub-boxes, halved L times (8, then 64,
+..., 8^L). The *reachable positions* are the robot positions 26-connected to a drop point's
+(the ship's seed voxel, :func:`seed_cells_near`).
+
+Why ``t = b - rho_L``, and not ``b`` itself: erosion by ``b`` would be wrong in the dangerous
+direction. A slit a robot just fits through (width 2b plus a little) holds points at least
+``b`` from both walls only in a band thinner than a voxel, which the samples may miss, and the
+slit would be sealed. With ``t = b - rho_L`` it never is: along any path of the robot's centre
+that keeps clearance ``b``, each point lies in some sub-box of level L of the voxel holding
+it, whose centre is within ``rho_L`` of it, so has clearance at least ``b - rho_L = t``
+(clearance moves by at most the distance moved); the voxels the path crosses are therefore
+robot positions, and they step to 26-neighbours. So every passage a robot can travel keeps a
+26-connected chain of robot positions. (That needs the crossed voxels' centres in the water,
+sure when ``b > rho``; with a smaller body a crossed voxel's centre may lie in rock, where
+no flood of voxel centres follows the robot: the grid's limit, with or without a body.)
+And a point of a slit narrower than ``2 t`` (or of water thinner than ``t``) has clearance
+below ``t``: such slits are sealed, and such water holds no robot position. At 1 m voxels with a 0.5 m body, ``t = 0.5 - 0.1083 = 0.3917`` m:
+slits under 0.78 m seal, and water over a flat 0.2 m deep holds no robot.
+
+The sub-boxes are searched level by level and pruned exactly: clearance is 1-Lipschitz, so a
+box whose centre has clearance below ``t - rho`` (``rho`` the box's half diagonal) holds no
+point at ``t``, and none of its samples can count. Distances come from Open3D (float32); a
+sample within float32's reach of ``t`` counts (the slack of
+:attr:`verify.geometry.Obstacles.cull_slack`), and a box is pruned only a further slack
+below: the side that seals nothing a robot could pass. Each voxel's answer depends on its own
+samples alone, so a slab gets the whole grid's.
 
 Water (free voxels) is *reachable* when its free component holds a drop point's seed, as
 before: holes in sealed pockets are reported apart. Reachable water that is no robot
-position (within ``t`` of a rock, or behind a slit narrower than the robot) is judged by what
-the reachable positions can see (:func:`verify.sight.unobservable_cells`).
+position (too close to rock or to the surface, or behind a slit narrower than the robot) is
+judged by what the reachable positions can see (:func:`verify.sight.unobservable_cells`).
 
 :func:`reachable_space` floods the whole grid at once; :mod:`verify.blocks` does the same
 slab by slab, and :class:`ReachMap` keeps the reachable positions of every slab, one bit a
@@ -46,13 +60,22 @@ CLEARANCE_CHUNK = 2_000_000
 # ReachMap.blocks works on whole-grid arrays (about 14 B a voxel): grids up to this size.
 BLOCKS_MAX_VOXELS = 1 << 27
 _DISTANCE_SCENES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+#: Halvings of a voxel the body test samples (module docstring): 3, down to sub-boxes 1/8 of
+#: the voxel on an edge; the erosion radius is then ``b - rho / 8``. The search is pruned to
+#: the boxes near the erosion surface; a level more costs most where walls lie along the grid
+#: (a room of boxes at 1 m: 0.18 s at 2 levels, 0.52 s at 3, 1.9 s at 4; the seabed's
+#: reachability 4.5 s at 2, 4.8 s at 4).
+BODY_LEVELS = 3
+#: The sea surface [m] (scene coordinates: depth grows with z): a robot's body stays below it.
+SEA_SURFACE_Z = 0.0
 
 
 def erosion_radius(body_radius: float, spacing) -> float:
-    """The erosion radius ``t = max(0, b - rho)`` [m] of a body of radius ``body_radius`` [m]
-    on voxels of edges ``spacing (3,)`` [m] (``rho``: half the voxel diagonal); see the module
+    """The erosion radius ``t = max(0, b - rho_L)`` [m] of a body of radius ``body_radius``
+    [m] on voxels of edges ``spacing (3,)`` [m] (``rho_L``: half the voxel diagonal over
+    ``2^BODY_LEVELS``, the half diagonal of the finest sub-box sampled); see the module
     docstring."""
-    rho = 0.5 * float(np.linalg.norm(np.asarray(spacing, dtype=float)))
+    rho = 0.5 * float(np.linalg.norm(np.asarray(spacing, dtype=float))) / 2 ** BODY_LEVELS
     return max(0.0, float(body_radius) - rho)
 
 
@@ -70,55 +93,93 @@ def _distance_scene(obstacles):
     return rs
 
 
-def clear_of(obstacles, points: np.ndarray, t: float) -> np.ndarray:
-    """Whether each point lies at least ``t`` [m] from every obstacle surface, up to
-    float32's reach (a point that close to ``t`` counts as clear): ``(n, 3)`` [m] ->
-    ``(n,) bool``. The answer for a point depends on that point alone."""
+def clearance(obstacles, points: np.ndarray, cap: float) -> np.ndarray:
+    """Each point's clearance [m]: the smaller of its distance to the nearest obstacle surface
+    (Open3D, float32) and its depth below the sea surface, ``(n, 3)`` [m] -> ``(n,) float64``,
+    with every value at or above ``cap`` [m] given as ``cap`` (points farther than ``cap``
+    from every obstacle's bounding box are not asked)."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    out = np.ones(len(points), dtype=bool)
-    if t <= 0 or not len(obstacles) or not len(points):
+    out = np.minimum(np.full(len(points), float(cap)), points[:, 2] - SEA_SURFACE_Z)
+    if not len(obstacles) or not len(points):
         return out
-    # Only points within t of an obstacle's bounding box can be closer than t to it.
     near = np.zeros(len(points), dtype=bool)
     for lo, hi in obstacles.boxes:
-        near |= np.all((points >= lo - t) & (points <= hi + t), axis=1)
-    idx = np.flatnonzero(near)
+        near |= np.all((points >= lo - cap) & (points <= hi + cap), axis=1)
+    idx = np.flatnonzero(near & (out > 0))
     if not len(idx):
         return out
     from uwcover.geometry._open3d import o3d
 
     rs = _distance_scene(obstacles)
-    bound = t - obstacles.cull_slack
     for s in range(0, len(idx), CLEARANCE_CHUNK):
         part = idx[s:s + CLEARANCE_CHUNK]
         q = o3d.core.Tensor(np.ascontiguousarray(obstacles.local(points[part])))
-        out[part] = rs.compute_distance(q).numpy().astype(np.float64) >= bound
+        out[part] = np.minimum(out[part], rs.compute_distance(q).numpy().astype(np.float64))
+    return out
+
+
+def _sub_offsets(spacing: np.ndarray, level: int) -> np.ndarray:
+    """The centres of the 8 halves of a box of level ``level - 1`` relative to its centre:
+    ``(8, 3)`` [m], +-1/4 of that box's edge per axis."""
+    q = np.asarray(spacing, dtype=np.float64) / 2 ** (level + 1)
+    signs = np.array([(a, b, c) for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], dtype=np.float64)
+    return signs * q
+
+
+def body_fits(obstacles, centres: np.ndarray, spacing, t: float) -> np.ndarray:
+    """The body test of one voxel per row: whether the voxel of edges ``spacing (3,)`` [m]
+    centred at each of ``centres (n, 3)`` [m] holds a sample point (its centre, or a sub-box
+    centre down to :data:`BODY_LEVELS` halvings) of clearance at least ``t`` [m] ->
+    ``(n,) bool`` (module docstring). Each row's answer depends on that voxel alone."""
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    spacing = np.asarray(spacing, dtype=np.float64)
+    out = np.zeros(len(centres), dtype=bool)
+    if not len(centres):
+        return out
+    slack = obstacles.cull_slack if len(obstacles) else 0.0
+    rho = 0.5 * float(np.linalg.norm(spacing))
+    d = clearance(obstacles, centres, t + rho)
+    out[d >= t - slack] = True
+    # Boxes still open: not yet decided, and room in them for a point at t.
+    live = ~out & (d + rho >= t - 2 * slack)
+    pts, owner = centres[live], np.flatnonzero(live)
+    for level in range(1, BODY_LEVELS + 1):
+        if not len(pts):
+            break
+        sub = (pts[:, None, :] + _sub_offsets(spacing, level)[None, :, :]).reshape(-1, 3)
+        who = np.repeat(owner, 8)
+        r = rho / 2 ** level
+        d = clearance(obstacles, sub, t + r)
+        out[who[d >= t - slack]] = True
+        live = ~out[who] & (d + r >= t - 2 * slack)
+        pts, owner = sub[live], who[live]
     return out
 
 
 def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
-    """The robot positions of ``grid`` (a Grid or a Window): free voxels whose centres lie at
-    least ``t`` from every obstacle surface, ``grid.shape`` bool. ``free`` itself when
-    ``t == 0``. Each voxel's answer depends on its centre alone, so a slab gets the whole
-    grid's."""
+    """The robot positions of ``grid`` (a Grid or a Window): free voxels that pass the body
+    test (:func:`body_fits`) with erosion radius ``t`` [m], ``grid.shape`` bool. ``free``
+    itself when ``t == 0``. Each voxel's answer depends on its own samples alone, so a slab
+    gets the whole grid's."""
     if t <= 0:
         return free
-    out = free.copy()
+    out = np.zeros_like(free)
     flat = np.flatnonzero(free)
     if len(flat):
         nx, ny, nz = grid.shape
         c, k = np.divmod(flat, nz)
         i, j = np.divmod(c, ny)
         pts = np.stack([grid.axis(0)[i], grid.axis(1)[j], grid.axis(2)[k]], axis=1)
-        out.reshape(-1)[flat] = clear_of(obstacles, pts, t)
+        out.reshape(-1)[flat] = body_fits(obstacles, pts, grid.spacing, t)
     return out
 
 
 def seed_reach(grid, t: float) -> int:
     """How far [cells] :func:`seed_cells` looks around a point: 1 (the 3 x 3 x 3 cells about
     it), more when the erosion radius is wider than a cell, so that a drop point beside a
-    rock still finds the robot positions a robot dropped there reaches."""
-    return 1 + int(math.ceil(t / float(np.min(grid.spacing)))) if t > 0 else 1
+    rock still finds the robot positions a robot dropped there reaches. (A point of
+    clearance ``b`` lies in a robot position, its own voxel: the samples' guarantee.)"""
+    return max(1, int(math.ceil(t / float(np.min(grid.spacing)))))
 
 
 def seed_cells(grid: Grid, free: np.ndarray, points: np.ndarray, reach: int = 1) -> np.ndarray:

@@ -1,10 +1,12 @@
 """Reachability with a body, and unobservable water: known answers on small scenes.
 
-A robot is a ball of ``sensing.body_radius``; the verifier's robot positions are free voxel
-centres at least ``t = max(0, b - rho)`` from every obstacle surface (``rho``: half the voxel
-diagonal, 0.866 m at 1 m), flooded from the drop points (``verify.reach``). With a 2 m body on
-1 m voxels, ``t = 1.134`` m: a slit 2 m wide (centres at most 1 m from a wall) seals, one 5 m
-wide (centres up to 2 m from both walls) does not. Water in reachable components that no
+A robot is a ball of ``sensing.body_radius``; the verifier's robot positions are free voxels
+holding a sample (centre or sub-box centre, three halvings) at least ``t = max(0, b - rho / 8)``
+from every obstacle surface and the sea surface (``rho``: half the voxel diagonal, 0.866 m at
+1 m), flooded from the drop points (``verify.reach``; known answers of the refined rule in
+``test_verify_body_refined.py``). With a 2 m body on 1 m voxels, ``t = 1.892`` m: a slit 2 m
+wide (every point at most 1 m from a wall) seals, one 5 m wide (2.5 m from both walls) does
+not. Water in reachable components that no
 reachable position sees within the fleet's largest range is unobservable: set apart from the
 holes, reported, never failed (``verify.sight.unobservable_cells``).
 """
@@ -43,17 +45,17 @@ def far_side(v) -> np.ndarray:
     return cells[v.grid.centres(cells)[:, 0] > 22]
 
 
-def test_the_erosion_radius_is_the_body_less_half_the_voxel_diagonal():
-    assert erosion_radius(2.0, (1, 1, 1)) == pytest.approx(2 - math.sqrt(3) / 2, abs=1e-12)
-    assert erosion_radius(0.5, (1, 1, 1)) == 0.0          # below the grid's resolution
-    assert erosion_radius(0.5, (0.25, 0.25, 0.25)) == pytest.approx(0.5 - math.sqrt(3) / 8, abs=1e-12)
+def test_the_erosion_radius_is_the_body_less_an_eighth_of_half_the_voxel_diagonal():
+    assert erosion_radius(2.0, (1, 1, 1)) == pytest.approx(2 - math.sqrt(3) / 16, abs=1e-12)
+    assert erosion_radius(0.05, (1, 1, 1)) == 0.0          # below the samples' resolution
+    assert erosion_radius(0.5, (0.25, 0.25, 0.25)) == pytest.approx(0.5 - math.sqrt(3) / 64, abs=1e-12)
 
 
 def test_a_slit_narrower_than_the_body_seals_the_far_side():
     sc = vcases.scene(hi=HI, ships=SHIP, obstacles=wall_with_slit(2.0), body_radius=2.0)
     v = verify.check(vcases.deployment([(5, 10, 0)], [10.0]), sc, resolution=1.0, los=False)
     f = v.checks["reachability"].figures
-    assert f["erosion_m"] == pytest.approx(2 - math.sqrt(3) / 2, abs=1e-12)
+    assert f["erosion_m"] == pytest.approx(2 - math.sqrt(3) / 16, abs=1e-12)
     assert len(far_side(v)) == 0
     # The water beyond is still one free component with the near side (the slit's voxels are
     # free): reachable water, but no robot position there.
@@ -66,7 +68,7 @@ def test_a_slit_wider_than_the_body_lets_it_through():
     v = verify.check(vcases.deployment([(5, 10, 0)], [10.0]), sc, resolution=1.0, los=False)
     far = far_side(v)
     assert len(far) > 0
-    # Beyond the wall every voxel 1.134 m or more from the wall and the slit's edges is one.
+    # Beyond the wall every voxel with a sample 1.892 m or more from the wall is one.
     assert v.reach.contains(v.grid.cell_of(np.array([[30.5, 10.5, 10.5]])))[0]
 
 
@@ -89,9 +91,9 @@ def test_a_robot_beyond_a_slit_it_cannot_pass_fails_reachability():
 @pytest.mark.parametrize("angle", [0.0, 17.0, 45.0])
 def test_erosion_never_seals_a_passage_the_body_fits_through(tmp_path, angle):
     """The rule's guarantee on a slit just wide enough for the body (2 b + 1 mm), in a wall
-    at a slant: with ``t = b - rho`` the far side stays reachable; with ``t = b`` (erosion
-    by the body itself, which the voxel centres cannot resolve) it would be sealed at some
-    angle. Here b = 1 m on 1 m voxels: t = 0.134 m."""
+    at a slant: with ``t = b - rho / 8`` the far side stays reachable; with ``t = b``
+    (erosion by the body itself, which the samples cannot resolve) it would be sealed at some
+    angle. Here b = 1 m on 1 m voxels: t = 0.892 m."""
     import trimesh
 
     b = 1.0
@@ -167,8 +169,12 @@ def pocket_scene(body_radius: float = 2.0):
     in from the block's west face along x (y = 13..15, z = 9..11, x = 24..34), leg 2 turns
     south into the room (x = 32..34, y = 12..13). A straight line through leg 1 falls at most
     2 m in y over its 8 m before the turn, so it reaches y >= 12.625 at x = 33.5: leg 2's
-    voxel centres (y = 12.5) and the room are hidden from everything outside."""
-    B = vcases.box
+    voxel centres (y = 12.5) and the room are hidden from everything outside. The block's
+    top lies DZ = 5 m under the surface: water a 4 m robot fits in (2 * 1.892 m) above it.
+    (The z values below are given from the block's top, 3 m, then moved DZ - 3 down.)"""
+
+    def B(lo, hi):
+        return vcases.box((lo[0], lo[1], lo[2] + DZ - 3), (hi[0], hi[1], hi[2] + DZ - 3))
     solid = [
         B((24, -1, 3), (41, 2, 17)),                    # south of the room
         B((24, 2, 3), (28, 12, 17)),                    # its west wall
@@ -178,10 +184,11 @@ def pocket_scene(body_radius: float = 2.0):
         B((24, 12, 3), (41, 16, 9)), B((24, 12, 11), (41, 16, 17)),
         B((24, 15, 9), (41, 16, 11)), B((24, 12, 9), (32, 13, 11)), B((34, 12, 9), (41, 15, 11)),
     ]
-    return vcases.scene(hi=(40, 30, 20), ships=((5, 15, 0),), obstacles=solid, body_radius=body_radius)
+    return vcases.scene(hi=(40, 30, 20 + DZ - 3), ships=((5, 15, 0),), obstacles=solid, body_radius=body_radius)
 
 
-AXIS = (22.5, 14.0, 10.0)   # just outside the duct, on its axis: it sees all of leg 1
+DZ = 5.0
+AXIS = (22.5, 14.0, 10.0 + DZ - 3)   # just outside the duct, on its axis: it sees all of leg 1
 
 
 def pocket_robots(sc=None):
@@ -196,7 +203,8 @@ def _pocket_robots():
     sc = pocket_scene()
     root = [[5.0, 15.0, 0.0]]
     first = verify.check(vcases.deployment(root, [14.0]), sc, resolution=1.0, los=False)
-    ticks = [np.arange(1.5, 40.0, 4.0), np.arange(1.5, 30.0, 4.0), np.append(np.arange(1.5, 20.0, 4.0), 18.5)]
+    ticks = [np.arange(1.5, 40.0, 4.0), np.arange(1.5, 30.0, 4.0),
+             np.append(np.arange(2.5, 20.0 + DZ - 3, 4.0), 18.5 + DZ - 3)]
     pts = np.array([(x, y, z) for x in ticks[0] for y in ticks[1] for z in ticks[2]])
     pts = pts[first.reach.contains(first.grid.cell_of(pts))]
     return tuple(map(tuple, np.vstack([root, pts, AXIS])))
@@ -211,7 +219,7 @@ def test_a_pocket_the_robot_cannot_enter_and_nobody_sees_is_unobservable_and_pas
     # The room (10^3 voxels) and leg 2 (2 x 1 x 2) are shown unobservable; leg 1 is seen.
     assert un["voxels"] == 10 ** 3 + 4 and un["not_shown_voxels"] == 0
     (room,) = v.unobservable.holes
-    assert room.bbox_min == (28, 2, 5) and room.bbox_max == (38, 13, 15)
+    assert room.bbox_min == (28, 2, 7) and room.bbox_max == (38, 13, 17)
     assert v.checks["reachability"].figures["unreachable_pockets"] == 0
     assert v.checks["los_coverage"].figures["unobservable_volume_m3"] == un["volume_m3"]
     out = v.to_json()
@@ -259,7 +267,7 @@ def test_unobservable_water_is_the_same_in_slabs():
     dep = vcases.deployment(pts, np.full(len(pts), 14.0))
     one = verify.check(dep, sc, resolution=1.0)
     # Four slabs of ten layers (each slab costs about 2.5 s here, most of it per-slab set-up).
-    many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 20 * 10)
+    many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 22 * 10)
     assert many.blocks == 4
     assert json.dumps(many.to_json()) == json.dumps(one.to_json())
     assert np.array_equal(many.unobservable.cells, one.unobservable.cells)

@@ -24,7 +24,7 @@ The engine touches the world only through :class:`~uwcover.sim.sensors.Sensors` 
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -48,6 +48,9 @@ from uwcover.sim.sensors import Sensors
 from uwcover.sim.state import FixLog, Robot, Ship, deployment_of
 from uwcover.tol import TOL, nearest, score_key
 
+if TYPE_CHECKING:  # for the annotations only
+    from uwcover.algorithm.repair import Water
+
 
 # volume_greedy's three constants were chosen on paper-open, seeds 0-15 (robots placed until
 # no frontierPoint is left), then checked on seeds 0-99; the README gives the figures.
@@ -59,6 +62,65 @@ GAIN_CORE = 0.5
 #: Below this share of its ball left to gain, a candidate is after slivers.
 TAIL_SHARE = 0.05
 RELINK_ROUNDS = 3  # re-link attempts after failures; each one that adds no link ends the tries
+FIT_TRIES = 32  # repair points given up in a row (no body fits at their target) before a ship waits
+
+
+class Body:
+    """The robot's body against the world, in the engine's own geometry (not the verifier's):
+    a ball of ``sensing.body_radius`` [m] that keeps that clearance from rock. A place it does
+    not fit is no place to send a robot: in water thinner than the body (rock within the
+    radius) the verifier finds no robot position. The sea surface is left out of the test
+    (``surface=False``, the default): in open water a target near the surface lies in a robot
+    position all the same (the verifier's positions have samples below it), so the paper's
+    run is left as it was where no rock is near."""
+
+    #: Steps [m] along a segment when a target is pulled back to where the body fits.
+    STEP = 0.25
+
+    def __init__(self, scene: Scene):
+        self.radius = float(getattr(scene.sensing, "body_radius", 0.0))
+        self._origin = np.array(scene.workspace.min, dtype=float)
+        self._rs = None
+        if self.radius > 0 and scene.obstacles:
+            from uwcover.geometry.shapes import combined_mesh
+            from uwcover.geometry.world import raycasting_scene
+
+            mesh = combined_mesh(scene)
+            if len(mesh.faces):
+                self._rs = raycasting_scene(mesh.vertices, mesh.faces, self._origin)
+
+    def clearance(self, points: np.ndarray, surface: bool = False) -> np.ndarray:
+        """Distance to rock and (with ``surface``) depth below the surface, the smaller:
+        ``(n, 3)`` [m] -> ``(n,)`` [m] (float32 distances; ``inf`` with no rock and no
+        surface)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        out = points[:, 2].copy() if surface else np.full(len(points), np.inf)
+        if self._rs is not None and len(points):
+            from uwcover.geometry._open3d import o3d
+
+            q = o3d.core.Tensor(np.ascontiguousarray((points - self._origin).astype(np.float32)))
+            out = np.minimum(out, self._rs.compute_distance(q).numpy().astype(float))
+        return out
+
+    def fits(self, points: np.ndarray, surface: bool = False) -> np.ndarray:
+        """Whether the body fits at each point: ``(n, 3)`` [m] -> ``(n,) bool``."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self.radius <= 0 or (not surface and self._rs is None):
+            return np.ones(len(points), dtype=bool)
+        return self.clearance(points, surface) >= self.radius
+
+    def pull_back(self, start: np.ndarray, target: np.ndarray, surface: bool = False) -> np.ndarray:
+        """``target`` when the body fits there, else the point nearest it on the segment back
+        to ``start`` where it does, in steps of :attr:`STEP` (``start`` itself when none)."""
+        if self.radius <= 0 or self.fits(target[None], surface)[0]:
+            return target
+        gap = np.asarray(target, dtype=float) - start
+        n = int(np.ceil(np.linalg.norm(gap) / self.STEP))
+        if n < 1:
+            return target
+        pts = target - gap * (np.arange(1, n + 1) / n)[:, None]
+        ok = np.flatnonzero(self.fits(pts, surface))
+        return pts[ok[0]] if len(ok) else np.asarray(start, dtype=float).copy()
 
 
 class Engine:
@@ -85,6 +147,7 @@ class Engine:
         self.hi = np.array(scene.workspace.max, dtype=float)
         self.policy = scene.policy.frontier
         self.margin = scene.policy.margin
+        self.body = Body(scene)
         self.graph = TraversableGraph()
         self.robots: list[Robot] = []
         self.ships: list[Ship] = []
@@ -227,7 +290,23 @@ class Engine:
         if ship.root is None:
             self._drop_root(ship)
             return
-        found = self._find_target(ship) or self._find_repair(ship)
+        found = self._find_target(ship)
+        while found is not None:
+            # A frontierPoint whose target the box stops the robot far short of, within a
+            # quarter of the way (inside the box as the host knows it, outside in truth: the
+            # host stands at a wall), would be offered again after every robot sent, each one
+            # stopped beside the host: it is closed instead.
+            m, offset = self.robots[found[0]], found[2]
+            stop = self.sensors.geofence(m.pos, m.pos + offset)
+            if np.linalg.norm(stop - m.pos) >= 0.25 * np.linalg.norm(offset):
+                break
+            k = int(np.argmin(np.linalg.norm(m.pos + m.r_dc * m.dirs - found[3], axis=1)))
+            m.frontier[k] = False
+            self.emit(FrontierChanged(self.t, m.id, m.est + m.r_dc * m.dirs[m.frontier]))
+            found = self._find_target(ship)
+        repairing = found is None
+        if repairing:
+            found = self._find_fitting_repair(ship)
         if found is None:
             # Line 19, with several ships: a robot still moving or a ship still deciding may
             # open new frontierPoints, so wait for the next arrival before giving up.
@@ -240,6 +319,8 @@ class Engine:
         # The target passed the workspace test in localized coordinates; in truth it may lie
         # a localization error outside the box, where the robot stops.
         robot.target = self.sensors.geofence(m.pos, m.pos + offset)
+        if repairing:   # a repair target may hug rock: back to where a body fits
+            robot.target = self.body.pull_back(m.pos, robot.target)
         robot.target_est = m.est + (robot.target - m.pos)
         # path[0] is n_1^s, which sits at the drop point.
         robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
@@ -406,12 +487,32 @@ class Engine:
         if not self.repairs:
             return None
         reach = self.graph.search(ship.root)
+        self.repairs.fits = self.body.fits if self.body.radius > 0 else None
         return self.repairs.find(self.robots[ship.robots[ship.dropped]].r_dc,
                                  [self.robots[node] for node, _, _ in reach], [p for _, _, p in reach],
                                  list(self.claims.values()), self.dirs, self.sensors.line_of_sight,
                                  self.lo, self.hi, self.margin)
 
-    def repair(self, points: np.ndarray, *, see: bool = False, water: np.ndarray | None = None,
+    def _find_fitting_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
+        """:meth:`_find_repair`, kept where a robot's body fits: a point whose target (in
+        truth) lies closer to rock than the body's radius, so that the robot
+        would stop more than a step short of it, is dropped as unserved and the next asked.
+        (Sent anyway, the robot would stop short, leave the point pending, and the next robot
+        would be sent to the same place: a fleet spent on one spot.) After :data:`FIT_TRIES`
+        points given up in a row the ship sends nothing this time (each ask costs a search)."""
+        for _ in range(FIT_TRIES):
+            found = self._find_repair(ship)
+            if found is None or self.body.radius <= 0:
+                return found
+            host, _, offset, point = found
+            m = self.robots[host]
+            target = self.sensors.geofence(m.pos, m.pos + offset)
+            if np.linalg.norm(self.body.pull_back(m.pos, target) - target) <= Body.STEP:
+                return found
+            self.repairs.drop(point, m.est + offset)
+        return None
+
+    def repair(self, points: np.ndarray, *, see: bool = False, water: Water | np.ndarray | None = None,
                weights: np.ndarray | None = None) -> Deployment:
         """Send robots to cover ``points: (k, 3)`` [m] (holes found after the run, one point
         each), through the same loop, from where the run stopped; with ``see``, each robot
@@ -451,6 +552,9 @@ class Engine:
     def _arrive(self, robot: Robot) -> None:
         host = self.robots[robot.host]
         robot.pos = self.sensors.settle(robot.target, TOL.clearance)
+        # The body cannot come to rest in rock: where placement noise would put it closer than
+        # its radius, it stops short, back toward its target.
+        robot.pos = self.body.pull_back(robot.target, robot.pos)
         if self.scene.policy.correct_arrival:
             self._correct(robot, host)
         rel, slant, elevation = self.sensors.usbl_fix(robot.pos, host.pos)
@@ -498,7 +602,12 @@ class Engine:
         self._add_edges(robot, near, out_ok, in_ok, ranges)
         nbs, rel = self._known_neighbours(robot, near, linked)
         boundary = robot.r_dc * robot.dirs
-        robot.frontier = frontier_mask(robot.free, boundary, self._in_box(robot.est + boundary),
+        # A frontierPoint is open only where the body fits at its target (r_dc - margin along
+        # the ray, in truth) clear of rock: water thinner than a robot is no place to send one.
+        room = self._in_box(robot.est + boundary)
+        if self.body.radius > 0 and room.any():
+            room[room] = self.body.fits(robot.pos + (robot.r_dc - self.margin) * robot.dirs[room])
+        robot.frontier = frontier_mask(robot.free, boundary, room,
                                        rel, np.array([nb.r_dc for nb in nbs]))
         self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
         for nb, rel_nb in zip(nbs, rel):  # deletion, in robot's frame

@@ -17,6 +17,12 @@ segment, the engine's link rule), until one sees them. When the plan has nothing
 and nothing under way can change that, the hosts' rays are tried as without water, and the
 points left that no known reachable water sees within range are counted apart
 (``unobservable``: the engine's reading of the rule the verifier proves).
+
+A robot is a body (``sensing.body_radius``): with ``fits`` (the engine's
+:class:`~uwcover.sim.engine.Body`) planned targets and relay stops are only where it fits
+(clear of rock by its radius), the observers of what is left too, and a point whose target
+would not fit is given up (:meth:`RepairQueue.drop`) rather than served by a robot that stops
+short of it.
 """
 from __future__ import annotations
 
@@ -42,8 +48,10 @@ PLAN_TRIES = 4000
 RELAY_GOALS = 32
 ROADMAP_NEIGHBOURS = 24
 #: Hubs a relay follows past the last one the network reaches, along the water's own way
-#: between them (``Water.trace``), looking for the farthest point a robot reaches.
-ONWARD_HUBS = 3
+#: between them (``Water.trace``), looking for the farthest point a robot reaches. Hubs are a
+#: block of a few voxels apart: 12 of them let a relay look some tens of metres up a channel
+#: (as far as a clear link goes), not one block or two.
+ONWARD_HUBS = 12
 
 
 class RepairQueue:
@@ -61,6 +69,9 @@ class RepairQueue:
         self._water: repair.Water | None = None
         self._weights: dict[bytes, float] = {}
         self._plan: _Plan | None = None
+        # Whether a robot's body fits at each point, ``(n, 3) -> (n,) bool`` (the engine's
+        # :class:`~uwcover.sim.engine.Body`), or None: planned targets are kept where it does.
+        self.fits = None
 
     def reset(self, points: np.ndarray, see: bool, water=None,
               weights: np.ndarray | None = None) -> None:
@@ -173,6 +184,17 @@ class RepairQueue:
         first = int(pi[seen & (ci == best)][0])
         return open_[first], int(host[best]), reach[best]
 
+    def drop(self, point: np.ndarray, target: np.ndarray | None = None) -> None:
+        """Give up a pending point (no robot's body fits where it would have to go): removed
+        from the queue (if still pending) and counted unserved. ``target`` [m] (localized):
+        where the robot would have gone; a planned relay does not go within a metre of it
+        again this round."""
+        n = len(self.points)
+        self.points = [p for p in self.points if not np.array_equal(p, point)]
+        self.unserved += n - len(self.points)
+        if target is not None and self._plan is not None:
+            self._plan.banned.append(np.asarray(target, dtype=float))
+
     def served_by(self, est: np.ndarray, pos: np.ndarray, r_dc: float, clear) -> None:
         """Drop the points a robot that just arrived covers (or sees)."""
         if self.points:
@@ -186,7 +208,7 @@ class RepairQueue:
         """:meth:`find` with the water: the best target by set cover, or a relay when one is
         worth more per robot."""
         if self._plan is None:
-            self._plan = _Plan(self._water, self.see, clear, lo, hi, margin)
+            self._plan = _Plan(self._water, self.see, clear, lo, hi, margin, self.fits)
         plan = self._plan
         pts = np.array(self.points)
         weight = np.array([self._weights.get(p.tobytes(), 1.0) for p in self.points])
@@ -215,7 +237,10 @@ class RepairQueue:
                 plan.left = True
                 # What is left: water some known reachable position sees, or none
                 # (unobservable as far as the engine knows; the verifier decides).
-                seen = repair.observable(pts[avail], plan.water, plan.r_scan, clear)
+                # Observers: the known reachable water where a robot's body fits (the rule's
+                # "reachable position", in the engine's own geometry).
+                where = plan.water if self.fits is None else plan.water[self.fits(plan.water)]
+                seen = repair.observable(pts[avail], where, plan.r_scan, clear)
                 self.unobservable += int((~seen).sum())
             return None
         k, offset, point = found[:3]
@@ -239,7 +264,8 @@ class _Plan:
     view) is dropped."""
 
     def __init__(self, water, see: bool, clear, lo: np.ndarray, hi: np.ndarray,
-                 margin: float):
+                 margin: float, fits=None):
+        self.fits = fits
         self.water = water.points
         self.water_pairs = water.pairs
         self.trace = water.trace
@@ -253,6 +279,7 @@ class _Plan:
         self.fallback = False      # the plan found nothing: the hosts' rays are tried too
         self.r_scan = 0.0
         self._reach: dict[int, np.ndarray] = {}   # host id -> per candidate: 1 reaches, -1 not, 0 unknown
+        self.banned: list[np.ndarray] = []   # targets given up this round (RepairQueue.drop)
 
     def _build(self, pts: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear) -> None:
         from scipy.spatial import cKDTree
@@ -301,6 +328,10 @@ class _Plan:
             rows, cols, d = rows[ok], cols[ok], d[ok]
         self.rows, self.cols, self.dist = rows, cols, d
         self.dead = np.zeros(len(cand), dtype=bool)   # candidates that serve nothing robustly
+        # Candidates where a robot's body does not fit (rock or the surface within its radius)
+        # are neither targets nor relay stops; as hubs they still join the water's way.
+        self.unfit = ~self.fits(cand) if self.fits is not None and len(cand) else np.zeros(len(cand), dtype=bool)
+        self.dead |= self.unfit
         self.hop = span
         self._ready = True
 
@@ -436,7 +467,8 @@ class _Plan:
         worth = score[hubs]
         dist, route = repair.water_distances(self.graph, hubs, routes=True)   # (g, hubs) each
         live = np.flatnonzero(np.isfinite(dist).any(axis=0))
-        reach = [(k, h, live[self._reaches(h, live, clear)]) for k, h in enumerate(hosts)]
+        stops = live[~self.unfit[live]]
+        reach = [(k, h, stops[self._reaches(h, stops, clear)]) for k, h in enumerate(hosts)]
         fleet = (np.array([h.est for h in hosts]), np.array([h.pos for h in hosts]),
                  np.array([h.r_dc for h in hosts]) - self.margin)
         best, best_value = None, 0.0
@@ -506,7 +538,11 @@ class _Plan:
         d, _ = cKDTree(est).query(points)
         stood = np.flatnonzero(d < 1.0)
         beyond = arc > (arc[stood.max()] + 1.0 if len(stood) else -1.0)
-        for n in np.flatnonzero(beyond)[np.argsort(left[beyond], kind="stable")]:
+        fits = self.fits(points) if self.fits is not None else np.ones(len(points), dtype=bool)
+        if self.banned:
+            d, _ = cKDTree(np.array(self.banned)).query(points)
+            fits &= d >= 1.0
+        for n in np.flatnonzero(beyond & fits)[np.argsort(left[beyond & fits], kind="stable")]:
             near = np.flatnonzero(np.linalg.norm(points[n] - est, axis=1) <= span)
             if len(near):
                 ok = clear(pos[near], pos[near] + (points[n] - est[near]))
