@@ -37,6 +37,13 @@ first point that fails (level by level, in C order of the offsets) is the *witne
 repair must look. Each point's answer depends on its position alone, so the verdicts at
 ``h`` and ``h / 2`` judge a shared point alike.
 
+A limit: the water of a rock voxel is answered for by seen free voxels, which are robot
+positions, so it never reaches the search for unobservable water (:mod:`verify.sight`),
+which looks only at hole voxels no robot can stand in. Water thinner than a robot over a
+rock voxel (0.2 m over the flats of ``scenes/seabed.toml``) that no robot position sees is
+therefore failed here, where the verdict at a quarter of the voxel would set it apart as
+unobservable: stricter, never laxer. Searching from the witness point would close that gap.
+
 Shadows in open water, away from surfaces, are left to the centres (a shadow's own boundary
 is not refined: that would make a voxel's answer depend on its neighbours' answers, so on the
 slabs). Each voxel's answer depends on the geometry and the robots, never on the slab it was
