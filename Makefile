@@ -63,14 +63,10 @@ docs: $(DOCS_STAMP)
 docs-images: $(STAMP)
 	$(BIN)/uwcover run scenes/paper.toml --out runs/docs; s=$$?; [ $$s -le 1 ] || exit $$s
 	cp runs/docs/figure.png docs/paper.png
-	$(BIN)/python -c "import rerun.blueprint as b; b.Blueprint(b.Horizontal(b.Vertical(\
-	b.TimeSeriesView(name='Coverage estimate', origin='/metrics/coverage_estimate'), \
-	b.TimeSeriesView(name='Robots placed', origin='/metrics/robots_placed'), \
-	b.TimeSeriesView(name='Localization error [m]', origin='/metrics/localization_error')), \
-	b.Spatial3DView(origin='/', name='Deployment (paper scene, end of run)'), column_shares=[1, 1.8]), \
-	b.TimePanel(play_state='following', timeline='sim_time', state='collapsed'), \
-	collapse_panels=True).save('uwcover', 'runs/docs/end.rbl')"
-	xvfb-run -a -s "-screen 0 1600x1000x24" $(BIN)/rerun runs/docs/recording.rrd runs/docs/end.rbl \
+	# The viewer as users get it: the blueprint the recording carries (it follows the run to
+	# its end). A fresh HOME each time: the viewer remembers its last window size. The screen
+	# is larger than the window so the pointer, at its centre, hovers over nothing.
+	HOME=$$(mktemp -d) xvfb-run -a -s "-screen 0 3000x2000x24" $(BIN)/rerun runs/docs/recording.rrd \
 	    --window-size 1400x860 --screenshot-to runs/docs/rerun.png
 	$(BIN)/python -c "from PIL import Image; im = Image.open('runs/docs/rerun.png').convert('RGB'); \
 	im.resize((1400, im.height * 1400 // im.width), Image.LANCZOS).save('docs/rerun.png', optimize=True)"
