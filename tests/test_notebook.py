@@ -1,9 +1,11 @@
-"""docs/quickstart.ipynb runs headless in a fresh Jupyter kernel (nbclient + ipykernel): the
-figure comes out as an image/png, the verdict and the deployment as HTML tables, the recording
-as Rerun's viewer widget, and Open3D's import prints no "WebVisualizer" banner."""
+"""docs/quickstart.ipynb runs headless in a fresh Jupyter kernel (nbclient + ipykernel) of the
+venv the wheel is installed in, in a folder outside the checkout: the figure comes out as an
+image/png, the verdict and the deployment as HTML tables, the recording as Rerun's viewer
+widget, and Open3D's import prints no "WebVisualizer" banner."""
 from __future__ import annotations
 
 import base64
+import json
 import os
 
 import nbformat
@@ -28,20 +30,44 @@ def _outputs(cell) -> dict[str, object]:
 
 
 @pytest.fixture(scope="module")
-def executed(tmp_path_factory):
+def executed(tmp_path_factory, venv):
     nb = nbformat.read(NOTEBOOK, as_version=4)
-    # What the user's first cell meets when a scene has obstacles: Open3D's import.
+    nb.cells.append(nbformat.v4.new_code_cell("import uwcover\nuwcover.__file__"))
+    # What the user's first cell meets when a scene has obstacles: Open3D's import (last).
     nb.cells.append(nbformat.v4.new_code_cell("from uwcover.geometry._open3d import load\nload().__version__"))
-    env = dict(os.environ, PYTHONPATH=str(ROOT),
-               # The widget's code is never fetched in a headless run: a URL keeps its 67 MB
-               # WebAssembly file from being loaded into an asset server for nobody.
-               RERUN_NOTEBOOK_ASSET="http://127.0.0.1:9/widget.js")
+    # A kernel of the venv the wheel is installed in (ipykernel from this environment's
+    # packages behind it), found through its own kernel spec.
+    specs = tmp_path_factory.mktemp("kernels")
+    (specs / "kernels" / "uwcover-wheel").mkdir(parents=True)
+    (specs / "kernels" / "uwcover-wheel" / "kernel.json").write_text(json.dumps({
+        "argv": [str(venv / "bin" / "python"), "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "uwcover (wheel)", "language": "python"}))
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    # The widget's code is never fetched in a headless run: a URL keeps its 67 MB
+    # WebAssembly file from being loaded into an asset server for nobody.
+    env["RERUN_NOTEBOOK_ASSET"] = "http://127.0.0.1:9/widget.js"
     env.pop("OPEN3D_DISABLE_WEB_VISUALIZER", None)
     env.pop("MPLBACKEND", None)  # a fresh kernel's own (ipykernel's inline backend)
     folder = tmp_path_factory.mktemp("notebook")
-    client = NotebookClient(nb, timeout=180, kernel_name="python3", resources={"metadata": {"path": str(folder)}})
-    client.execute(env=env)
+    saved = os.environ.get("JUPYTER_PATH")
+    os.environ["JUPYTER_PATH"] = str(specs)
+    try:
+        client = NotebookClient(nb, timeout=180, kernel_name="uwcover-wheel",
+                                resources={"metadata": {"path": str(folder)}})
+        client.execute(env=env)
+    finally:
+        if saved is None:
+            os.environ.pop("JUPYTER_PATH", None)
+        else:
+            os.environ["JUPYTER_PATH"] = saved
     return nb, folder
+
+
+def test_the_kernel_runs_the_installed_wheel_outside_the_checkout(executed):
+    nb, folder = executed
+    where = _outputs(nb.cells[-2])["text/plain"].strip("'")
+    assert "site-packages" in where and not where.startswith(str(ROOT)), where
+    assert not str(folder).startswith(str(ROOT))
 
 
 def _cell(nb, source_start: str):
