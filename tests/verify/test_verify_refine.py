@@ -24,16 +24,16 @@ def _case():
     return sc, vcases.deployment([ROBOT], [30.0])
 
 
-def _hits_box(p, q, tfar=SIGHT_TFAR) -> bool:
-    """Whether the segment p -> p + tfar (q - p) meets the closed box [LO, HI] (slabs)."""
+def _hits_box(p, q, tfar=SIGHT_TFAR, lo=LO, hi=HI) -> bool:
+    """Whether the segment p -> p + tfar (q - p) meets the closed box [lo, hi] (slabs)."""
     d = q - p
     t0, t1 = 0.0, tfar
     for a in range(3):
         if abs(d[a]) < 1e-15:
-            if not LO[a] <= p[a] <= HI[a]:
+            if not lo[a] <= p[a] <= hi[a]:
                 return False
             continue
-        u, v = (LO[a] - p[a]) / d[a], (HI[a] - p[a]) / d[a]
+        u, v = (lo[a] - p[a]) / d[a], (hi[a] - p[a]) / d[a]
         t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
     return t0 <= t1
 
@@ -125,20 +125,7 @@ def test_the_water_of_a_rock_voxel_is_judged():
     # Each witness is water behind the plate from the robot, on the far side of x = 3.65.
     assert np.all(witness[:, 0] > 3.65)
     for w in witness:
-        assert _segment_hits(np.array([1.5, 7.5, 5.5]), w, lo, hi)
-
-
-def _segment_hits(p, q, lo, hi) -> bool:
-    d = q - p
-    t0, t1 = 0.0, 1.0 - 1e-5
-    for a in range(3):
-        if abs(d[a]) < 1e-15:
-            if not lo[a] <= p[a] <= hi[a]:
-                return False
-            continue
-        u, v = (lo[a] - p[a]) / d[a], (hi[a] - p[a]) / d[a]
-        t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
-    return t0 <= t1
+        assert _hits_box(np.array([1.5, 7.5, 5.5]), w, lo=lo, hi=hi)
 
 
 def test_the_repair_is_handed_the_unseen_sub_centre_not_the_seen_centre():
