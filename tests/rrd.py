@@ -69,3 +69,17 @@ def column(chunks, component: str) -> list:
 def unpack(packed: int) -> tuple[int, int, int]:
     """A Rerun colour (packed 0xRRGGBBAA) as its (r, g, b)."""
     return (packed >> 24) & 255, (packed >> 16) & 255, (packed >> 8) & 255
+
+
+def blueprint_rows(path) -> dict[str, dict[str, list]]:
+    """The blueprint store of the .rrd at ``path``: entity -> component -> values."""
+    reader = rr.chunk.RrdReader(path)
+    (bp,) = reader.blueprints()
+    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for chunk in reader.stream(store=bp):
+        b = chunk.to_record_batch()
+        for name in b.schema.names:
+            if ":" not in name:  # row ids and time columns
+                continue
+            out[chunk.entity_path][name] += b.column(name).to_pylist()
+    return out

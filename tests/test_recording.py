@@ -12,7 +12,7 @@ import pytest
 import rerun as rr
 
 from tests.recording_cases import F32, change_times, check_batches, hand_made_run, record, state_at
-from tests.rrd import chunks_by_entity, column, rows, step_rows, unpack
+from tests.rrd import blueprint_rows, chunks_by_entity, column, rows, step_rows, unpack
 from uwcover import events as ev
 from uwcover.geometry.shapes import combined_mesh
 from uwcover.scene import parse_scene
@@ -178,20 +178,6 @@ def test_static_geometry_is_the_scene(run):
     half = rows(ent["world/workspace"], "Boxes3D:half_sizes")[0][1][0]
     np.testing.assert_allclose(np.array(centers) - half, scene.workspace.min, atol=F32)
     np.testing.assert_allclose(np.array(centers) + half, scene.workspace.max, atol=F32)
-
-
-def blueprint_rows(path) -> dict[str, dict[str, list]]:
-    """The blueprint store of the .rrd at ``path``: entity -> component -> values."""
-    reader = rr.chunk.RrdReader(path)
-    (bp,) = reader.blueprints()
-    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
-    for chunk in reader.stream(store=bp):
-        b = chunk.to_record_batch()
-        for name in b.schema.names:
-            if ":" not in name:  # row ids and time columns
-                continue
-            out[chunk.entity_path][name] += b.column(name).to_pylist()
-    return out
 
 
 def test_blueprint_is_saved(run):

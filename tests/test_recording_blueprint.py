@@ -3,35 +3,21 @@ panel follows the newest data), obstacles and a seabed are translucent and every
 its label in the 3D view, and the verdict is a text document short enough to show whole."""
 from __future__ import annotations
 
-from collections import defaultdict
 
 import pytest
-import rerun as rr
 
-from tests.rrd import chunks_by_entity, rows
+from tests.rrd import blueprint_rows, chunks_by_entity, rows
 from tests.scene_files import tiny_doc, to_toml
 from uwcover.sinks.palette import OBSTACLE_COLOR
 from uwcover.sinks.recording import (HOLE_BOXES, OBSTACLE_VIEW_ALPHA, VERDICT, VERDICT_TEXT, Recorder,
                                      blueprint, verdict_text)
 
 
-def _store(path) -> dict[str, dict[str, list]]:
-    reader = rr.chunk.RrdReader(path)
-    (bp,) = reader.blueprints()
-    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
-    for chunk in reader.stream(store=bp):
-        b = chunk.to_record_batch()
-        for name in b.schema.names:
-            if ":" in name:
-                out[chunk.entity_path][name] += b.column(name).to_pylist()
-    return out
-
-
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):
     path = tmp_path_factory.mktemp("bp") / "layout.rbl"
     blueprint().save("uwcover", str(path))
-    return _store(path)
+    return blueprint_rows(path)
 
 
 def _one(store, component: str):
