@@ -265,14 +265,19 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
         return seen, none
     spacing = np.asarray(grid.spacing, dtype=np.float64)
     band = REFINE_BAND * float(np.linalg.norm(spacing))
+    # The seen voxels near a surface, and the covered unseen ones whose centre lies on a
+    # surface (within float32's reach): those are judged by their points alone. One distance
+    # query a voxel for both.
+    judged = seen if covered is None else seen | covered
+    cand, dist = _near_surface(grid, np.argwhere(judged & free), obstacles, band)
     if covered is not None:
-        # Unseen centres on a surface (within float32's reach): judged by their points.
-        edge, edge_dist = _near_surface(grid, np.argwhere(free & covered & ~seen), obstacles, band)
-        edge = edge[edge_dist <= 0]
+        was_seen = seen[cand[:, 0], cand[:, 1], cand[:, 2]]
+        keep = was_seen | (dist <= 0)
+        cand, dist = cand[keep], dist[keep]
+        edge = cand[~was_seen[keep]]
         if len(edge):
             seen = seen.copy()
             seen[edge[:, 0], edge[:, 1], edge[:, 2]] = True
-    cand, dist = _near_surface(grid, np.argwhere(seen & free), obstacles, band)
     rock, rock_dist, mine = _rock_beside(grid, free, seen, obstacles, band)
     boxes = np.concatenate([cand, rock])
     box_dist = np.concatenate([dist, rock_dist])
