@@ -18,7 +18,7 @@ from unittest import mock
 
 import numpy as np
 
-from uwcover.sim import engine
+from uwcover.sim import engine, frontiers
 from uwcover.algorithm import frontier
 from uwcover.scene import load_scene
 from uwcover.sim.sensors import Sensors
@@ -46,7 +46,7 @@ def naive_sonar(self, position, directions, r_dc):
 @contextmanager
 def naive():
     with mock.patch.object(frontier, "outside_spheres", naive_outside_spheres), \
-         mock.patch.object(engine, "outside_spheres", naive_outside_spheres), \
+         mock.patch.object(frontiers, "outside_spheres", naive_outside_spheres), \
          mock.patch.object(Sensors, "sonar", naive_sonar):
         yield
 

@@ -15,7 +15,8 @@ from collections import deque
 from contextlib import contextmanager
 from unittest import mock
 
-from uwcover.sim import engine
+from uwcover.sim import engine, links, placed
+from uwcover.sim.policies import view
 
 
 class OldGraph:
@@ -141,8 +142,8 @@ class OldGrid:
 def old_engine():
     """Inside: :mod:`uwcover.sim.engine` runs on the old graph and neighbour search."""
     with mock.patch.object(engine, "TraversableGraph", OldGraph), \
-         mock.patch.object(engine, "HashGrid", OldGrid), \
-         mock.patch.object(engine, "_claims_near", lambda claims, center, r_dc: claims[0]), \
-         mock.patch.object(engine.Engine, "_may_merge", lambda self, robot, near, linked: True), \
-         mock.patch.object(engine.Engine, "_any_open", lambda self, root, claims: True):
+         mock.patch.object(placed, "HashGrid", OldGrid), \
+         mock.patch.object(view, "claims_near", lambda claims, center, r_dc: claims[0]), \
+         mock.patch.object(links, "may_merge", lambda graph, ships, robot, near, linked: True), \
+         mock.patch.object(view.NetworkView, "any_open", lambda self, root: True):
         yield

@@ -1,4 +1,4 @@
-"""``volume_greedy``, the placement policy beyond the paper (the engine's ``_find_target_greedy``):
+"""``volume_greedy``, the placement policy beyond the paper (:mod:`uwcover.sim.policies.volume_greedy`):
 fewer robots than Algorithm 1's own rule on the open workspace, still connected and hole-free
 to the independent verifier, on the paper's workspace and through the narrow passage."""
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The engine keeps its robots where a robot's body fits (its own geometry,
-:class:`uwcover.sim.engine.Body`): at least ``sensing.body_radius`` from rock and below the sea
+:class:`uwcover.sim.body.Body`): at least ``sensing.body_radius`` from rock and below the sea
 surface by as much. Known answers on a box of rock and a plate under 0.2 m of water; and the
 repair loop stops paying robots for rounds that leave the failing water as it was."""
 from __future__ import annotations

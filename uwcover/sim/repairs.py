@@ -19,7 +19,7 @@ points left that no known reachable water sees within range are counted apart
 (``unobservable``: the engine's reading of the rule the verifier proves).
 
 A robot is a body (``sensing.body_radius``): with ``fits`` (the engine's
-:class:`~uwcover.sim.engine.Body`) planned targets and relay stops are only where it fits
+:class:`~uwcover.sim.body.Body`) planned targets and relay stops are only where it fits
 (clear of rock by its radius), the observers of what is left too, and a point whose target
 would not fit is given up (:meth:`RepairQueue.drop`) rather than served by a robot that stops
 short of it.
@@ -52,6 +52,8 @@ ROADMAP_NEIGHBOURS = 24
 #: block of a few voxels apart: 12 of them let a relay look some tens of metres up a channel
 #: (as far as a clear link goes), not one block or two.
 ONWARD_HUBS = 12
+#: Repair points given up in a row (no body fits at their target) before a ship waits.
+FIT_TRIES = 32
 
 
 class RepairQueue:
@@ -70,7 +72,7 @@ class RepairQueue:
         self._weights: dict[bytes, float] = {}
         self._plan: _Plan | None = None
         # Whether a robot's body fits at each point, ``(n, 3) -> (n,) bool`` (the engine's
-        # :class:`~uwcover.sim.engine.Body`), or None: planned targets are kept where it does.
+        # :class:`~uwcover.sim.body.Body`), or None: planned targets are kept where it does.
         self.fits = None
 
     def reset(self, points: np.ndarray, see: bool, water=None,
@@ -139,6 +141,32 @@ class RepairQueue:
                 self.points.pop(k)
             best, offset = found
             return hosts[best].id, paths[best], offset, p
+        return None
+
+    def find_fitting(self, body, geofence, r_new: float, hosts: list, paths: list[list[int]], claims,
+                     dirs: np.ndarray, clear, lo: np.ndarray, hi: np.ndarray, margin: float):
+        """:meth:`find`, kept where a robot's ``body`` (:class:`~uwcover.sim.body.Body`) fits:
+        a point whose target (in truth, where ``geofence(start, target)`` stops the robot)
+        lies closer to rock than the body's radius, so that the robot would stop more than a
+        step short of it, is dropped as unserved and the next asked. (Sent anyway, the robot
+        would stop short, leave the point pending, and the next robot would be sent to the
+        same place: a fleet spent on one spot.) After :data:`FIT_TRIES` points given up in a
+        row it answers ``None`` this time (each ask costs a search)."""
+        by_id = {h.id: h for h in hosts}
+        for _ in range(FIT_TRIES):
+            if not self.points:
+                return None
+            self.fits = body.fits if body.radius > 0 else None
+            found = self.find(r_new, list(hosts), [list(p) for p in paths], list(claims), dirs, clear,
+                              lo, hi, margin)
+            if found is None or body.radius <= 0:
+                return found
+            host, _, offset, point = found
+            m = by_id[host]
+            target = geofence(m.pos, m.pos + offset)
+            if np.linalg.norm(body.pull_back(m.pos, target) - target) <= body.STEP:
+                return found
+            self.drop(point, m.est + offset)
         return None
 
     def _greedy(self, r_new: float, est: np.ndarray, pos: np.ndarray, span: np.ndarray, claims,

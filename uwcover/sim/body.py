@@ -1,0 +1,65 @@
+"""A robot's body against the world: where it fits clear of rock, and where a target is pulled
+back to so that it does (``sensing.body_radius``)."""
+from __future__ import annotations
+
+import numpy as np
+
+from uwcover.scene import Scene
+
+
+class Body:
+    """The robot's body against the world, in the engine's own geometry (not the verifier's):
+    a ball of ``sensing.body_radius`` [m] that keeps that clearance from rock. A place it does
+    not fit is no place to send a robot: in water thinner than the body (rock within the
+    radius) the verifier finds no robot position. The sea surface is left out of the test
+    (``surface=False``, the default): in open water a target near the surface lies in a robot
+    position all the same (the verifier's positions have samples below it), so the paper's
+    run is left as it was where no rock is near."""
+
+    #: Steps [m] along a segment when a target is pulled back to where the body fits.
+    STEP = 0.25
+
+    def __init__(self, scene: Scene):
+        self.radius = float(getattr(scene.sensing, "body_radius", 0.0))
+        self._origin = np.array(scene.workspace.min, dtype=float)
+        self._rs = None
+        if self.radius > 0 and scene.obstacles:
+            from uwcover.geometry.shapes import combined_mesh
+            from uwcover.geometry.world import raycasting_scene
+
+            mesh = combined_mesh(scene)
+            if len(mesh.faces):
+                self._rs = raycasting_scene(mesh.vertices, mesh.faces, self._origin)
+
+    def clearance(self, points: np.ndarray, surface: bool = False) -> np.ndarray:
+        """Distance to rock and (with ``surface``) depth below the surface, the smaller:
+        ``(n, 3)`` [m] -> ``(n,)`` [m] (float32 distances; ``inf`` with no rock and no
+        surface)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        out = points[:, 2].copy() if surface else np.full(len(points), np.inf)
+        if self._rs is not None and len(points):
+            from uwcover.geometry._open3d import o3d
+
+            q = o3d.core.Tensor(np.ascontiguousarray((points - self._origin).astype(np.float32)))
+            out = np.minimum(out, self._rs.compute_distance(q).numpy().astype(float))
+        return out
+
+    def fits(self, points: np.ndarray, surface: bool = False) -> np.ndarray:
+        """Whether the body fits at each point: ``(n, 3)`` [m] -> ``(n,) bool``."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self.radius <= 0 or (not surface and self._rs is None):
+            return np.ones(len(points), dtype=bool)
+        return self.clearance(points, surface) >= self.radius
+
+    def pull_back(self, start: np.ndarray, target: np.ndarray, surface: bool = False) -> np.ndarray:
+        """``target`` when the body fits there, else the point nearest it on the segment back
+        to ``start`` where it does, in steps of :attr:`STEP` (``start`` itself when none)."""
+        if self.radius <= 0 or self.fits(target[None], surface)[0]:
+            return target
+        gap = np.asarray(target, dtype=float) - start
+        n = int(np.ceil(np.linalg.norm(gap) / self.STEP))
+        if n < 1:
+            return target
+        pts = target - gap * (np.arange(1, n + 1) / n)[:, None]
+        ok = np.flatnonzero(self.fits(pts, surface))
+        return pts[ok[0]] if len(ok) else np.asarray(start, dtype=float).copy()

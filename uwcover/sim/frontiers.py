@@ -1,0 +1,53 @@
+"""A placed robot's frontierPoints (lines 5 and 14-15): which of its Boundary^dc points are open,
+and the deletion of its neighbours' points its own sphere now holds."""
+from __future__ import annotations
+
+import numpy as np
+
+from uwcover.algorithm.directions import wall_directions
+from uwcover.algorithm.frontier import frontier_mask, outside_spheres
+from uwcover.sim.state import Robot
+from uwcover.tol import TOL
+
+
+def in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether ``points: (..., 3)`` [m] lie in the known workspace box ``lo, hi`` (the robots
+    know it; not obstacles), walls included up to rounding (the wall probes lie exactly on
+    them): ``(...,) bool``."""
+    slack = TOL.boundary * float(np.max(hi - lo))
+    return np.all((points >= lo - slack) & (points <= hi + slack), axis=-1)
+
+
+def probe_directions(dirs: np.ndarray, est: np.ndarray, r_dc: float, lo: np.ndarray, hi: np.ndarray,
+                     wall_probes: bool) -> np.ndarray:
+    """The scene's Q directions ``dirs: (q, 3)``, plus (with ``wall_probes``) those toward where
+    the Boundary^dc of radius ``r_dc`` [m] around ``est`` meets the walls the robot knows
+    (:func:`~uwcover.algorithm.directions.wall_directions`), about as far apart as the Q
+    boundary points: ``(q', 3)`` unit."""
+    if not wall_probes:
+        return dirs
+    spacing = r_dc * float(np.sqrt(4 * np.pi / len(dirs)))
+    extra = wall_directions(est, r_dc, lo, hi, spacing)
+    return np.vstack([dirs, extra]) if len(extra) else dirs
+
+
+def own_frontier(robot: Robot, room: np.ndarray, nbs: list[Robot], rel: np.ndarray) -> np.ndarray:
+    """``robot``'s open frontierPoints, ``(q,) bool``: free rays (``robot.free``) whose
+    boundary point has ``room`` and lies outside every neighbour's sphere (``nbs`` at ``rel:
+    (k, 3)`` [m], in robot's frame)."""
+    return frontier_mask(robot.free, robot.r_dc * robot.dirs, room, rel, np.array([nb.r_dc for nb in nbs]))
+
+
+def delete_inside(robot: Robot, nbs: list[Robot], rel: np.ndarray) -> list[Robot]:
+    """Close the neighbours' frontierPoints inside ``robot``'s sphere (``nbs`` at ``rel: (k,
+    3)`` [m], in robot's frame); returns the neighbours whose frontier changed."""
+    changed = []
+    for nb, rel_nb in zip(nbs, rel):
+        ks = np.flatnonzero(nb.frontier)
+        if len(ks) == 0:
+            continue
+        inside = ~outside_spheres(rel_nb + nb.r_dc * nb.dirs[ks], np.zeros((1, 3)), np.array([robot.r_dc]))
+        if inside.any():
+            nb.frontier[ks[inside]] = False
+            changed.append(nb)
+    return changed
