@@ -440,7 +440,9 @@ def test_readme_names_every_key():
     """Every key the loader accepts appears in the format's key tables."""
     import uwcover.scene.load as load
 
-    text = (Path(__file__).resolve().parents[1] / "scenes" / "README.md").read_text()
+    root = Path(__file__).resolve().parents[1]
+    # scenes/README.md, and the physics keys (beyond the paper) in docs/scene-format.md
+    text = (root / "scenes" / "README.md").read_text() + (root / "docs" / "scene-format.md").read_text()
     keys = set(load.TOP_KEYS).union(*load.TABLE_KEYS.values(), *load.OBSTACLE_KEYS.values())
     missing = sorted(k for k in keys if f"`{k}`" not in text)
     assert missing == []

@@ -66,6 +66,30 @@ class RobotRecord:
     #: Position estimates by localization method (:data:`ESTIMATE_METHODS`) [m]; ``None`` in
     #: files written before 0.3 and for robots never localized. ``estimate`` is the engine's own.
     estimates: dict[str, Vec] | None = None
+    #: Sensing range r_d and communication range r_c [m], kept apart (``sensing.ranges =
+    #: "separate"``); ``None``: the paper's one range, r_dc, for both. r_dc = min(r_d, r_c).
+    r_d: float | None = None
+    r_c: float | None = None
+    #: Energy used and left [J] (a robot with a battery, manifest ``energy_j``); ``None``: no
+    #: energy limit.
+    energy_used_j: float | None = None
+    energy_left_j: float | None = None
+
+    @property
+    def sensing_range(self) -> float:
+        """The range coverage is judged with [m]: r_d, else r_dc."""
+        return self.r_dc if self.r_d is None else self.r_d
+
+    @property
+    def link_range(self) -> float:
+        """The range links are judged with [m]: r_c, else r_dc."""
+        return self.r_dc if self.r_c is None else self.r_c
+
+
+#: Keys of a robot written only when set (files without them keep their bytes), each after
+#: the key named: the ranges after r_dc, the energy after t_arrive.
+OPTIONAL_ROBOT_KEYS = {"r_d": "r_dc", "r_c": "r_d", "energy_used_j": "t_arrive",
+                       "energy_left_j": "energy_used_j"}
 
 
 @dataclass
@@ -112,6 +136,14 @@ class Deployment:
     def radii(self) -> np.ndarray:
         """r_dc of placed robots, ``(n,) float`` [m]."""
         return np.array([r.r_dc for r in self.placed()], dtype=float)
+
+    def sensing_radii(self) -> np.ndarray:
+        """r_d of placed robots (r_dc where the record keeps one range), ``(n,) float`` [m]."""
+        return np.array([r.sensing_range for r in self.placed()], dtype=float)
+
+    def link_radii(self) -> np.ndarray:
+        """r_c of placed robots (r_dc where the record keeps one range), ``(n,) float`` [m]."""
+        return np.array([r.link_range for r in self.placed()], dtype=float)
 
     def estimates(self, method: str | None = None) -> np.ndarray:
         """Localized positions of placed robots, ``(n, 3) float`` [m] (NaN where unknown):
@@ -180,10 +212,32 @@ class Deployment:
                  "mission_time_s", "steps", "policy", "margin", "frontier_left", "reports_lost", "pings",
                  "ships", "robots", "edges"]
         out = {k: data[k] for k in order}
+        out["robots"] = [_robot_json(r) for r in out["robots"]]
         if self.files_sha256 is not None:  # files without it keep their bytes
             out = {**{k: out[k] for k in order[:3]}, "files_sha256": dict(sorted(self.files_sha256.items())),
                    **{k: out[k] for k in order[3:]}}
         return out
+
+
+def _robot_json(robot: dict[str, Any]) -> dict[str, Any]:
+    """A robot's JSON object: the :data:`OPTIONAL_ROBOT_KEYS` left out when ``None``, and
+    placed after the key each follows when set."""
+    base = {k: v for k, v in robot.items() if k not in OPTIONAL_ROBOT_KEYS}
+    extra = {k: robot[k] for k in OPTIONAL_ROBOT_KEYS if robot.get(k) is not None}
+    if not extra:
+        return base
+    out: dict[str, Any] = {}
+    for k, v in base.items():
+        out[k] = v
+        follow = k
+        while True:  # the chain r_dc -> r_d -> r_c, t_arrive -> energy_used_j -> energy_left_j
+            nxt = next((e for e, after in OPTIONAL_ROBOT_KEYS.items() if after == follow), None)
+            if nxt is None:
+                break
+            if nxt in extra:
+                out[nxt] = extra[nxt]
+            follow = nxt
+    return out
 
 
 def write(deployment: Deployment, path: str | Path, *, relative_to: str | Path | None = None) -> None:
@@ -214,6 +268,9 @@ MAX_ID = 2**63 - 1             # ids and counts fit an int64
 MAX_COORDINATE = 1.0e7         # |coordinate|, r_dc, weights [m]
 MAX_TIME = 1.0e9               # t_drop, t_arrive, mission_time_s [s]
 MAX_SPEED = 1.0e7              # [m/s]
+MAX_ENERGY = 1.0e15            # energy_used_j, energy_left_j [J]
+#: r_dc must equal min(r_d, r_c) to this relative tolerance (a writer rounding its numbers).
+RANGE_RTOL = 1e-9
 MAX_NAME = 255                 # characters of a ship name, policy, engine version
 MAX_PATH = 4096                # characters of the scene path
 #: Robots in one file: the scene format's limit on robots of all ships, since no run places
@@ -380,6 +437,11 @@ def from_json(data: Any, path: str | Path = "<deployment>") -> Deployment:
         rec.estimate = _vec(rd.get("estimate"), f"{key}.estimate", fail, required=False)
         rec.target = _vec(rd.get("target"), f"{key}.target", fail, required=False)
         rec.estimates = _estimates(rd.get("estimates"), f"{key}.estimates", fail)
+        rec.r_d, rec.r_c = _ranges(rd, r_dc, key, fail)
+        for name in ("energy_used_j", "energy_left_j"):
+            if rd.get(name) is not None:
+                setattr(rec, name, _number(rd[name], f"{key}.{name}", fail, nonnegative=True,
+                                           limit=MAX_ENERGY))
         path_d = rd.get("path", [])
         if not isinstance(path_d, list):
             raise fail(f"{key}.path", "must be a list of [x, y, z] waypoints")
@@ -567,6 +629,26 @@ def _number(value: object, key: str, fail: _Fail, *, positive: bool = False, non
     if abs(value) > limit:
         raise fail(key, f"{value:g} is beyond the limit of {limit:g} in magnitude")
     return value
+
+
+def _ranges(rd: dict[str, Any], r_dc: float, key: str,
+            fail: _Fail) -> tuple[float | None, float | None]:
+    """A robot's ``r_d`` and ``r_c`` (``None`` when absent): each > 0; one absent reads as
+    r_dc, so each given one is at least r_dc, and with both r_dc is their minimum."""
+    out: list[float | None] = []
+    for name in ("r_d", "r_c"):
+        value = rd.get(name)
+        if value is None:
+            out.append(None)
+            continue
+        value = _number(value, f"{key}.{name}", fail, positive=True)
+        if value < r_dc * (1.0 - RANGE_RTOL):
+            raise fail(f"{key}.{name}", f"{value:g} is below r_dc = {r_dc:g}; r_dc = min(r_d, r_c)")
+        out.append(value)
+    r_d, r_c = out
+    if r_d is not None and r_c is not None and abs(min(r_d, r_c) - r_dc) > RANGE_RTOL * r_dc:
+        raise fail(f"{key}.r_dc", f"must be min(r_d, r_c) = {min(r_d, r_c):g}, got {r_dc:g}")
+    return r_d, r_c
 
 
 def _count(value: Any, key: str, fail: _Fail, *, minimum: int = 0) -> int:

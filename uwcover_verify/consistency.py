@@ -158,7 +158,7 @@ def _edges(deployment, scene, obstacles, eps: float, links: Links | None, by_id:
     placed = deployment.placed()
     if links is None:
         links = find_links(np.array([r.position for r in placed], dtype=float).reshape(-1, 3),
-                           np.array([r.r_dc for r in placed], dtype=float), obstacles)
+                           np.array([r.link_range for r in placed], dtype=float), obstacles)
     ids = [r.id for r in placed]
     geometric = {(ids[a], ids[b]) for a, b in links.edges.tolist()}
     edges = deployment.edges
@@ -179,7 +179,7 @@ def _edges(deployment, scene, obstacles, eps: float, links: Links | None, by_id:
         pa = np.array([r.position for r in src], dtype=float)
         pb = np.array([r.position for r in dst], dtype=float)
         d = np.linalg.norm(pb - pa, axis=1)
-        r_src = np.array([r.r_dc for r in src], dtype=float)
+        r_src = np.array([r.link_range for r in src], dtype=float)  # r_c, else r_dc
         outside = np.array([(a.id, b.id) not in geometric for a, b in zip(src, dst)])
         blocked = np.zeros(len(d), dtype=bool)
         if outside.any() and len(scene.obstacles):
@@ -192,7 +192,7 @@ def _edges(deployment, scene, obstacles, eps: float, links: Links | None, by_id:
             # within eps of the range is the same link up to rounding, not a lie.
             if outside[k] and d[k] > r_src[k] + eps:
                 bad("edges", edge=pair, problem=f"{d[k]:.3f} m apart, beyond the source's "
-                    f"r_dc {r_src[k]:g} m")
+                    f"{'r_dc' if src[k].r_c is None else 'r_c'} {r_src[k]:g} m")
             elif outside[k] and blocked[k]:
                 bad("edges", edge=pair, problem="the segment crosses an obstacle")
             elif abs(w[k] - d[k]) > slack:

@@ -6,6 +6,9 @@ the kernel finds, for every (x, y) column of cells, the interval of z cells insi
 square root), then corrects the ends of each interval with the exact rule, so the result
 equals the brute-force test on every centre (the property tests check this). Intervals are
 written as +1/-1 marks and summed along z: memory and time scale with columns, not voxels.
+
+The radii are the robots' sensing ranges: r_d where the record keeps the ranges apart, else
+r_dc (``Deployment.sensing_radii``); links use r_c (:mod:`verify.links`).
 """
 from __future__ import annotations
 

@@ -99,3 +99,27 @@ def _method_lines(methods: dict) -> list[str]:
         lines.append(f"{m:<{width}}  {f['robots']} robots, max {f['max_m']:.3f} m (robot {f['worst_robot']}), "
                      f"RMS {f['rms_m']:.3f} m; by hops, median / max [m]: {hops}")
     return lines
+
+
+def fixes_beyond_range(placed: list, positions: np.ndarray, link_radii: np.ndarray,
+                       tol: float = 0.0) -> dict:
+    """USBL fixes that could not have been taken: placed robots whose ``host`` (the robot whose
+    fix localized it, Theorem 2) is placed and lies farther than the host's link range
+    ``link_radii`` (r_c, or r_dc for a record of one range) [m] plus ``tol`` [m]. Over
+    ``placed`` records with true ``positions (n, 3)`` [m] and ``link_radii (n,)`` [m].
+    Figures: ``checked`` (robots with a placed host), ``beyond`` (how many are too far) and
+    ``where`` (robot, host, distance_m, host_range_m), farthest past its range first."""
+    at = {r.id: k for k, r in enumerate(placed)}
+    rows = []
+    checked = 0
+    for k, r in enumerate(placed):
+        h = at.get(r.host) if r.host is not None else None
+        if h is None or h == k:
+            continue
+        checked += 1
+        d = float(np.linalg.norm(positions[k] - positions[h]))
+        if d > float(link_radii[h]) + tol:
+            rows.append({"robot": int(r.id), "host": int(r.host), "distance_m": d,
+                         "host_range_m": float(link_radii[h])})
+    rows.sort(key=lambda w: w["host_range_m"] - w["distance_m"])
+    return {"checked": checked, "beyond": len(rows), "where": rows}

@@ -172,3 +172,19 @@ def _holds_corner(o: dict) -> bool:
     if o["type"] == "sphere":
         return np.linalg.norm(o["center"]) <= o["radius"] + 1e-6
     return all(lo <= 0 <= hi for lo, hi in zip(o["min"], o["max"]))
+
+
+def test_coverage_uses_r_d_when_the_record_keeps_it():
+    """A robot with r_dc = 8 m (= r_c) and r_d = 12 m: its sensing radii cover the voxel
+    centres within 12 m (brute force), more than r_dc's 8 m would."""
+    dep = vcases.deployment([(20.0, 20.0, 20.0)], [8.0])
+    dep.robots[0].r_d, dep.robots[0].r_c = 12.0, 8.0
+    grid = make_grid((0, 0, 0), (40, 40, 40), 1.0)
+    centres = np.stack(np.meshgrid(*(grid.axis(a) for a in range(3)), indexing="ij"), axis=-1)
+    d2 = np.sum((centres - 20.0) ** 2, axis=-1)
+    got = covered_mask(grid, dep.positions(), dep.sensing_radii())
+    assert np.array_equal(got, d2 <= 144.0)
+    assert got.sum() > covered_mask(grid, dep.positions(), dep.radii()).sum()
+    # a record of one range: the sensing radii are r_dc
+    plain = vcases.deployment([(20.0, 20.0, 20.0)], [8.0])
+    assert np.array_equal(covered_mask(grid, plain.positions(), plain.sensing_radii()), d2 <= 64.0)

@@ -87,3 +87,81 @@ def test_robot_ids_not_indices_are_reported():
     v = verify.check(dep, sc, resolution=2.0, los=False)
     assert [w["robot"] for w in v.checks["downlink"].where] == [102]
     assert v.checks["downlink"].where[0]["position"] == pytest.approx([45, 20, 20])
+
+
+# ---- separate ranges (r_c) and the acoustic link budget -----------------------------------
+
+from uwcover.scene.model import Acoustics  # noqa: E402
+from uwcover_verify.acoustics import link_margins  # noqa: E402
+from uwcover_verify.links import link_budget_check, record_pairs  # noqa: E402
+
+
+def test_links_use_r_c_when_the_record_keeps_it():
+    """Two robots 30 m apart with r_dc = 20 m: no link by r_dc; with r_d = 20, r_c = 35 the
+    record's link ranges (r_c) join them both ways."""
+    sc = vcases.scene(**WS_ROOT)
+    dep = vcases.deployment([(10, 20, 20), (40, 20, 20)], [20.0, 20.0])
+    obstacles = Obstacles.from_scene(sc)
+    assert len(find_links(dep.positions(), dep.radii(), obstacles).edges) == 0
+    for r in dep.robots:
+        r.r_d, r.r_c = 20.0, 35.0
+    assert dep.sensing_radii().tolist() == [20.0, 20.0]
+    assert find_links(dep.positions(), dep.link_radii(), obstacles).edges.tolist() == [[0, 1], [1, 0]]
+
+
+# SL 100 dB, DT 10 dB, 10 kHz, Thorp, k = 1.5, s = 0.5, w = 0 (docs/physics.md): NL = 29.355,
+# the margin at d is 60.645 - 15 log10(d) - 1.187 d / 1000 dB; it closes out to about 9.5 km.
+BUDGET = Acoustics(frequency_khz=10.0, source_level_db=100.0, detection_threshold_db=10.0)
+
+
+def test_budget_margins_by_hand():
+    a = np.zeros((3, 3))
+    b = np.array([[1000.0, 0, 0], [0, 100.0, 0], [0, 0, 5000.0]])
+    hand = [100 - 45.0 - 1.187 - 29.355 - 10, 100 - 30.0 - 0.1187 - 29.355 - 10,
+            100 - 15 * np.log10(5000.0) - 5.935 - 29.355 - 10]
+    assert np.allclose(link_margins(BUDGET, a, b), hand, atol=0.01)
+
+
+def test_budget_makes_faint_pairs_no_links():
+    """Robots 200 m apart with 300 m ranges: linked without a budget; with SL lowered so
+    the margin at 200 m is -1 dB (and at 50 m +8 dB), only the near pair links."""
+    pos = np.array([[0.0, 0, 0], [50.0, 0, 0], [250.0, 0, 0]])
+    r = np.full(3, 300.0)
+    obstacles = Obstacles.from_scene(vcases.scene(lo=(-10, -10, -10), hi=(300, 10, 10), ships=((0, 0, 0),)))
+    assert len(find_links(pos, r, obstacles).edges) == 6
+    at_200 = float(link_margins(BUDGET, pos[1:2], pos[2:3])[0])
+    weak = Acoustics(10.0, 100.0 - at_200 - 1.0, 10.0)
+    links = find_links(pos, r, obstacles, weak)
+    assert links.edges.tolist() == [[0, 1], [1, 0]]
+    assert links.faint.tolist() == [[0, 2], [1, 2]]
+
+
+def test_link_budget_check_lists_smallest_and_fails_below_zero():
+    ids = np.array([7, 8, 9])
+    pos = np.array([[0.0, 0, 0], [50.0, 0, 0], [250.0, 0, 0]])
+    at_200 = float(link_margins(BUDGET, pos[1:2], pos[2:3])[0])
+    weak = Acoustics(10.0, 100.0 - at_200 - 1.0, 10.0)
+    pairs, left_out = record_pairs([[7, 8, 50.0], [8, 9, 200.0], [9, 8, 200.0], [7, 99, 1.0]], ids)
+    assert left_out == 1
+    res = link_budget_check(weak, pairs, ids, pos)
+    assert res.status == "fail" and res.figures["failing"] == 2
+    assert abs(res.figures["min_margin_db"] - (-1.0)) < 1e-9
+    assert [(w["from"], w["to"]) for w in res.where] == [(8, 9), (9, 8)]
+    assert res.figures["smallest"][-1]["from"] == 7  # the 50 m link, largest margin, last
+    assert abs(res.figures["smallest"][-1]["margin_db"] - (-1.0 + 15 * np.log10(4) + 1.187 * 0.15)) < 0.01
+    ok = link_budget_check(BUDGET, pairs, ids, pos)
+    assert ok.status == "pass" and ok.where == []
+    assert link_budget_check(None, pairs, ids, pos).status == "not_applicable"
+
+
+def test_fixes_beyond_the_hosts_r_c_are_found():
+    from uwcover_verify.localization import fixes_beyond_range
+
+    dep = vcases.deployment([(10, 20, 20), (40, 20, 20), (10, 30, 20)], [20.0] * 3)
+    dep.robots[1].host, dep.robots[2].host = 0, 0  # 30 m and 10 m from robot 0
+    got = fixes_beyond_range(dep.placed(), dep.positions(), dep.link_radii())
+    assert (got["checked"], got["beyond"]) == (2, 1)
+    assert got["where"][0]["robot"] == 1 and abs(got["where"][0]["distance_m"] - 30.0) < 1e-12
+    for r in dep.robots:
+        r.r_d, r.r_c = 20.0, 35.0  # r_c reaches 30 m: the fix could be taken
+    assert fixes_beyond_range(dep.placed(), dep.positions(), dep.link_radii())["beyond"] == 0

@@ -6,8 +6,12 @@ this package: it is a file format, not engine logic.
 from uwcover.errors import InputError
 from uwcover.scene.load import load_scene, parse_scene
 from uwcover.scene.model import (
+    ABSORPTION_MODELS,
     POLICIES,
+    RANGE_MODES,
+    Acoustics,
     Box,
+    Current,
     Cylinder,
     Delays,
     Faults,
@@ -26,7 +30,7 @@ from uwcover.scene.model import (
 )
 
 __all__ = [
-    "POLICIES", "Box", "Cylinder", "Delays", "Faults", "Heightfield", "InputError", "MeshFile", "Noise",
+    "ABSORPTION_MODELS", "POLICIES", "RANGE_MODES", "Acoustics", "Box", "Current", "Cylinder", "Delays", "Faults", "Heightfield", "InputError", "MeshFile", "Noise",
     "Obstacle", "Policy", "RobotSpec", "Scene", "Sensing", "Ship", "Sphere", "Workspace",
     "load_scene", "paper_robot", "parse_scene",
 ]

@@ -20,13 +20,17 @@ from typing import TYPE_CHECKING, Any, Literal, overload
 from uwcover.errors import InputError
 from uwcover.limits import MAX_ROBOTS  # robots of all ships together
 from uwcover.scene.model import (
+    ABSORPTION_MODELS,
     CROP_FRAMES,
     GRID_PROJECTIONS,
     GRID_VALUES,
     POLICIES,
+    RANGE_MODES,
     RASTER_SUFFIXES,
     XYZ_SUFFIXES,
+    Acoustics,
     Box,
+    Current,
     Cylinder,
     Delays,
     Faults,
@@ -80,18 +84,33 @@ MAX_ROTATION_STEPS = 1000   # Q = steps^2 directions per robot
 MAX_FIBONACCI_Q = 1_000_000
 MAX_BODY_RADIUS = 100.0       # [m] a robot's size (sensing.body_radius)
 TOP_KEYS = {"name", "seed", "dt", "time_limit_s", "workspace", "ships", "obstacles",
-            "sensing", "noise", "policy", "delays", "faults"}
+            "sensing", "noise", "policy", "delays", "faults", "acoustics", "current"}
 # The keys each table accepts (scenes/README.md documents every one).
 TABLE_KEYS = {
     "workspace": {"min", "max"},
     "ships": {"name", "position", "robots", "manifest"},
-    "manifest": {"r_dc", "r_d", "r_c", "speed"},
-    "sensing": {"scheme", "steps", "q", "wall_probes", "body_radius"},
+    "manifest": {"r_dc", "r_d", "r_c", "speed", "energy_j", "transit_j_per_m", "ping_j"},
+    "sensing": {"scheme", "steps", "q", "wall_probes", "body_radius", "ranges"},
     "noise": {"placement_sigma", "bearing_sigma_deg", "range_sigma", "depth_sigma", "elevation_sigma_deg"},
     "policy": {"frontier", "margin", "correct_arrival"},
     "delays": {"path_search_s", "per_hop_s", "ack_timeout_s"},
     "faults": {"break", "ids", "replace", "relink", "at_s"},
+    "acoustics": {"frequency_khz", "source_level_db", "detection_threshold_db", "spreading",
+                  "shipping", "wind_mps", "absorption", "temperature_c", "salinity_ppt", "ph"},
+    "current": {"velocity", "profile", "file"},
 }
+#: Bounds of the physics keys (docs/scene-format.md): [acoustics] values as (low, high), each
+#: inclusive; the Wenz noise fit and both absorption formulas are stated from about 100 Hz to
+#: some hundreds of kHz.
+ACOUSTIC_BOUNDS = {"frequency_khz": (0.1, 500.0), "source_level_db": (0.0, 300.0),
+                   "detection_threshold_db": (-200.0, 200.0), "spreading": (1.0, 2.0),
+                   "shipping": (0.0, 1.0), "wind_mps": (0.0, 50.0), "temperature_c": (-2.0, 40.0),
+                   "salinity_ppt": (0.0, 45.0), "ph": (7.0, 9.0)}
+#: Francois-Garrison's water: keys that apply only with absorption = "francois-garrison".
+FG_KEYS = ("temperature_c", "salinity_ppt", "ph")
+MAX_CURRENT = 20.0            # |any current component| [m/s]
+MAX_PROFILE_ROWS = 10_000     # rows of a current profile
+MAX_ENERGY = 1.0e15           # any energy [J]
 OBSTACLE_KEYS = {
     "sphere": {"type", "center", "radius"},
     "box": {"type", "min", "max"},
@@ -372,6 +391,7 @@ def parse_scene(data: dict[str, Any], *, path: str | Path = "<scene>", sha256: s
             raise r.fail("workspace.max", f"{axis} must exceed workspace.min ({ws.max[k]:g} <= {ws.min[k]:g})")
 
     noise = _noise(r, data)
+    ranges = _ranges(r, data)
     scene = Scene(
         name=_scene_name(r, data, path),
         path=path if path.name != "<scene>" else None,
@@ -380,13 +400,15 @@ def parse_scene(data: dict[str, Any], *, path: str | Path = "<scene>", sha256: s
         dt=r.number(data, "dt", "", default=1.0, positive=True, maximum=MAX_TIME),
         time_limit_s=r.number(data, "time_limit_s", "", default=1.0e6, positive=True, maximum=MAX_TIME),
         workspace=ws,
-        ships=_ships(r, data, ws),
+        ships=_ships(r, data, ws, ranges),
         obstacles=_obstacles(r, data),
         sensing=_sensing(r, data),
         noise=noise,
         policy=_policy(r, data, noise),
         delays=_delays(r, data),
         faults=_faults(r, data),
+        acoustics=_acoustics(r, data),
+        current=_current(r, data),
     )
     _check_margin(r, data, scene)
     _check_faults(r, scene)
@@ -436,7 +458,7 @@ def _scene_name(r: _Reader, data: dict[str, Any], path: Path) -> str:
     return name
 
 
-def _ships(r: _Reader, data: dict[str, Any], ws: Workspace) -> tuple[Ship, ...]:
+def _ships(r: _Reader, data: dict[str, Any], ws: Workspace, ranges: str = "paper") -> tuple[Ship, ...]:
     ships_d = data.get("ships")
     if ships_d is None:
         raise r.fail("ships", "missing (required): at least one [[ships]] table")
@@ -459,21 +481,28 @@ def _ships(r: _Reader, data: dict[str, Any], ws: Workspace) -> tuple[Ship, ...]:
                 raise r.fail(f"{key}.position", f"ship is outside the workspace ({axis} = {pos[a]:g} "
                              f"not in [{ws.min[a]:g}, {ws.max[a]:g}])")
         ships.append(Ship(name=r.string(ship_d, "name", key, default=f"p{k + 1}", nonempty=True),
-                          position=pos, robots=_manifest(r, ship_d, key)))
+                          position=pos, robots=_manifest(r, ship_d, key, ranges)))
     for k, ship in enumerate(ships):
         if any(other.name == ship.name for other in ships[:k]):
             raise r.fail(f"ships[{k}].name", f"ship names must be unique; {ship.name!r} is taken")
     return tuple(ships)
 
 
-def _manifest(r: _Reader, ship_d: dict[str, Any], key: str) -> tuple[RobotSpec, ...]:
+def _manifest(r: _Reader, ship_d: dict[str, Any], key: str,
+              ranges: str = "paper") -> tuple[RobotSpec, ...]:
+    """The robots of a ship. ``ranges = "separate"`` keeps each robot's r_d and r_c (an entry
+    giving r_dc alone has r_d = r_c = r_dc); ``"paper"`` keeps r_dc = min(r_d, r_c) alone."""
+    separate = ranges == "separate"
     manifest = ship_d.get("manifest", "paper")
     if isinstance(manifest, str):
         if manifest != "paper":
             raise r.fail(f"{key}.manifest", f"must be \"paper\" (the i mod 3 rule) or a list of "
                          f"robot tables; got {manifest!r}")
         count = r.integer(ship_d, "robots", key, minimum=1, maximum=MAX_ROBOTS_PER_SHIP)
-        return tuple(paper_robot(i) for i in range(1, count + 1))
+        robots = (paper_robot(i) for i in range(1, count + 1))
+        if separate:
+            return tuple(dataclasses.replace(p, r_d=p.r_dc, r_c=p.r_dc) for p in robots)
+        return tuple(robots)
     if not isinstance(manifest, list) or not manifest:
         raise r.fail(f"{key}.manifest", "must be \"paper\" or a non-empty list of robot tables")
     if len(manifest) > MAX_ROBOTS:
@@ -488,12 +517,16 @@ def _manifest(r: _Reader, ship_d: dict[str, Any], key: str) -> tuple[RobotSpec, 
                 raise r.fail(f"{rkey}.{extra}", "conflicts with r_dc: give either r_dc, or both "
                              "r_d and r_c (r_dc = min(r_d, r_c))")
             r_dc = r.number(robot_d, "r_dc", rkey, positive=True)
+            r_d = r_c = r_dc
         else:
             if "r_d" not in robot_d and "r_c" not in robot_d:
                 raise r.fail(f"{rkey}.r_dc", "missing (required): r_dc, or r_d and r_c")
-            r_dc = min(r.number(robot_d, "r_d", rkey, positive=True),
-                       r.number(robot_d, "r_c", rkey, positive=True))  # eq. 1
-        specs.append(RobotSpec(r_dc=r_dc, speed=r.number(robot_d, "speed", rkey, positive=True)))
+            r_d = r.number(robot_d, "r_d", rkey, positive=True)
+            r_c = r.number(robot_d, "r_c", rkey, positive=True)
+            r_dc = min(r_d, r_c)  # eq. 1
+        spec = RobotSpec(r_dc=r_dc, speed=r.number(robot_d, "speed", rkey, positive=True),
+                         **_energy(r, robot_d, rkey))
+        specs.append(dataclasses.replace(spec, r_d=r_d, r_c=r_c) if separate else spec)
     count = r.integer(ship_d, "robots", key, default=len(specs), minimum=1,
                       maximum=MAX_ROBOTS_PER_SHIP)
     # A manifest shorter than the robot count repeats in order, like the paper's i mod 3 rule.
@@ -620,6 +653,101 @@ def _resample(r: _Reader, o: dict[str, Any], key: str) -> tuple[float, float] | 
     return cell
 
 
+def _energy(r: _Reader, robot_d: dict[str, Any], rkey: str) -> dict[str, float]:
+    """A manifest entry's energy keys: ``energy_j`` [J] (> 0), and with it ``transit_j_per_m``
+    [J/m] and ``ping_j`` [J] (>= 0, default 0); none of them: no energy limit."""
+    if "energy_j" not in robot_d:
+        for name in ("transit_j_per_m", "ping_j"):
+            if name in robot_d:
+                raise r.fail(f"{rkey}.{name}", "needs energy_j (the battery [J]) in the same "
+                             "manifest entry: without it the robot has no energy limit")
+        return {}
+    top = MAX_ENERGY
+    return {"energy_j": r.number(robot_d, "energy_j", rkey, positive=True, maximum=top),
+            "transit_j_per_m": r.number(robot_d, "transit_j_per_m", rkey, default=0.0,
+                                        nonnegative=True, maximum=top),
+            "ping_j": r.number(robot_d, "ping_j", rkey, default=0.0, nonnegative=True, maximum=top)}
+
+
+def _ranges(r: _Reader, data: dict[str, Any]) -> str:
+    """``sensing.ranges`` alone (the manifests need it before the rest of ``[sensing]``)."""
+    d = data.get("sensing", {})
+    if not isinstance(d, dict):
+        return "paper"  # _sensing names the problem
+    return r.string(d, "ranges", "sensing", default="paper", choices=RANGE_MODES)
+
+
+def _acoustics(r: _Reader, data: dict[str, Any]) -> Acoustics | None:
+    """``[acoustics]``, the link budget: each value within :data:`ACOUSTIC_BOUNDS`; the
+    water keys (:data:`FG_KEYS`) only with ``absorption = "francois-garrison"``."""
+    if "acoustics" not in data:
+        return None
+    k = "acoustics"
+    d = r.check_keys(data[k], k, TABLE_KEYS[k])
+    absorption = r.string(d, "absorption", k, default="thorp", choices=ABSORPTION_MODELS)
+    if absorption != "francois-garrison":
+        for name in FG_KEYS:
+            if name in d:
+                raise r.fail(f"{k}.{name}", f'applies only to absorption = "francois-garrison" '
+                             f'(this table has absorption = "{absorption}")')
+    defaults = {f.name: f.default for f in dataclasses.fields(Acoustics)}
+    values: dict[str, Any] = {"absorption": absorption}
+    for name, (lo, hi) in ACOUSTIC_BOUNDS.items():
+        default = defaults[name]
+        value = r.number(d, name, k, default=None if default is dataclasses.MISSING else default)
+        if not lo <= value <= hi:
+            raise r.fail(f"{k}.{name}", f"must lie in {lo:g} .. {hi:g}, got {value:g}")
+        values[name] = value
+    return Acoustics(**values)
+
+
+def _current(r: _Reader, data: dict[str, Any]) -> Current | None:
+    """``[current]``: exactly one of ``velocity`` [u, v, w] [m/s], ``profile`` (rows
+    [z, u, v, w], z [m] strictly increasing) or ``file`` (a netCDF file, read by the engine)."""
+    if "current" not in data:
+        return None
+    k = "current"
+    d = r.check_keys(data[k], k, TABLE_KEYS[k])
+    given = [name for name in ("velocity", "profile", "file") if name in d]
+    if len(given) != 1:
+        raise r.fail(k, "give exactly one of velocity, profile or file"
+                     + (f" (got {' and '.join(given)})" if given else ""))
+    if "velocity" in d:
+        velocity = r.vector(d, "velocity", k)
+        _check_current(r, velocity, f"{k}.velocity")
+        return Current(velocity=velocity)
+    if "file" in d:
+        path = r.file(d, "file", k)
+        if path.suffix.lower() != ".nc":
+            raise r.fail(f"{k}.file", f"must be a netCDF file (.nc) holding u, v (and w) on x, y, "
+                         f"z; got {path.name}")
+        return Current(file=path)
+    rows = d["profile"]
+    full = f"{k}.profile"
+    if not isinstance(rows, list) or not rows:
+        raise r.fail(full, f"must be a non-empty list of [z, u, v, w] rows, got {_describe(rows)}")
+    if len(rows) > MAX_PROFILE_ROWS:
+        raise r.fail(full, f"{len(rows):,} rows; the limit is {MAX_PROFILE_ROWS:,}")
+    profile: list[tuple[float, float, float, float]] = []
+    for j, row in enumerate(rows):
+        if not isinstance(row, list) or len(row) != 4:
+            raise r.fail(f"{full}[{j}]", f"must be [z, u, v, w] (4 numbers), got {_describe(row)}")
+        z, u, v, w = (r.finite(x, f"{full}[{j}][{a}]") for a, x in enumerate(row))
+        _check_current(r, (u, v, w), f"{full}[{j}]", first=1)
+        if profile and z <= profile[-1][0]:
+            raise r.fail(f"{full}[{j}][0]", f"depths must increase strictly, got z = {z:g} after "
+                         f"{profile[-1][0]:g}")
+        profile.append((z, u, v, w))
+    return Current(profile=tuple(profile))
+
+
+def _check_current(r: _Reader, uvw: tuple[float, ...], full: str, first: int = 0) -> None:
+    for a, c in enumerate(uvw):
+        if abs(c) > MAX_CURRENT:
+            raise r.fail(f"{full}[{a + first}]", f"a current of {c:g} m/s is beyond the limit of "
+                         f"{MAX_CURRENT:g} m/s")
+
+
 def _sensing(r: _Reader, data: dict[str, Any]) -> Sensing:
     d = r.check_keys(data.get("sensing", {}), "sensing", TABLE_KEYS["sensing"])
     scheme = r.string(d, "scheme", "sensing", default="rotation", choices=SCHEMES)
@@ -634,7 +762,8 @@ def _sensing(r: _Reader, data: dict[str, Any]) -> Sensing:
                    q=r.integer(d, "q", "sensing", default=1296, minimum=4, maximum=MAX_FIBONACCI_Q),
                    wall_probes=r.boolean(d, "wall_probes", "sensing", default=True),
                    body_radius=r.number(d, "body_radius", "sensing", default=0.5, nonnegative=True,
-                                        maximum=MAX_BODY_RADIUS))
+                                        maximum=MAX_BODY_RADIUS),
+                   ranges=_ranges(r, data))
 
 
 def _noise(r: _Reader, data: dict[str, Any]) -> Noise:

@@ -14,10 +14,32 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """One robot's hardware. ``r_dc`` = min(r_d, r_c) (eq. 1) [m]; ``speed`` = U_i [m/s]."""
+    """One robot's hardware. ``r_dc`` = min(r_d, r_c) (eq. 1) [m]; ``speed`` = U_i [m/s]
+    through the water.
+
+    ``r_d`` (sensing) and ``r_c`` (communication) [m] are kept apart only when the scene has
+    ``sensing.ranges = "separate"``; ``None`` otherwise (the paper's one range, r_dc, for
+    both). ``energy_j`` [J]: the battery (``None``: no energy limit, the paper's);
+    ``transit_j_per_m`` [J/m]: spent per metre moved through the water; ``ping_j`` [J]: per
+    acoustic ping the robot sends."""
 
     r_dc: float
     speed: float
+    r_d: float | None = None
+    r_c: float | None = None
+    energy_j: float | None = None
+    transit_j_per_m: float = 0.0
+    ping_j: float = 0.0
+
+    @property
+    def sensing_range(self) -> float:
+        """The range coverage, frontierPoints and Theorem 4 use [m]: r_d, else r_dc."""
+        return self.r_dc if self.r_d is None else self.r_d
+
+    @property
+    def link_range(self) -> float:
+        """The range links, USBL fixes and connectivity use [m]: r_c, else r_dc."""
+        return self.r_dc if self.r_c is None else self.r_c
 
 
 def paper_robot(i: int) -> RobotSpec:
@@ -235,6 +257,55 @@ class Sensing:
     q: int = 1296
     wall_probes: bool = True
     body_radius: float = 0.5
+    #: ``"paper"``: one range r_dc = min(r_d, r_c) for everything (eq. 1); ``"separate"``:
+    #: sensing uses each robot's r_d, links its r_c (:data:`RANGE_MODES`).
+    ranges: str = "paper"
+
+
+#: The values of ``sensing.ranges``.
+RANGE_MODES = ("paper", "separate")
+#: Absorption models of ``[acoustics]``: Thorp (1967), Francois and Garrison (1982).
+ABSORPTION_MODELS = ("thorp", "francois-garrison")
+
+
+@dataclass(frozen=True)
+class Acoustics:
+    """The acoustic link budget (``[acoustics]``): a link closes when ``SL - TL - NL >= DT``
+    on a clear line (docs/physics.md). ``frequency_khz`` [kHz]; ``source_level_db``
+    [dB re 1 uPa at 1 m]; ``detection_threshold_db`` [dB], referred to a 1 Hz band (it holds
+    the receiver's 10 log10 bandwidth); ``spreading`` k [1] (1 cylindrical .. 2 spherical);
+    ``shipping`` [0..1] and ``wind_mps`` [m/s] set the Wenz noise; ``absorption`` one of
+    :data:`ABSORPTION_MODELS`; ``temperature_c`` [deg C], ``salinity_ppt`` [ppt] and ``ph``
+    are Francois-Garrison's water (depth is each link's mean depth)."""
+
+    frequency_khz: float
+    source_level_db: float
+    detection_threshold_db: float
+    spreading: float = 1.5
+    shipping: float = 0.5
+    wind_mps: float = 0.0
+    absorption: str = "thorp"
+    temperature_c: float = 10.0
+    salinity_ppt: float = 35.0
+    ph: float = 8.0
+
+
+@dataclass(frozen=True)
+class Current:
+    """The water's velocity (``[current]``), exactly one of: ``velocity`` (u, v, w) [m/s],
+    the same everywhere; ``profile``, rows (z [m], u, v, w [m/s]) with z increasing,
+    piecewise linear in depth and constant beyond its ends; ``file``, a netCDF file with
+    variables ``u``, ``v`` (and optionally ``w``) [m/s] on coordinates ``x``, ``y``, ``z``
+    [m] of the scene's frame, interpolated trilinearly (read by the algorithm layer)."""
+
+    velocity: Vec3 | None = None
+    profile: tuple[tuple[float, float, float, float], ...] | None = None
+    file: Path | None = None
+
+    @property
+    def kind(self) -> str:
+        """``"uniform"``, ``"profile"`` or ``"file"``."""
+        return "uniform" if self.velocity is not None else "profile" if self.profile is not None else "file"
 
 
 @dataclass(frozen=True)
@@ -315,6 +386,10 @@ class Scene:
     policy: Policy = Policy()
     delays: Delays = Delays()
     faults: Faults = Faults()
+    #: The acoustic link budget (``None``: links need only range and a clear line, the
+    #: paper's); the water's current (``None``: still water, the paper's).
+    acoustics: Acoustics | None = None
+    current: Current | None = None
     #: The parsed TOML document the scene came from (``None`` for a scene built in code);
     #: :meth:`with_` edits it and validates it again. Not part of equality or the hash.
     source: dict[str, Any] | None = field(default=None, compare=False, repr=False)
