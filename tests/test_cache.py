@@ -112,3 +112,47 @@ def test_the_blueprint_and_the_planned_placement_come_back_whole(folder):
     # Another seed is another scene: its own entry (the plan's record names its seed).
     plan(scene.with_(seed=scene.seed + 1), resolution=5.0, fit=False)
     assert len(list((folder / "planned").glob("*.json"))) == 2
+
+
+def test_the_plan_key_changes_with_each_input_and_with_nothing_else(folder, monkeypatch):
+    """The planned placement's entry (uwcover.analysis.planned.plan) is keyed by the box,
+    the ships, the fleet, the margin, the resolution, the fit and uwcover's version: each
+    changed alone makes the plan again; the same scene read again, with its keys in another
+    order, or pickled and read back (as a Dask task carries it to a worker) does not."""
+    import pickle
+
+    from tests.conftest import small_scene
+    from uwcover.analysis import planned
+
+    base = {"workspace": {"min": [0, 0, 0], "max": [60, 60, 40]},
+            "ships": [{"position": [30, 30, 0], "robots": 10}]}
+    made = planned.place(small_scene(**base), resolution=10.0, fit=False)
+    calls = []
+    monkeypatch.setattr(planned, "place", lambda scene, **kw: calls.append(scene) or made)
+
+    def made_again(scene, resolution=5.0, fit=False) -> bool:
+        before = len(calls)
+        planned.plan(scene, resolution=resolution, fit=fit)
+        return len(calls) > before
+
+    scene = small_scene(**base)
+    assert made_again(scene)
+    # The same inputs: read from the cache.
+    assert not made_again(small_scene(**base))
+    assert not made_again(small_scene(**dict(reversed(list(base.items())))))
+    assert not made_again(pickle.loads(pickle.dumps(scene)))
+    # Each input changed alone: made again (and then cached under its own key).
+    changed = {
+        "box": small_scene(**{**base, "workspace": {"min": [0, 0, 0], "max": [60, 60, 41]}}),
+        "ship position": small_scene(**{**base, "ships": [{"position": [31, 30, 0], "robots": 10}]}),
+        "fleet size": small_scene(**{**base, "ships": [{"position": [30, 30, 0], "robots": 11}]}),
+        "fleet manifest": small_scene(**{**base, "ships": [{"position": [30, 30, 0], "manifest": [
+            {"r_dc": r, "speed": 1.0} for r in [50.0, 75.0, 100.0] * 3 + [51.0]]}]}),
+        "margin": small_scene(**{**base, "policy": {"margin": 0.25}}),
+    }
+    assert len({made_again(s) for s in changed.values()}) == 1 and len(calls) == 1 + len(changed)
+    assert all(not made_again(s) for s in changed.values())
+    assert made_again(scene, resolution=6.0) and not made_again(scene, resolution=6.0)
+    assert made_again(scene, fit=True) and not made_again(scene, fit=True)
+    monkeypatch.setattr(cache, "__version__", "0.0.0+another")
+    assert made_again(scene)

@@ -72,6 +72,9 @@ def test_estimate_json_and_table(tmp_path, capsys):
     assert figure(lines, "planned placement (full map)") == str(planned["robots"])
     assert f"{planned['robots']}   verifier PASS at 2 m, covering thickness" in text
     assert figure(lines, "ball-volume bound") == "5" and figure(lines, "BCC covering bound") == "6"
+    # The link bound (hand-computed in tests/test_bounds.py): 6, at most the planned count.
+    assert figure(lines, "link bound") == "6" == str(lim["bounds"]["link_bound"])
+    assert lim["bounds"]["link_bound"] <= planned["robots"]
     assert "obstacles_known" not in doc  # the open scene has none to know
 
 

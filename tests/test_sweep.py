@@ -108,6 +108,44 @@ def test_an_unknown_scene_file_is_named(tmp_path):
         load_sweep(path)
 
 
+def test_a_bundled_scene_by_name(tmp_path):
+    """``scenes = ["paper-open"]`` with no such file beside the sweep file: the bundled
+    scene, as ``uwcover run paper-open`` reads it; a file of that name beside it wins."""
+    from uwcover import bundled
+
+    path = tmp_path / "s.sweep.toml"
+    path.write_text('scenes = ["paper-open", "paper"]\n[axes]\nseed = 1\n')
+    sweep = load_sweep(path)
+    assert sweep.scenes == (bundled.resolve("paper-open"), bundled.resolve("paper"))
+    assert [t["label"] for t in sweep.tasks] == ["paper-open", "paper"]
+    assert sweep.tasks[0]["scene_file"] == str(bundled.resolve("paper-open").resolve())
+    from tests.scene_files import tiny_doc, to_toml
+
+    (tmp_path / "paper").write_text(to_toml(tiny_doc("mine")))
+    assert load_sweep(path).scenes[1] == (tmp_path / "paper").resolve()   # the file beside it
+    path.write_text('scenes = ["paper-opne"]\n[axes]\nseed = 1\n')
+    with pytest.raises(InputError, match=r"scenes\[0\]: no such scene file: paper-opne, and no bundled "
+                       r"scene 'paper-opne'; bundled scenes: .*paper-open"):
+        load_sweep(path)
+    path.write_text('scenes = ["paper.sweep"]\n[axes]\nseed = 1\n')   # a bundled sweep is no scene
+    with pytest.raises(InputError, match=r"scenes\[0\]: no such scene file: paper.sweep"):
+        load_sweep(path)
+
+
+def test_the_results_carry_the_sweep_file_and_list_columns(tmp_path):
+    path = sweep_file(tmp_path, "seed = 1\nresolution = 4.0")
+    out = tmp_path / "r.parquet"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "0"]) == 0
+    table = pq.read_table(out)
+    assert table.schema.metadata[b"sweep_toml"] == path.read_bytes()
+    (row,) = table.to_pylist()
+    assert row["passed"] is not None and (row["failed_checks"] == []) == row["passed"]
+    hops = row["loc_by_hops"]
+    assert [f["hops"] for f in hops] == sorted(f["hops"] for f in hops) and hops[0]["hops"] == 0
+    assert sum(f["robots"] for f in hops) == row["robots_placed"]
+    assert max(f["max_m"] for f in hops) == pytest.approx(row["loc_max_m"], rel=1e-12)
+
+
 @pytest.mark.parametrize("axes, key", [("colour = [1, 2]", "axes.colour"), ("policy = []", "axes.policy"),
                                        ("margin = [\"wide\"]", "axes.margin[0]")])
 def test_a_malformed_sweep_file_exits_2_with_one_line(tmp_path, axes, key):
@@ -271,3 +309,59 @@ def test_no_scheduler_answering_exits_2(tmp_path, monkeypatch, capsys):
     assert main(["sweep", str(path), "--out", str(tmp_path / "r.parquet"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uwcover: tcp://127.0.0.1:9: no Dask scheduler answered"), err
+
+
+# -- the estimate's planned placement on the cluster ----------------------------------------
+
+def _tiny_scene(tmp_path: Path) -> Path:
+    from tests.scene_files import tiny_doc, write
+
+    return write(tmp_path, tiny_doc(), "tiny.toml")
+
+
+def test_the_planned_placement_is_a_task_of_the_cluster(tmp_path, cluster):
+    """limits_task on a worker gives the limits this process computes, and its progress
+    lines come back through the scheduler."""
+    from uwcover.analysis.estimate import open_scene
+    from uwcover.analysis.limits import limits
+    from uwcover.pipeline import load
+
+    case = open_scene(load(_tiny_scene(tmp_path)))
+    job = cluster.submit(studies.limits_task, case, 4.0, False, label="plan")
+    got = job.result()
+    here = limits(case, resolution=4.0, fit=False)
+    assert got.to_json() == here.to_json() and got.planned.passed
+    assert got.planned.placement.deployment.to_json() == here.planned.placement.deployment.to_json()
+    assert isinstance(job.status(), str) and job.status()   # its last progress line
+
+
+def test_estimate_on_the_cluster_plans_there_and_keeps_the_plan(tmp_path, cluster, monkeypatch, capsys):
+    """`uwcover estimate --scheduler`: the plan is made by a worker (this process's planner
+    is never called), stored in the disk cache, and read back by the next estimate, here in
+    this process: the same figures, the entry not made again."""
+    import json
+
+    import uwcover.analysis.limits as limits_mod
+    from uwcover import cache
+
+    scene = _tiny_scene(tmp_path)
+    entries = cache.folder() / "planned"
+    before = set(entries.glob("*.json")) if entries.is_dir() else set()
+    real_plan = limits_mod.plan
+
+    def not_here(*a, **kw):
+        raise AssertionError("planned on the client")
+
+    monkeypatch.setattr(limits_mod, "plan", not_here)
+    address = cluster.client.scheduler.address
+    assert main(["estimate", str(scene), "--seeds", "3", "--no-fit", "--scheduler", address,
+                 "--json", str(tmp_path / "a.json")]) == 0
+    (entry,) = set(entries.glob("*.json")) - before
+    stamp = entry.stat().st_mtime_ns
+    monkeypatch.setattr(limits_mod, "plan", real_plan)
+    assert main(["estimate", str(scene), "--seeds", "3", "--no-fit", "--workers", "0",
+                 "--json", str(tmp_path / "b.json")]) == 0
+    a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
+    assert a == b and a["obstacles_removed"]["planned"]["verdict"] == "pass"
+    assert set(entries.glob("*.json")) - before == {entry} and entry.stat().st_mtime_ns == stamp
+    assert "planned placement (full map)" in capsys.readouterr().out

@@ -8,35 +8,18 @@ it (rows with an error are counted, never used):
 - share of seeds verified hole-free and connected against the robots that break, K
   (``verified_by_failures.png``);
 - localization error against hops from a ship's first robot (``loc_by_hops.png``).
+
+A figure whose x axis has one value in the rows (one policy, one placement sigma, one K, one
+hop count) would be one point: it is not drawn, and ``report.md`` (and ``say``) names the
+axis skipped; its table stays. Results files of earlier versions read as this version's
+(:func:`uwcover.sweep.store.read_results`, which ``uwcover report`` reads them with).
 """
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
-
-def read_rows(path: str | Path) -> list[dict]:
-    """The rows of a results file (or an unfinished ``OUT.parts`` folder)."""
-    from uwcover.errors import InputError
-
-    try:
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise InputError("pyarrow", "", "reading results needs the study extra: "
-                         "pip install 'uwcover[study]'") from None
-    path = Path(path)
-    if not path.exists():
-        raise InputError(path, "", "no such results file")
-    try:
-        rows = pq.read_table(path).to_pylist()
-    except Exception as err:
-        raise InputError(path, "", f"cannot read it as Parquet: {err}") from None
-    if rows and "key" not in rows[0]:
-        raise InputError(path, "", "not a results file of uwcover sweep (no key column)")
-    return rows
 
 
 def _group(rows, *names):
@@ -71,25 +54,45 @@ def _scene_label(key) -> str:
     return f"{scene} (estimate)" if mode == "estimate" else str(scene)
 
 
-def write_report(results: str | Path, out: str | Path) -> list[Path]:
-    """Write ``out/report.md`` and its figures from the results file; the paths written."""
+def _one_value(rows, name: str) -> list:
+    """The one value of ``name`` over ``rows``, as a list (empty when there are more)."""
+    values = {r.get(name) for r in rows}
+    return list(values) if len(values) == 1 else []
+
+
+def write_report(rows: list[dict], out: str | Path, *, name: str = "results",
+                 meta: dict[str, str] | None = None, say=None) -> list[Path]:
+    """Write ``out/report.md`` and its figures from a results file's ``rows`` and ``meta``
+    (:func:`uwcover.sweep.store.read_results`; ``name``: the file's, for the title); the paths
+    written. ``say``: told of each figure skipped because its axis has one value."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = read_rows(results)
+    meta = meta or {}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ok = [r for r in rows if r.get("error") is None]
     failed = len(rows) - len(ok)
     written: list[Path] = []
-    md = [f"# Sweep report: {Path(results).name}", "",
+    md = [f"# Sweep report: {name}", "",
           f"{len(rows)} tasks, {len(ok)} ran, {failed} failed (see the `error` column)."]
     versions = sorted({r.get("engine_version") for r in rows if r.get("engine_version")})
     if versions:
         md.append(f"Engine version {', '.join(versions)}.")
+    if "uwcover_version" in meta:
+        md.append(f"Written by uwcover {meta['uwcover_version']}.")
+    if "sweep_toml" in meta:
+        md += ["", "The sweep file:", "", "```toml", meta["sweep_toml"].rstrip(), "```"]
     md.append("")
+
+    def skip(what: str, axis: str, value) -> list[str]:
+        """The note for a figure not drawn: its x axis has one value."""
+        text = f"Figure of {what} skipped: {axis} has one value ({value}) in these rows."
+        if say is not None:
+            say(text)
+        return ["", text]
 
     def save(fig, name: str) -> str:
         fig.tight_layout()
@@ -111,14 +114,18 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
     if body:
         md.append(_table(["scene", "policy", "runs", "median", "q25", "q75", "min", "max",
                           "mission_s median", "ran out"], body))
-        fig, axes = plt.subplots(1, len(by_scene), figsize=(5 * len(by_scene), 4), squeeze=False)
-        for ax, (skey, srows) in zip(axes[0], by_scene.items()):
-            groups = _group(srows, "policy")
-            ax.boxplot([[r["robots_dropped"] for r in g] for g in groups.values()])
-            ax.set_xticks(range(1, len(groups) + 1), [str(k[0]) for k in groups], rotation=20)
-            ax.set_title(_scene_label(skey))
-            ax.set_ylabel("robots dropped")
-        md += ["", f"![robots against policy]({save(fig, 'robots_by_policy.png')})"]
+        one = _one_value(ok, "policy")
+        if one:
+            md += skip("robots against policy", "policy", one[0])
+        else:
+            fig, axes = plt.subplots(1, len(by_scene), figsize=(5 * len(by_scene), 4), squeeze=False)
+            for ax, (skey, srows) in zip(axes[0], by_scene.items()):
+                groups = _group(srows, "policy")
+                ax.boxplot([[r["robots_dropped"] for r in g] for g in groups.values()])
+                ax.set_xticks(range(1, len(groups) + 1), [str(k[0]) for k in groups], rotation=20)
+                ax.set_title(_scene_label(skey))
+                ax.set_ylabel("robots dropped")
+            md += ["", f"![robots against policy]({save(fig, 'robots_by_policy.png')})"]
     else:
         md.append("No rows.")
     md.append("")
@@ -127,8 +134,7 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
     verified = [r for r in ok if r.get("hole_volume_m3") is not None]
     md += ["## Hole volume against placement noise", ""]
     if verified:
-        body = []
-        fig, ax = plt.subplots(figsize=(6, 4))
+        body, lines = [], []
         for skey, srows in _group(verified, "scene", "mode").items():
             xs, med, lo, hi = [], [], [], []
             for (sigma,), g in _group(srows, "placement_sigma").items():
@@ -137,14 +143,21 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
                 body.append([_scene_label(skey), sigma, h["n"], h["median"], h["mean"], h["max"],
                              los.get("median"), los.get("max"), share])
                 xs.append(sigma), med.append(h["median"]), lo.append(h["q25"]), hi.append(h["q75"])
-            ax.plot(xs, med, "o-", label=_scene_label(skey))
-            ax.fill_between(xs, lo, hi, alpha=0.2)
+            lines.append((_scene_label(skey), xs, med, lo, hi))
         md.append(_table(["scene", "placement sigma [m]", "runs", "holes m^3 median", "mean", "max",
                           "line-of-sight holes m^3 median", "max", "share with holes"], body))
-        ax.set_xlabel("placement noise sigma [m]")
-        ax.set_ylabel("hole volume [m^3] (median, quartiles)")
-        ax.legend()
-        md += ["", f"![holes against noise]({save(fig, 'holes_by_noise.png')})"]
+        one = _one_value(verified, "placement_sigma")
+        if one:
+            md += skip("hole volume against placement noise", "placement_sigma", f"{one[0]} m")
+        else:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for label, xs, med, lo, hi in lines:
+                ax.plot(xs, med, "o-", label=label)
+                ax.fill_between(xs, lo, hi, alpha=0.2)
+            ax.set_xlabel("placement noise sigma [m]")
+            ax.set_ylabel("hole volume [m^3] (median, quartiles)")
+            ax.legend()
+            md += ["", f"![holes against noise]({save(fig, 'holes_by_noise.png')})"]
     else:
         md.append("No verified rows.")
     md.append("")
@@ -152,8 +165,7 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
     # -- 3. verified share against failures K ----------------------------------------------
     md += ["## Seeds verified hole-free and connected against failures K", ""]
     if verified:
-        body = []
-        fig, ax = plt.subplots(figsize=(6, 4))
+        body, lines = [], []
         for (scene, mode, repair), srows in _group(verified, "scene", "mode", "repair").items():
             xs, ys = [], []
             for (k,), g in _group(srows, "breaks").items():
@@ -162,14 +174,21 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
                 body.append([_scene_label((scene, mode)), "on" if repair else "off", k, len(g),
                              float(np.mean(good)), float(np.mean(passed))])
                 xs.append(k), ys.append(float(np.mean(good)))
-            ax.plot(xs, ys, "o-", label=f"{_scene_label((scene, mode))}, repair {'on' if repair else 'off'}")
+            lines.append((f"{_scene_label((scene, mode))}, repair {'on' if repair else 'off'}", xs, ys))
         md.append(_table(["scene", "repair", "K broken", "runs", "hole-free and connected",
                           "every enforced check passed"], body))
-        ax.set_xlabel("robots broken after the build, K")
-        ax.set_ylabel("share hole-free and connected")
-        ax.set_ylim(-0.05, 1.05)
-        ax.legend()
-        md += ["", f"![verified share against failures]({save(fig, 'verified_by_failures.png')})"]
+        one = _one_value(verified, "breaks")
+        if one:
+            md += skip("the verified share against failures", "breaks (K)", one[0])
+        else:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for label, xs, ys in lines:
+                ax.plot(xs, ys, "o-", label=label)
+            ax.set_xlabel("robots broken after the build, K")
+            ax.set_ylabel("share hole-free and connected")
+            ax.set_ylim(-0.05, 1.05)
+            ax.legend()
+            md += ["", f"![verified share against failures]({save(fig, 'verified_by_failures.png')})"]
     else:
         md.append("No verified rows.")
     md.append("")
@@ -178,25 +197,31 @@ def write_report(results: str | Path, out: str | Path) -> list[Path]:
     md += ["## Localization error against hops", ""]
     hopped = [r for r in verified if r.get("loc_by_hops")]
     if hopped:
-        body = []
-        fig, ax = plt.subplots(figsize=(6, 4))
+        body, lines, every = [], [], set()
         for skey, srows in _group(hopped, "scene", "mode").items():
             n, total, worst = defaultdict(int), defaultdict(float), defaultdict(float)
             for r in srows:
-                for hops, f in json.loads(r["loc_by_hops"]).items():
-                    h = int(hops)
+                for f in r["loc_by_hops"]:
+                    h = int(f["hops"])
                     n[h] += f["robots"]
                     total[h] += f["mean_m"] * f["robots"]
                     worst[h] = max(worst[h], f["max_m"])
             hs = sorted(n)
+            every.update(hs)
             for h in hs:
                 body.append([_scene_label(skey), h, n[h], total[h] / max(n[h], 1), worst[h]])
-            ax.plot(hs, [total[h] / max(n[h], 1) for h in hs], "o-", label=_scene_label(skey))
+            lines.append((_scene_label(skey), hs, [total[h] / max(n[h], 1) for h in hs]))
         md.append(_table(["scene", "hops", "robots", "mean error [m]", "max error [m]"], body))
-        ax.set_xlabel("hops from a ship's first robot")
-        ax.set_ylabel("mean localization error [m]")
-        ax.legend()
-        md += ["", f"![localization error against hops]({save(fig, 'loc_by_hops.png')})"]
+        if len(every) == 1:
+            md += skip("localization error against hops", "hops", next(iter(every)))
+        else:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for label, hs, ys in lines:
+                ax.plot(hs, ys, "o-", label=label)
+            ax.set_xlabel("hops from a ship's first robot")
+            ax.set_ylabel("mean localization error [m]")
+            ax.legend()
+            md += ["", f"![localization error against hops]({save(fig, 'loc_by_hops.png')})"]
     else:
         md.append("No verified rows with localization figures.")
     md.append("")

@@ -57,8 +57,13 @@ def _policies(args: argparse.Namespace, scene) -> tuple[str, ...]:
     return POLICIES if args.policy == "all" else (args.policy or scene.policy.frontier,)
 
 
-def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
-    """The study's rows; ``before(scene)`` checks the loaded scene before any run."""
+def _run_study(args: argparse.Namespace, mode: str, label: str, before=None, side=None):
+    """The study's rows; ``before(scene)`` checks the loaded scene before any run.
+
+    ``side(executor)``: long tasks to run beside the seeds (:class:`~uwcover.sweep.execute.SideJob`
+    by name, submitted before the seeds' tasks), whose last progress line the seeds' bar shows;
+    once the seeds are done each has a bar of its own until it ends. Returns the scene, the
+    rows and the side jobs' results by name."""
     from uwcover.errors import progress_bar
     from uwcover.pipeline import load
     from uwcover.sweep.studies import study
@@ -79,12 +84,16 @@ def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
     if args.out is not None:
         from uwcover.sweep.store import ResultStore
 
-        store = ResultStore(args.out)
+        store = ResultStore(args.out, metadata={"study": label})
     executor = where(args, default_local=False)
+    done = {}
     try:
+        jobs = side(executor) if side is not None else {}
         with progress_bar(f"{label}: seeds", args.seeds * len(policies), counts=True) as bar:
             rows = study(scene, args.seeds, policies, mode=mode, where=executor,
-                         on_rows=store.write if store else None, progress=bar.rows)
+                         on_rows=store.write if store else None, progress=_with_side(bar, jobs))
+        for name, job in jobs.items():
+            done[name] = _wait(job, name)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers' tasks in flight are lost anyway
         executor.close(now=True)
         executor = None
@@ -94,7 +103,54 @@ def _run_study(args: argparse.Namespace, mode: str, label: str, before=None):
             executor.close()
     if store is not None:
         store.finish()
-    return scene, rows
+    return scene, rows, done
+
+
+#: Seconds between two looks at a side job's progress (one call to the scheduler each).
+SIDE_POLL_S = 0.25
+
+
+def _with_side(bar, jobs: dict):
+    """The seeds' bar callback: rows counted as :meth:`~uwcover.errors.Bar.rows` counts them,
+    and the side jobs' last progress lines beside the label."""
+    import time
+
+    if not jobs:
+        return bar.rows
+    seen = {"t": 0.0, "line": ""}
+
+    def progress(rows: list[dict]) -> None:
+        bar.failed += sum(r.get("error") is not None for r in rows)
+        now = time.monotonic()
+        if bar.on and now - seen["t"] >= SIDE_POLL_S:
+            seen["t"] = now
+            lines = [f"{name}: {job.status() or 'started'}" if not job.done() else f"{name}: done"
+                     for name, job in jobs.items()]
+            seen["line"] = "; ".join(lines)
+        failed = f" ({bar.failed} failed)" if bar.failed else ""
+        total = bar.total
+        bar.update(bar.done + len(rows), description=f"{bar.label}{failed} | {seen['line']}",
+                   force=total is not None and bar.done + len(rows) >= total)
+
+    return progress
+
+
+def _wait(job, name: str):
+    """A side job's result, or the exception it raised (for the caller to meet in its own
+    words), with a bar of its status lines while it runs."""
+    import time
+
+    with progress_bar(name) as bar:
+        while not job.done():
+            if bar.on:
+                line = job.status()
+                if line:
+                    bar.text(line)
+            time.sleep(SIDE_POLL_S)
+        try:
+            return job.result()
+        except Exception as err:  # noqa: BLE001 - handed back, raised where it is understood
+            return err
 
 
 def _emit_json(args, doc: dict) -> None:
@@ -122,20 +178,44 @@ def _estimate(args: argparse.Namespace) -> int:
         if args.resolution is not None:
             refuse_coarse("--resolution", "", args.resolution, fleet_radii(open_scene(scene)), escape=None)
 
-    scene, rows = _run_study(args, "estimate", "estimate", before=fine_enough)
+    cases: dict[str, tuple] = {}
+
+    def checked(scene) -> None:
+        fine_enough(scene)
+        # The estimate's own workspace (obstacles removed, supply unlimited), and, when the
+        # scene has obstacles, the same fleet with them known to the planner.
+        both = [("", open_scene(scene))]
+        if scene.obstacles:
+            both.append(("known", dataclasses.replace(open_scene(scene), obstacles=scene.obstacles)))
+        for key, case in both:
+            h = args.resolution
+            if h is None:  # the default grid, made fine enough for the fleet where a site is large
+                h = min(default_resolution(case), coarse_limit(fleet_radii(case)) or float("inf"))
+            cases[key] = (case, h)
+
+    def side(executor) -> dict:
+        # On a cluster the planned placements are tasks of their own, started ahead of the
+        # seeds (a plan is minutes, a seed a second): the client only waits for them.
+        from uwcover.sweep.execute import OnDask
+        from uwcover.sweep.studies import limits_task
+
+        if args.no_plan or not isinstance(executor, OnDask):
+            return {}
+        return {_plan_label(key): executor.submit(limits_task, case, h, not args.no_fit, label="plan")
+                for key, (case, h) in cases.items()}
+
+    scene, rows, planned = _run_study(args, "estimate", "estimate", before=checked, side=side)
     results = [estimate_from_rows(r, policy) for policy, r in rows.items()]
-    # The estimate's own workspace (obstacles removed, supply unlimited), and, when the scene
-    # has obstacles, the same fleet with them known to the planner.
-    cases = [("", open_scene(scene))]
-    if scene.obstacles:
-        cases.append(("known", dataclasses.replace(open_scene(scene), obstacles=scene.obstacles)))
     found = {}
-    for key, case in cases:
-        h = args.resolution
-        if h is None:  # the default grid, made fine enough for the fleet where a site is large
-            h = min(default_resolution(case), coarse_limit(fleet_radii(case)) or float("inf"))
+    for key, (case, h) in cases.items():
         try:
-            with progress_bar("plan" + (" (obstacles known)" if key else "")) as bar:
+            if _plan_label(key) in planned:   # made on the cluster, beside the seeds
+                got = planned[_plan_label(key)]
+                if isinstance(got, BaseException):
+                    raise got
+                found[key] = got
+                continue
+            with progress_bar(_plan_label(key)) as bar:
                 found[key] = limits(case, resolution=h, planned=not args.no_plan,
                                     fit=not args.no_fit, progress=bar.text if bar.on else None)
         except PlanTooLarge as err:
@@ -175,6 +255,10 @@ def _estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan_label(key: str) -> str:
+    return "plan" + (" (obstacles known)" if key else "")
+
+
 def _limit_lines(lim, width: int = 34) -> list[str]:
     """The bounds and the planned placement, one line each, for the estimate's table."""
     b = lim.bounds
@@ -187,7 +271,9 @@ def _limit_lines(lim, width: int = 34) -> list[str]:
 
     lines = [f"{'ball-volume bound':<{width}} {count(b.ball)}   balls' volume >= {free}",
              f"{'BCC covering bound':<{width}} {count(b.bcc)}   {b.theta:.4f} x that (the thinnest "
-             f"lattice covering; a reference)"]
+             f"lattice covering; a reference)",
+             f"{'link bound':<{width}} {count(b.linked)}   robots after a ship's first add their ball "
+             f"less the lens with a host at link range"]
     if lim.planned is not None:
         p = lim.planned
         verdict = "PASS" if p.passed else "FAIL " + ",".join(p.failed_checks)
@@ -202,7 +288,7 @@ def _limit_lines(lim, width: int = 34) -> list[str]:
 def _stats(args: argparse.Namespace) -> int:
     from uwcover.analysis.stats import STATS_HEADER, stats_from_rows
 
-    scene, rows = _run_study(args, "deploy", "stats")
+    scene, rows, _ = _run_study(args, "deploy", "stats")
     results = [stats_from_rows(r, policy) for policy, r in rows.items()]
     if args.json != "-":
         echo(f"{scene.name}: robots that moved and mission time (simulated) per run")
@@ -219,9 +305,13 @@ def _stats(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from uwcover.analysis.report import write_report
+    from uwcover.sweep.store import read_results
 
     refuse_overwriting_inputs(args.out, args.results)
-    for path in write_report(args.results, args.out):
+    rows, meta = read_results(args.results)
+    for path in write_report(rows, args.out, name=Path(args.results).name, meta=meta, say=echo):
         echo(f"wrote {path}")
     return 0

@@ -86,7 +86,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.sweep)
     refuse_overwriting_inputs(args.out, args.sweep, *sweep.scenes)
-    store = ResultStore(args.out, resume=args.resume)
+    store = ResultStore(args.out, resume=args.resume, metadata={"sweep_toml": sweep.text})
     done = store.done_keys() if args.resume else set()
     todo = [t for t in sweep.tasks if t["key"] not in done]
     skipped = len(sweep.tasks) - len(todo)

@@ -39,6 +39,59 @@ class InProcess:
         pass
 
 
+class SideJob:
+    """One long task beside a sweep's, on the cluster: submitted ahead of them (a higher
+    priority, so a worker starts it first), its progress lines posted by the worker as events
+    under its own topic (:func:`poster`) and read back here by :meth:`status`."""
+
+    def __init__(self, client, fn, args: tuple, label: str):
+        self.client = client
+        self.topic = f"uwcover-{label}-{uuid.uuid4().hex[:8]}"
+        self.future = client.submit(fn, *args, self.topic, key=self.topic, pure=False, priority=10)
+
+    def status(self) -> str | None:
+        """The last progress line the task posted, or None."""
+        try:
+            events = self.client.get_events(self.topic)
+        except Exception:  # noqa: BLE001 - a status line is never worth a failed study
+            return None
+        return str(events[-1][1]) if events else None
+
+    def done(self) -> bool:
+        return self.future.done()
+
+    def result(self):
+        """The task's return value; raises what it raised (the worker's exception)."""
+        return self.future.result()
+
+
+#: Seconds between two progress lines a worker posts (a planner says far more).
+POST_EVERY_S = 0.2
+
+
+def poster(topic: str | None) -> Callable[[str], None] | None:
+    """A progress callback for a task on a Dask worker: each line (at most one every
+    :data:`POST_EVERY_S`) posted as a worker event under ``topic`` (:class:`SideJob`).
+    None outside a worker or without a topic."""
+    if topic is None:
+        return None
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return None
+    last = [0.0]
+
+    def post(text: str) -> None:
+        now = time.monotonic()
+        if now - last[0] >= POST_EVERY_S:
+            last[0] = now
+            worker.log_event(topic, text)
+
+    return post
+
+
 class OnDask:
     """Tasks on a ``distributed.Client``'s cluster; rows come in batches of those done
     together. :meth:`close` closes the client, and ``cluster`` when one was started here."""
@@ -49,6 +102,10 @@ class OnDask:
     @property
     def workers(self) -> int:
         return max(1, len(self.client.scheduler_info(n_workers=-1).get("workers", {})))
+
+    def submit(self, fn, *args, label: str) -> SideJob:
+        """``fn(*args, topic)`` as one task ahead of the sweep's (:class:`SideJob`)."""
+        return SideJob(self.client, fn, args, label)
 
     def batches(self, tasks: list[dict]) -> Iterator[list[dict]]:
         from distributed import as_completed

@@ -2,13 +2,15 @@
 
 ::
 
-    scenes = ["paper-open.toml", "paper.toml"]     # relative to this file
+    scenes = ["paper-open", "paper.toml"]          # a bundled scene by name, or a file
     [axes]
     seed = {count = 100}                            # or {start = 0, count = 100}, or a list
     policy = ["first", "random", "nearest_ship", "max_new_volume"]
     resolution = 2.0                                # a single value fixes a setting
 
-Axes are :data:`uwcover.sweep.task.SETTINGS`. Every value is checked against every base
+A scene is a file relative to the sweep file, or, when no such file exists and the entry
+names no folder, the bundled scene of that name (``"paper"``, as ``uwcover run paper``
+reads it: :func:`uwcover.bundled.scene_file`). Axes are :data:`uwcover.sweep.task.SETTINGS`. Every value is checked against every base
 scene the way the scene file's own key is (:meth:`~uwcover.scene.Scene.with_`), so a bad
 value fails before any task runs, with one line naming the sweep file, the key and the
 problem (:class:`~uwcover.errors.InputError`). The task count is checked against
@@ -46,6 +48,7 @@ class Sweep:
     scenes: tuple[Path, ...]
     axes: dict
     tasks: tuple[dict, ...]
+    text: str = ""   # the sweep file as read (kept in the results' metadata)
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -53,15 +56,36 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     raw = read_bounded(path, MAX_SWEEP_BYTES, "sweep file")
     try:
-        data = tomllib.loads(raw.decode("utf-8-sig"))
+        text = raw.decode("utf-8-sig")
+        data = tomllib.loads(text)
     except UnicodeDecodeError:
         raise InputError(path, "", "not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(path, "", f"TOML syntax error: {err}") from None
-    return parse_sweep(data, path)
+    return parse_sweep(data, path, text)
 
 
-def parse_sweep(data: dict, path: Path) -> Sweep:
+def scene_file(path: Path, entry: str, key: str) -> Path:
+    """The scene file a sweep file's ``scenes`` entry names: the file relative to the sweep
+    file, else the bundled scene of that name (an entry with a folder in it is a file
+    alone); raises :class:`InputError` naming ``key`` when it is neither."""
+    from uwcover import bundled
+
+    file = path.parent / entry
+    if file.is_file() or "/" in entry or "\\" in entry:
+        if not file.is_file():
+            raise InputError(path, key, f"no such scene file: {entry}")
+        return file
+    try:
+        known = bundled.names()   # scenes alone: a bundled sweep is no scene
+    except FileNotFoundError:     # an install without its scenes
+        known = []
+    if entry.removesuffix(".toml") in known:
+        return bundled.resolve(entry)
+    raise InputError(path, key, f"no such scene file: {entry}, and {bundled.UnknownScene(entry, known)}")
+
+
+def parse_sweep(data: dict, path: Path, text: str = "") -> Sweep:
     from uwcover.pipeline import load
 
     for key in data:
@@ -80,9 +104,7 @@ def parse_sweep(data: dict, path: Path) -> Sweep:
     _refuse_too_many(path, len(files), data.get("axes", {}))
     scenes = []
     for k, f in enumerate(files):
-        file = (path.parent / f)
-        if not file.is_file():
-            raise InputError(path, f"scenes[{k}]", f"no such scene file: {f}")
+        file = scene_file(path, f, f"scenes[{k}]")
         try:
             scenes.append((f, file.resolve(), load(file)))
         except InputError as err:
@@ -120,7 +142,7 @@ def parse_sweep(data: dict, path: Path) -> Sweep:
                 task["seed"] = scene.seed + task["seed"]["offset"]
             task["key"] = task_key(task)
             tasks.append(task)
-    return Sweep(name, path, tuple(f for _, f, _ in scenes), axes, tuple(tasks))
+    return Sweep(name, path, tuple(f for _, f, _ in scenes), axes, tuple(tasks), text)
 
 
 def _refuse_too_many(path: Path, scenes: int, axes_d) -> None:

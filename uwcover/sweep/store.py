@@ -6,6 +6,13 @@ parts and any earlier ``OUT`` are joined into ``OUT`` (temporary file and rename
 parts are removed. A crash or Ctrl-C loses only the tasks in flight; ``resume`` reads the
 ``key`` column of ``OUT`` and the parts to skip what is done. ``OUT.parts/`` alone is a
 Parquet dataset too: ``pyarrow.parquet.read_table("OUT.parts")`` reads an unfinished sweep.
+
+The schema says what the file holds: each field's unit as its metadata (``b"unit"``, from
+:data:`~.task.UNITS`), and the file's metadata the uwcover version that wrote it
+(``b"uwcover_version"``) and, for a sweep, the sweep file's text (``b"sweep_toml"``).
+``failed_checks`` is a list of check names and ``loc_by_hops`` a list of records (one a hop
+count); files written before they were lists (a comma-joined string, a JSON object) are read
+as if they were (:func:`conform`), by ``report`` and by ``--resume`` alike.
 """
 from __future__ import annotations
 
@@ -13,8 +20,10 @@ import os
 import shutil
 from pathlib import Path
 
+import json
+
 from uwcover.errors import InputError
-from uwcover.sweep.task import COLUMNS
+from uwcover.sweep.task import COLUMNS, LIST_ITEMS, UNITS
 
 
 def _arrow():
@@ -27,17 +36,34 @@ def _arrow():
     return pyarrow, pyarrow.parquet
 
 
-def schema():
-    pa, _ = _arrow()
+def _field(pa, name: str, kind):
     kinds = {str: pa.string(), int: pa.int64(), float: pa.float64(), bool: pa.bool_()}
-    return pa.schema([(name, kinds[kind]) for name, kind in COLUMNS.items()])
+    if kind is list:
+        item = LIST_ITEMS[name]
+        kind_ = pa.list_(pa.struct([_field(pa, k, v) for k, v in item.items()])
+                         if isinstance(item, dict) else kinds[item])
+    else:
+        kind_ = kinds[kind]
+    unit = UNITS.get(name)
+    return pa.field(name, kind_, metadata=None if unit is None else {b"unit": unit.encode()})
+
+
+def schema(metadata: dict[str, str] | None = None):
+    """The results' Parquet schema: :data:`~.task.COLUMNS` with their units, and ``metadata``
+    (the version that wrote it is always there)."""
+    from uwcover._version import __version__
+
+    pa, _ = _arrow()
+    meta = {b"uwcover_version": __version__.encode()}
+    meta.update({k.encode(): v.encode() for k, v in (metadata or {}).items()})
+    return pa.schema([_field(pa, name, kind) for name, kind in COLUMNS.items()], metadata=meta)
 
 
 class ResultStore:
     """The Parquet file ``out`` of a sweep. Without ``resume``, an existing ``out`` (or
     unfinished parts of one) is refused: results are never overwritten silently."""
 
-    def __init__(self, out: str | Path, *, resume: bool = False):
+    def __init__(self, out: str | Path, *, resume: bool = False, metadata: dict[str, str] | None = None):
         self.pa, self.pq = _arrow()
         self.out = Path(out)
         self.parts = self.out.with_name(self.out.name + ".parts")
@@ -48,7 +74,7 @@ class ResultStore:
                                      "or choose another --out")
         if self.out.exists() and not self.out.is_file():
             raise InputError(self.out, "", "is not a file")
-        self.schema = schema()
+        self.schema = schema(metadata)  # ``metadata``: the file's, e.g. {"sweep_toml": text}
         self._next = 1 + max((int(p.stem.split("-")[1]) for p in self._part_files()), default=0)
 
     def _part_files(self) -> list[Path]:
@@ -94,8 +120,8 @@ class ResultStore:
         """Join everything into ``out`` (one row per key, the first written); remove the
         parts. Returns the rows in ``out``."""
         sources = self._sources()
-        tables = [self.pq.read_table(p).cast(self.schema) if p != self.out else
-                  _conform(self.pq.read_table(p), self.schema) for p in sources]
+        # Each source as this schema has it: parts or a file of an earlier version too.
+        tables = [conform(self.pq.read_table(p), self.schema) for p in sources]
         table = self.pa.concat_tables(tables) if tables else self.schema.empty_table()
         keys = table.column("key").to_pylist()
         first = {}
@@ -133,16 +159,70 @@ def _cannot_write(path: Path, err: OSError, then: str):
     return OutputError(path, "", f"cannot write: {problem}{then}")
 
 
-def _conform(table, schema):
-    """An earlier results file in this schema (columns it lacks become null)."""
+def conform(table, target=None):
+    """A results table (of this version or an earlier one) in the schema ``target`` (default
+    :func:`schema` with the table's own metadata): columns it lacks become null, columns the
+    schema does not know are dropped, and a list column an earlier version wrote as text is
+    read into its list (:func:`_as_list`)."""
     import pyarrow as pa
 
-    cols = [table.column(f.name).cast(f.type) if f.name in table.column_names
-            else pa.nulls(table.num_rows, f.type) for f in schema]
-    return pa.Table.from_arrays(cols, schema=schema)
+    if target is None:
+        target = schema().with_metadata(table.schema.metadata or {})
+    cols = []
+    for f in target:
+        if f.name not in table.column_names:
+            cols.append(pa.nulls(table.num_rows, f.type))
+            continue
+        col = table.column(f.name)
+        if pa.types.is_list(f.type) and (pa.types.is_string(col.type) or pa.types.is_large_string(col.type)):
+            col = pa.array([_as_list(f.name, v) for v in col.to_pylist()], type=f.type)
+        cols.append(col.cast(f.type))
+    return pa.Table.from_arrays(cols, schema=target)
+
+
+def _as_list(name: str, text: str | None):
+    """A list column's value from the text an earlier version wrote: ``failed_checks`` was
+    the names joined by commas (``""``: none failed), ``loc_by_hops`` a JSON object by hop
+    count."""
+    if text is None:
+        return None
+    if name == "loc_by_hops":
+        from uwcover.sweep.task import hops_items
+
+        return hops_items(json.loads(text))
+    return [c for c in text.split(",") if c]
+
+
+def read_table(path: str | Path):
+    """A results file (or an unfinished ``OUT.parts`` folder) in this version's schema,
+    with the file's own metadata (:func:`conform`); raises what pyarrow raises."""
+    _, pq = _arrow()
+    return conform(pq.read_table(path))
 
 
 def read_rows(path: str | Path) -> list[dict]:
     """The rows of a results file (or of an unfinished ``OUT.parts`` folder)."""
+    return read_table(path).to_pylist()
+
+
+def read_results(path: str | Path) -> tuple[list[dict], dict[str, str]]:
+    """The rows of the results file ``path`` (this version's layout, :func:`conform`) and
+    its metadata as text (``uwcover_version``, ``sweep_toml``, ...; none in a file of an
+    earlier version). A file that is not sweep results: :class:`InputError`."""
     _, pq = _arrow()
-    return pq.read_table(path).to_pylist()
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "", "no such results file")
+    try:
+        table = pq.read_table(path)
+    except Exception as err:
+        raise InputError(path, "", f"cannot read it as Parquet: {err}") from None
+    if "key" not in table.column_names:
+        raise InputError(path, "", "not a results file of uwcover sweep (no key column)")
+    try:
+        rows = conform(table).to_pylist()
+    except Exception as err:  # a column of another type than any version wrote
+        raise InputError(path, "", f"cannot read it as sweep results: {err}") from None
+    meta = {k.decode(): v.decode("utf-8", "replace") for k, v in (table.schema.metadata or {}).items()
+            if not k.startswith((b"ARROW:", b"pandas"))}
+    return rows, meta

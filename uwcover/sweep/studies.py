@@ -1,7 +1,9 @@
 """``uwcover estimate`` (Section 4.1) and ``uwcover stats`` (Section 4) as small sweeps:
 one task a seed (``scene.seed + k``) and policy, run in this process or on a cluster, the
 rows summarised by :mod:`uwcover.analysis`. Same seeds and same engine as a loop of runs,
-so the same numbers."""
+so the same numbers. On a cluster, the estimate's planned placement is one more task
+(:func:`limits_task`), started ahead of the seeds and kept in the disk cache of
+:mod:`uwcover.cache` by the worker that makes it."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,7 +12,7 @@ from uwcover.analysis.estimate import Estimate, estimate_from_rows
 from uwcover.analysis.stats import SeedStats, stats_from_rows
 from uwcover.scene import Scene
 from uwcover.sweep import task as task_mod
-from uwcover.sweep.execute import run_tasks
+from uwcover.sweep.execute import poster, run_tasks
 
 
 def seed_tasks(scene: Scene, seeds: int, policies: tuple[str | None, ...], *, mode: str = "deploy",
@@ -70,3 +72,13 @@ def seed_stats(scene: Scene, seeds: int = 20, policy: str | None = None, **run) 
     """Section 4's figures over ``seeds`` runs of ``scene`` as it is."""
     ((name, rows),) = study(scene, seeds, (policy,), **run).items()
     return stats_from_rows(rows, name)
+
+
+def limits_task(case: Scene, resolution: float, fit: bool, topic: str | None = None):
+    """:func:`uwcover.analysis.limits.limits` of ``case`` with its planned placement, checked
+    at ``resolution`` [m], as a task of a cluster (:meth:`~.execute.OnDask.submit`): the plan
+    comes from the worker's disk cache when it has it, and its progress lines go to the
+    client under ``topic``. Raises what ``limits`` raises."""
+    from uwcover.analysis.limits import limits
+
+    return limits(case, resolution=resolution, planned=True, fit=fit, progress=poster(topic))

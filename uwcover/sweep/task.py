@@ -39,7 +39,8 @@ SCENE_KEYS = {
 DEFAULTS = {"mode": "deploy", "verify": True, "repair": False, "resolution": 1.0}
 
 #: Every row's columns and their types, in order (the Parquet schema; see :mod:`.store`).
-#: ``str``/``int``/``float``/``bool``; any may be null (an error row has settings only).
+#: ``str``/``int``/``float``/``bool``, or ``list`` (its items: :data:`LIST_ITEMS`); any may be
+#: null (an error row has settings only).
 COLUMNS: dict[str, type] = {
     "key": str, "scene": str, "scene_file": str, "scene_sha256": str, "mode": str,
     "seed": int, "policy": str, "margin": float, "scheme": str, "steps": int, "q": int,
@@ -54,7 +55,7 @@ COLUMNS: dict[str, type] = {
     "pings_total": int, "pings_neighbor": int, "pings_broadcast": int, "pings_report": int,
     "pings_repair": int, "reports_lost": int, "repair_rounds": int, "repair_robots_sent": int,
     # what the verifier found (null when not verified)
-    "passed": bool, "failed_checks": str,
+    "passed": bool, "failed_checks": list,  # the enforced checks that failed, by name
     "covered_fraction": float, "hole_volume_m3": float, "hole_count": int,
     "reachable_hole_volume_m3": float,
     "los_covered_fraction": float, "los_hole_volume_m3": float, "los_hole_count": int,
@@ -62,10 +63,30 @@ COLUMNS: dict[str, type] = {
     "downlink_ok": bool, "downlink_failing": int, "uplink_ok": bool, "uplink_failing": int,
     "symmetric_ok": bool, "symmetric_failing": int, "max_hops": int,
     "loc_mean_m": float, "loc_rms_m": float, "loc_max_m": float,
-    "loc_by_hops": str,  # JSON: {"hops": {"robots": n, "mean_m": .., "max_m": ..}}
+    "loc_by_hops": list,  # one item a hop count (HOPS_FIELDS), fewest hops first
     # how it ran
     "engine_s": float, "verify_s": float, "task_s": float, "engine_version": str,
     "worker": str, "error": str,
+}
+
+
+#: The localization figures of the robots at one hop count from a ship's first robot.
+HOPS_FIELDS: dict[str, type] = {"hops": int, "robots": int, "mean_m": float, "rms_m": float,
+                                "median_m": float, "max_m": float}
+#: The items of the list columns: a str, or a record of these fields.
+LIST_ITEMS: dict[str, type | dict[str, type]] = {"failed_checks": str, "loc_by_hops": HOPS_FIELDS}
+
+_M, _S, _DEG, _M3, _ONE = "m", "s", "deg", "m^3", "1"
+#: The unit of each column that has one (and of the list items' fields), as the Parquet
+#: file's field metadata says it (``b"unit"``); "1": a fraction or ratio.
+UNITS: dict[str, str] = {
+    "margin": _M, "placement_sigma": _M, "bearing_sigma_deg": _DEG, "range_sigma": _M,
+    "depth_sigma": _M, "elevation_sigma_deg": _DEG, "resolution": _M, "mission_time_s": _S,
+    "covering_thickness": _ONE, "covered_fraction": _ONE, "hole_volume_m3": _M3,
+    "reachable_hole_volume_m3": _M3, "los_covered_fraction": _ONE, "los_hole_volume_m3": _M3,
+    "los_reachable_hole_volume_m3": _M3, "loc_mean_m": _M, "loc_rms_m": _M, "loc_max_m": _M,
+    "mean_m": _M, "rms_m": _M, "median_m": _M, "max_m": _M,
+    "engine_s": _S, "verify_s": _S, "task_s": _S,
 }
 
 
@@ -262,7 +283,7 @@ def verdict_columns(v: dict) -> dict:
 
     by_hops = fig("localization", "by_hops")
     return {
-        "passed": bool(v.get("passed")), "failed_checks": ",".join(v.get("failed", [])),
+        "passed": bool(v.get("passed")), "failed_checks": list(v.get("failed", [])),
         "covered_fraction": fig("coverage", "covered_fraction"),
         "hole_volume_m3": fig("coverage", "hole_volume_m3"),
         "hole_count": fig("coverage", "hole_components"),
@@ -277,5 +298,12 @@ def verdict_columns(v: dict) -> dict:
         "max_hops": fig("downlink", "max_hops"),
         "loc_mean_m": fig("localization", "mean_m"), "loc_rms_m": fig("localization", "rms_m"),
         "loc_max_m": fig("localization", "max_m"),
-        "loc_by_hops": None if by_hops is None else json.dumps(by_hops, sort_keys=True),
+        "loc_by_hops": None if by_hops is None else hops_items(by_hops),
     }
+
+
+def hops_items(by_hops: dict) -> list[dict]:
+    """The verifier's ``{"hops": {"robots": n, "mean_m": ..}}`` as the ``loc_by_hops`` list:
+    one record of :data:`HOPS_FIELDS` a hop count, fewest hops first (a field it lacks: null)."""
+    return [{"hops": int(h), **{k: f.get(k) for k in HOPS_FIELDS if k != "hops"}}
+            for h, f in sorted(by_hops.items(), key=lambda kv: int(kv[0]))]
