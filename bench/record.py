@@ -10,33 +10,42 @@ a lattice in a big open box, one at a time: drop, route, a step per dt, arrival,
 two edges) and prints record time, file size and rows per entity kind, with the default
 step decimation and without it (``max_steps=None``).
 
+``--scale N`` runs the command line, ``uwcover run SCENE --no-verify --no-plot``, on the open
+scene of ``bench/scale.py`` with N robots, in child processes, alternating ``--no-record``
+and recorded runs; it prints the medians of wall time, peak memory (the child's maximum
+resident set, from ``wait4``; this process stays small so that the child's figure is its own)
+and CPU time of each, their ratios, and the size of the .rrd, against the targets.
+
     python bench/record.py [SCENE.toml] [--runs N]
     python bench/record.py --robots 2000
+    python bench/record.py --scale 2000 [--runs 3]
 """
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-from uwcover import events as ev
-from uwcover.scene import load_scene, parse_scene
-from uwcover.sim import engine
-from uwcover.sinks.recording import MAX_STEPS, Recorder
+# Only the standard library at the top: the --scale parent's memory is inherited by the
+# figure of every child it starts (exec keeps the larger of the two high-water marks).
 
 ROOT = Path(__file__).resolve().parent.parent
+BENCH = Path(__file__).resolve().parent
+
+TIME_TARGET, MEMORY_TARGET, SIZE_TARGET_MB = 1.3, 1.5, 30.0
 
 
 class _Timed:
     """Wraps a Recorder to time what its calls cost inside the run."""
 
-    def __init__(self, rec: Recorder):
+    def __init__(self, rec):
         self.rec, self.seconds = rec, 0.0
 
     def __call__(self, event) -> None:
@@ -51,6 +60,11 @@ SPEED = 1.0      # [m/s]
 
 def synthetic_run(n: int):
     """A scene and the events of an ``n``-robot run, in time order."""
+    import numpy as np
+
+    from uwcover import events as ev
+    from uwcover.scene import parse_scene
+
     side = math.ceil(n ** (1 / 3))
     size = side * SPACING
     scene = parse_scene({
@@ -96,6 +110,9 @@ def synthetic_run(n: int):
 
 
 def synthetic(n: int) -> int:
+    from uwcover import events as ev
+    from uwcover.sinks.recording import MAX_STEPS, Recorder
+
     t0 = time.perf_counter()
     scene, events = synthetic_run(n)
     steps = sum(isinstance(e, ev.Step) for e in events)
@@ -132,14 +149,103 @@ def _sizes(path: Path) -> None:
         print(f"    {kind:34s} {chunks:6d} chunks {nrows:8d} rows {nbytes / 1e6:8.1f} MB")
 
 
+RUNS, SCALE_RUNS = 7, 3
+
+
+def _toml(value) -> str:
+    """A TOML value: tables inline (the scale scene is numbers, strings, lists and tables)."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return json.dumps(str(value))
+
+
+def write_scale_scene(robots: int, path: Path) -> None:
+    """``bench/scale.py``'s open scene of ``robots`` robots, as a scene file."""
+    sys.path.insert(0, str(BENCH))
+    import scale
+
+    docs = []
+    real = scale.parse_scene
+    scale.parse_scene = lambda doc: docs.append(doc) or real(doc)  # the document it parses
+    try:
+        scale.scale_scene(robots)
+    finally:
+        scale.parse_scene = real
+    path.write_text("".join(f"{k} = {_toml(v)}\n" for k, v in docs[0].items()))
+
+
+def _child(cmd: list[str]) -> tuple[float, float, float]:
+    """Wall time [s], peak resident memory [MB] and CPU time (user + system, all threads)
+    [s] of the child process ``cmd``."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read().decode(errors="replace")
+    proc.stderr.close()
+    if proc.returncode:
+        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}:\n{err}")
+    return wall, usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime  # ru_maxrss: KiB on Linux
+
+
+def command_line(robots: int, runs: int) -> int:
+    """``uwcover run --no-verify --no-plot`` on the scale scene, with and without --no-record."""
+    med = statistics.median
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / f"scale-{robots}.toml"
+        subprocess.run([sys.executable, __file__, "--write-scale", str(robots), str(scene)], check=True)
+        run = [sys.executable, "-m", "uwcover", "run", str(scene), "-q", "--no-verify", "--no-plot"]
+        bare, recorded, sizes = [], [], []
+        for k in range(runs):
+            bare.append(_child(run + ["--out", str(Path(tmp) / f"bare{k}"), "--no-record"]))
+            out = Path(tmp) / f"rec{k}"
+            recorded.append(_child(run + ["--out", str(out)]))
+            sizes.append((out / "recording.rrd").stat().st_size / 1e6)
+            print(f"  run {k + 1}: --no-record {bare[-1][0]:6.2f} s {bare[-1][1]:7.0f} MB {bare[-1][2]:6.2f} s CPU;"
+                  f"  recorded {recorded[-1][0]:6.2f} s {recorded[-1][1]:7.0f} MB {recorded[-1][2]:6.2f} s CPU, "
+                  f"rrd {sizes[-1]:6.1f} MB", flush=True)
+    tb, mb, cb = (med(x[i] for x in bare) for i in range(3))
+    tr, mr, cr = (med(x[i] for x in recorded) for i in range(3))
+    print(f"scene                  scale-{robots} (bench/scale.py), uwcover run --no-verify --no-plot, "
+          f"{runs} runs each, medians")
+    print(f"--no-record            {tb:8.2f} s {mb:8.0f} MB peak {cb:8.2f} s CPU")
+    print(f"recorded               {tr:8.2f} s {mr:8.0f} MB peak {cr:8.2f} s CPU")
+    print(f"time ratio             {tr / tb:8.2f}   (target <= {TIME_TARGET}; wall clock)")
+    print(f"CPU time ratio         {cr / cb:8.2f}   (user + system, all threads: less sensitive to a "
+          "loaded machine)")
+    print(f"peak memory ratio      {mr / mb:8.2f}   (target <= {MEMORY_TARGET})")
+    print(f"rrd size               {med(sizes):8.1f} MB (target <= {SIZE_TARGET_MB:g} MB)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene", nargs="?", default=str(ROOT / "scenes" / "paper.toml"))
-    ap.add_argument("--runs", type=int, default=7)
+    ap.add_argument("--runs", type=int, default=RUNS, help=f"runs of each kind (default {RUNS}; "
+                    f"{SCALE_RUNS} with --scale)")
     ap.add_argument("--robots", type=int, help="a synthetic run of this many robots instead")
+    ap.add_argument("--scale", type=int, metavar="N",
+                    help="the command line on bench/scale.py's open scene of N robots instead")
+    ap.add_argument("--write-scale", nargs=2, metavar=("N", "FILE"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.write_scale:
+        write_scale_scene(int(args.write_scale[0]), Path(args.write_scale[1]))
+        return 0
+    if args.scale:
+        return command_line(args.scale, args.runs if args.runs != RUNS else SCALE_RUNS)
     if args.robots:
         return synthetic(args.robots)
+    from uwcover.scene import load_scene
+    from uwcover.sim import engine
+    from uwcover.sinks.recording import Recorder
+
     scene = load_scene(args.scene)
     engine.run(scene)  # warm-up: imports, Open3D, caches
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tests.rrd import last_per_instant, unpack
+from tests.rrd import last_per_instant, latest_at, timeline, unpack
 from uwcover import events as ev
 from uwcover.scene import parse_scene
 from uwcover.sinks.recording import BROKEN_COLOR, Recorder, ship_color
@@ -186,3 +186,49 @@ def check_batches(ent, events) -> int:
 
 def change_times(events, kinds) -> list[float]:
     return sorted({e.t for e in events if isinstance(e, kinds)})
+
+
+def lattice_run(n: int, steps: int = 4):
+    """Events of an ``n``-robot run of the tiny scene's ships, one robot at a time: drop,
+    route, ``steps`` steps, arrival on a 2 m lattice near its ship, an edge each way to the
+    robot before it, its frontier (3 points) and the one before it emptied."""
+    s = tiny_scene()
+    ships = [np.array(sh.position, dtype=float) for sh in s.ships]
+    E, t = [], 0.0
+    for r in range(n):
+        ship = r % 2
+        start = ships[ship]
+        target = start + [2.0 * (r // 2 % 10) + 1, 2.0 * (r // 20) + 1, 3.0]
+        E += [ev.Dropped(t, r, ship, r // 2 + 1, 10.0, 2.0, start.copy()),
+              ev.TargetChosen(t, r, max(r - 1, 0), target.copy(), np.array([start, target]))]
+        for k in range(1, steps + 1):
+            E.append(ev.Step(t + k, r, start + (target - start) * k / steps))
+        t += steps
+        E.append(ev.Arrived(t, r, target.copy(), target + 0.1, 1, 10 * r, r + 1, (r + 1) / n))
+        if r:
+            E += [ev.EdgeAdded(t, r - 1, r, 2.0), ev.EdgeAdded(t, r, r - 1, 2.0),
+                  ev.FrontierChanged(t, r - 1, np.zeros((0, 3)))]
+        E.append(ev.FrontierChanged(t, r, target + np.eye(3)))
+        t += 1.0
+    E.append(ev.Finished(t, "complete", 0))
+    return s, E
+
+
+def shown_robots(ent, times) -> dict[float, dict[int, tuple]]:
+    """At each of ``times``, each robot the viewer draws -> its position: from the latest
+    ``world/robots`` row, and from each robot's own entity (``world/moving/<id>``) unless
+    cleared. A robot drawn twice fails."""
+    network = [timeline(ent.get("world/robots", []), c) for c in ("Points3D:positions", "Points3D:labels")]
+    own = {int(name.rsplit("/", 1)[1]): timeline(chunks, "Points3D:positions")
+           for name, chunks in ent.items() if name.startswith("world/moving/")}
+    out = {}
+    for t in times:
+        positions, labels = (latest_at(r, t) for r in network)
+        shown = {int(label): tuple(p) for label, p in zip(labels or [], positions or [])}
+        for robot, resolved in own.items():
+            value = latest_at(resolved, t)
+            if value is not None:
+                assert robot not in shown, f"robot {robot} drawn twice at t = {t}"
+                shown[robot] = tuple(value[0])
+        out[t] = shown
+    return out

@@ -83,3 +83,34 @@ def blueprint_rows(path) -> dict[str, dict[str, list]]:
                 continue
             out[chunk.entity_path][name] += b.column(name).to_pylist()
     return out
+
+
+def timeline(chunks, component: str, timeline_name: str = "sim_time") -> list[tuple]:
+    """``[(time, order, value)]`` of every row of ``chunks`` holding ``component``, or a Clear
+    (value None), sorted as the viewer resolves them: by time, then by logging order (the
+    file holds one stream's chunks in the order they were sent)."""
+    out = []
+    for k, c in enumerate(chunks):
+        b = c.to_record_batch()
+        names = b.schema.names
+        if timeline_name not in names:
+            continue
+        times = seconds(b.column(timeline_name))
+        values = b.column(component).to_pylist() if component in names else [None] * len(times)
+        clears = b.column("Clear:is_recursive").to_pylist() if "Clear:is_recursive" in names else [None] * len(times)
+        for i, (t, v, cl) in enumerate(zip(times, values, clears)):
+            if cl is not None:
+                out.append((t, (k, i), None))
+            elif v is not None:
+                out.append((t, (k, i), v))
+    return sorted(out, key=lambda r: (r[0], r[1]))
+
+
+def latest_at(resolved: list[tuple], t: float):
+    """What the viewer shows of one entity's component at time ``t``: the value of the last
+    row at or before ``t`` (None if there is none, or it is a Clear). ``resolved`` is
+    :func:`timeline`'s list."""
+    from bisect import bisect_right
+
+    k = bisect_right([r[0] for r in resolved], t + 1e-9)
+    return resolved[k - 1][2] if k else None

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from tests.recording_cases import F32, change_times, check_batches, hand_made_run, record, state_at
+from tests.recording_cases import (F32, change_times, check_batches, hand_made_run, record, shown_robots,
+                                   state_at)
 from tests.rrd import blueprint_rows, chunks_by_entity, column, rows, step_rows, unpack
 from uwcover import events as ev
 from uwcover.geometry.shapes import combined_mesh
@@ -253,7 +254,8 @@ def test_engine_run_round_trips(tmp_path):
     })
     events: list = []
     path = tmp_path / "e2e.rrd"
-    with Recorder(scene, rrd=path, recording_id="e2e") as rec:
+    # Every step (max_steps=None): decimation has its own tests (test_recording_stream.py).
+    with Recorder(scene, rrd=path, recording_id="e2e", max_steps=None) as rec:
         dep = engine_run(scene, lambda e: (events.append(e), rec(e)))
     ent = chunks_by_entity(path)
     steps = defaultdict(int)
@@ -281,6 +283,54 @@ def test_engine_run_round_trips(tmp_path):
     assert cov == pytest.approx([e for e in events if isinstance(e, ev.Arrived)][-1].coverage_estimate)
     last = rows(ent["log"], "TextLog:text")[-1][1][0]
     assert last.startswith(f"finished: {dep.status}")
+
+
+def test_a_thinned_engine_run_shows_the_deployment_at_every_instant(tmp_path):
+    """The engine run again with the whole-network rows thinned hard (every row only up to 2
+    placed, then a row each time the count doubles): the last rows are the deployment record (every placed
+    robot at its position, the links equal), and at every instant of the run the viewer
+    draws each robot once, at its latest position: placed ones from world/robots or, if
+    placed since its last row, from their own entity; moving ones at their latest step."""
+    from uwcover.sim.engine import run as engine_run
+
+    scene = parse_scene({
+        "name": "thin", "seed": 2,
+        "workspace": {"min": [0, 0, 0], "max": [120, 120, 120]},
+        "ships": [{"name": "p1", "position": [20, 20, 0], "robots": 12},
+                  {"name": "p2", "position": [100, 100, 0], "robots": 12}],
+        "sensing": {"steps": 18},
+    })
+    events: list = []
+    path = tmp_path / "thin.rrd"
+    with Recorder(scene, rrd=path, max_steps=None, state_rows=2, growth=1) as rec:
+        dep = engine_run(scene, lambda e: (events.append(e), rec(e)))
+    ent = chunks_by_entity(path)
+    arrivals = [e for e in events if isinstance(e, ev.Arrived)]
+    robot_rows = rows(ent["world/robots"], "Points3D:positions")
+    # Rows at 1, 2, 4 and 8 placed, and the last at close: the run places more than 8.
+    assert [len(v) for _, v in robot_rows] == [1, 2, 4, 8, len(arrivals)] and len(arrivals) > 8
+    placed = {r.id: r for r in dep.robots if r.status != "in_ship"}
+    ids = sorted(placed)
+    np.testing.assert_allclose(robot_rows[-1][1], [placed[r].position for r in ids], atol=F32)
+    edges = rows(ent["world/graph"], "LineStrips3D:strips")[-1][1]
+    want = sorted((int(a), int(b)) for a, b, _ in dep.edges)
+    np.testing.assert_allclose(edges, [[placed[a].position, placed[b].position] for a, b in want], atol=F32)
+    assert check_batches(ent, events) >= len(robot_rows)
+    # Every instant: the robots with a step or an arrival so far, each at its latest position.
+    instants = sorted({e.t for e in events})
+    drawn = shown_robots(ent, instants)
+    latest: dict[int, np.ndarray] = {}
+    k = 0
+    for t in instants:
+        while k < len(events) and events[k].t <= t:
+            e = events[k]
+            if isinstance(e, (ev.Step, ev.Arrived)):
+                latest[e.robot] = e.position
+            k += 1
+        assert sorted(drawn[t]) == sorted(latest), t
+        np.testing.assert_allclose([drawn[t][r] for r in sorted(latest)], [latest[r] for r in sorted(latest)],
+                                   atol=F32)
+    assert len(latest) == len(placed)
 
 
 def test_a_blueprint_run_records_its_planned_sites(tmp_path):

@@ -8,16 +8,18 @@ import pyarrow as pa
 import pytest
 import rerun as rr
 
-from tests.recording_cases import F32, check_batches, hand_made_run, record
+from tests.recording_cases import (F32, check_batches, hand_made_run, lattice_run, record, shown_robots,
+                                   state_at)
 from tests.rrd import chunks_by_entity, per_instant, rows, seconds
 from uwcover import events as ev
-from uwcover.sinks.recording import Recorder, moving_path
+from uwcover.sinks.recording import Recorder, moving_path, network_row_due
 
 
 # -- properties of the recorder ------------------------------------------------------------
 
 def test_live_mode_sends_the_same_rows(tmp_path):
-    """A live viewer gets rows at every arrival instead of at the end: same rows, same values."""
+    """A live viewer also gets the buffered steps and series at every arrival (a file gets
+    them in batches): same rows, same values."""
     scene, events = hand_made_run()
     path = tmp_path / "live.rrd"
     rec = Recorder(scene, rrd=path, recording_id="live")
@@ -26,9 +28,9 @@ def test_live_mode_sends_the_same_rows(tmp_path):
         rec(e)
     rec.close()
     ent = chunks_by_entity(path)
-    assert len(ent["world/robots"]) > 1  # sent in several pieces
     assert check_batches(ent, events) > 15
     file_only = chunks_by_entity(record(tmp_path, events, scene))
+    assert len(ent["log"]) > len(file_only["log"]) == 1  # the live log, in several pieces
     for name in ("log", "metrics/pings"):
         component = {"log": "TextLog:text", "metrics/pings": "Scalars:scalars"}[name]
         assert rows(ent[name], component) == rows(file_only[name], component), name
@@ -223,9 +225,11 @@ def test_sonar_rays_of_the_newest_robot(tmp_path):
 
 
 def test_state_rows_thin_out_in_big_networks(tmp_path):
-    """40 robots placed one per second, state_rows=10: a world/robots row for each of the first
-    10 arrivals, then only where the count p is a multiple of ceil(p / 10), and the last; every
-    row still equals the state at its instant."""
+    """40 robots placed one per second, state_rows=10, growth=4: a world/robots row at each of
+    the first 10 arrivals, then once the count placed p reaches p_last + ceil(p_last / 4)
+    (13, 17, 22, 28, 35; 44 is past the end), and the last state at close; every row still
+    equals the state at its instant, and between rows the robots placed since are drawn from
+    their own entities."""
     scene, _ = hand_made_run()
     events = []
     for r in range(40):
@@ -237,13 +241,84 @@ def test_state_rows_thin_out_in_big_networks(tmp_path):
             events += [ev.EdgeAdded(float(r), r - 1, r, 5.0)]
     events.append(ev.Finished(40.0, "complete", 0))
     path = tmp_path / "thin.rrd"
-    with Recorder(scene, rrd=path, state_rows=10) as rec:
+    with Recorder(scene, rrd=path, state_rows=10, growth=4) as rec:
         for e in events:
             rec(e)
     ent = chunks_by_entity(path)
     counts = [len(v) for _, v in rows(ent["world/robots"], "Points3D:positions")]
-    assert counts == [p for p in range(1, 41) if p <= 10 or p % -(-p // 10) == 0]
-    assert counts[-1] == 40 and len(counts) < 30
+    assert counts == list(range(1, 11)) + [13, 17, 22, 28, 35, 40]
     assert check_batches(ent, events) >= 4 * len(counts) - 1
+    # Robot 35 arrived after the row of 35 robots: its own entity shows it, with its sphere.
+    assert moving_path(35) in ent and moving_path(34) not in ent
+    drawn = shown_robots(ent, [float(t) for t in range(40)])
+    for t in range(40):
+        placed = state_at(events, float(t))["placed"]
+        shown = drawn[float(t)]
+        assert sorted(shown) == sorted(placed), t
+        np.testing.assert_allclose([shown[r] for r in sorted(placed)], [placed[r] for r in sorted(placed)], atol=F32)
     # Scalars are not thinned.
     assert len(rows(ent["metrics/robots_placed"], "Scalars:scalars")) == 40
+
+
+def test_network_row_rule():
+    """The rule itself, integers only: every row up to state_rows, then growth by 1/growth."""
+    assert [p for p in range(1, 12) if network_row_due(p, p - 1, 10, 4)] == list(range(1, 11))
+    assert not network_row_due(12, 10, 10, 4) and network_row_due(13, 10, 10, 4)
+    assert not network_row_due(1999, 1600, 10, 4) and network_row_due(2000, 1600, 10, 4)
+    assert network_row_due(5000, 4999, None, 4) and network_row_due(5000, 4999, 10, None)
+
+
+def _buffered_peak(tmp_path, n: int) -> tuple[int, Path]:
+    scene, events = lattice_run(n, steps=6)
+    path = tmp_path / f"lattice{n}.rrd"
+    rec = Recorder(scene, rrd=path, flush_steps=4, series_rows=8, state_rows=8, growth=4)
+    peak = 0
+    for e in events:
+        rec(e)
+        peak = max(peak, rec.buffered_rows)
+    rec.close()
+    assert rec.buffered_rows == 0 and rec.peak_buffered >= peak  # (close keeps a last step)
+    return rec.peak_buffered, path
+
+
+def test_rows_held_in_memory_do_not_grow_with_the_robots(tmp_path):
+    """One robot moves at a time: at most flush_steps (4) of its steps and series_rows (8) rows
+    of each of the 6 series (5 scalars, the log) are held, whether 20 or 160 robots run (a
+    recorder holding its rows to the end would hold the 960 steps of 160 robots alone)."""
+    bound = 4 + 6 * 8
+    small, _ = _buffered_peak(tmp_path, 20)
+    big, path = _buffered_peak(tmp_path, 160)
+    assert 8 <= small <= bound and 8 <= big <= bound
+    ent = chunks_by_entity(path)
+    # Sent while the run went on: the log in many pieces, not one at close.
+    assert len(ent["log"]) >= 160 * 3 // 8
+    assert rows(ent["log"], "TextLog:text")[-1][1][0].startswith("finished")
+
+
+def test_network_rows_grow_linearly_with_the_robots(tmp_path):
+    """The robots logged over all world/robots rows: with state_rows F = 8 and growth K = 4,
+    at most F (F + 1) / 2 + n (K + 1) + n (a row at every arrival up to F, rows growing
+    geometrically by 1 + 1/K beyond, the last at close); every robot at every row would be
+    n (n + 1) / 2. Counted exactly: the rows at p = 1..8, 10, 13, 17, 22, 28, 35, 44, 55, 69,
+    87, 109 and 137, then 160 at close."""
+    _, path = _buffered_peak(tmp_path, 160)
+    ent = chunks_by_entity(path)
+    counts = [len(v) for _, v in rows(ent["world/robots"], "Points3D:positions")]
+    assert counts == list(range(1, 9)) + [10, 13, 17, 22, 28, 35, 44, 55, 69, 87, 109, 137, 160]
+    assert sum(counts) <= 8 * 9 // 2 + 160 * 5 + 160 < 160 * 161 // 2
+
+
+def test_a_long_move_is_sent_while_it_goes(tmp_path):
+    """300 steps of one robot, every one recorded, flush_steps=16: at most 16 steps are held
+    (plus the 2 log lines of its drop and route), and all 300 reach the file."""
+    scene, _ = hand_made_run()
+    p0 = np.array([5.0, 5.0, 5.0])
+    path = tmp_path / "long.rrd"
+    rec = Recorder(scene, rrd=path, max_steps=None, flush_steps=16)
+    rec(ev.Dropped(0.0, 0, 0, 1, 10.0, 0.1, p0))
+    rec(ev.TargetChosen(0.0, 0, 0, p0 + [30.0, 0, 0], np.array([p0, p0 + [30.0, 0, 0]])))
+    for k in range(300):
+        rec(ev.Step(1.0 + k, 0, p0 + [0.1 * (k + 1), 0, 0]))
+    assert rec.peak_buffered == 16 + 2
+    rec.close()
+    assert len(rows(chunks_by_entity(path)[moving_path(0)], "Points3D:positions")) == 300

@@ -11,19 +11,22 @@ Timelines
     ``deployment``  robots dropped so far (sequence).
 
 Entities (z = 0 is the sea surface and depth grows with z, so the 3D view is Z-down). A row
-of a batch entity holds the whole state at that instant: the latest row is what the viewer
-shows.
+of a network entity holds the whole network at that instant: the latest row is what the
+viewer shows (see Thinning for when rows come).
     ``world``                               view coordinates (static)
     ``world/workspace``                     Boxes3D, the known workspace box (static)
     ``world/obstacles``                     Mesh3D, every obstacle in one mesh (static, if any)
     ``world/ships``                         Points3D + labels, ship positions (static)
-    ``world/moving/<id>``                   Points3D, robot <id>, one row per recorded Step
-                                            (see Decimation), cleared (``rr.Clear``) when it
-                                            arrives: from then on ``world/robots`` shows it
+    ``world/moving/<id>``                   Points3D, robot <id> until ``world/robots`` shows
+                                            it: a row per recorded Step (see Decimation),
+                                            then, if it settles between network rows, a row
+                                            where it settled with its Sphere^dc
+                                            (Ellipsoids3D); cleared (``rr.Clear``) at the
+                                            first ``world/robots`` row that holds it
     ``world/robots``                        Points3D, every robot placed so far at its true
                                             position (label = id, colour = ship, grey once
                                             broken), and Ellipsoids3D, the Sphere^dc of every
-                                            working robot; a row per arrival and per break
+                                            working robot; a network entity
     ``world/estimates``                     Points3D, the localized positions, and
                                             LineStrips3D, true position -> estimate
     ``world/frontier``                      Points3D, every open frontierPoint of every robot
@@ -67,12 +70,20 @@ estimates the move's steps n from the route (sum over the legs of ceil(leg / (sp
 and keeps step i (0-based in the move) when i % s == 0, s = ceil(n / (K - 1)), plus the
 last step; should the move run longer than estimated, no step is kept beyond the (K - 1)-th
 but the last. A move of at most K - 1 steps is recorded whole. ``max_steps=None`` keeps
-every step. A row of a batch entity (robots, estimates, frontier, graph, routes, sonar)
-holds every robot, so one per change would grow the file with the square of the robots:
-while at most B = ``state_rows`` robots are placed, every change gets its row; beyond, a
-row comes only while the number placed p is a multiple of ceil(p / B) (about B rows per
-doubling of the network, so the file grows linearly), and the last state always at close.
-``state_rows=None`` keeps a row per change. Scalars, the log and the verdict are whole.
+every step.
+
+Thinning. The network entities (robots, estimates, frontier, graph, routes, sonar) get a row,
+at the end of an instant (a sim_time and deployment value) in which they changed, only when
+one is due: while at most F = ``state_rows`` robots are placed, at every change; beyond,
+once the number placed p reaches p_last + ceil(p_last / K), K = ``growth``, p_last the
+number at the previous row (about K ln 2 rows per doubling of the network, so that with n
+robots and no breaks the robots logged over all rows stay below F (F + 1) / 2 + n (K + 1) +
+n: the file grows linearly); at every instant a robot breaks; and the final state at close.
+Changes that are not due wait for the next row. In between, each robot placed since the
+last row is drawn from its own entity (``world/moving/<id>``, its last row), so at every
+instant the viewer shows every robot once, where it is; the estimates, frontier, graph and
+routes show the state of the last row. ``state_rows=None`` gives a row at every change. Scalars, the log
+and the verdict are whole.
 
 Live viewers. ``connect`` first checks that something accepts a TCP connection at the
 address's host and port within ``timeout`` seconds, and ``spawn`` that the viewer it started
@@ -82,14 +93,14 @@ malformed address is refused the same way. ``spawn`` needs a display: on Linux w
 usable display) is refused after ``timeout``. Closing waits at most ``flush_timeout`` seconds
 for the viewer to take the data, then warns and carries on (the file, if any, is complete).
 
-Cost. The engine runs a paper-scene deployment in tens of milliseconds, and a Rerun call costs
-tens of microseconds, more with every entity the stream holds. So the recorder keeps few
-entities and makes few calls: rows are buffered in Python and sent as columns (one
-``send_columns`` for many rows) when the recording closes, so that Rerun's threads stay out
-of the engine's way while it runs; a moving robot's steps also go out every ``flush_steps``
-steps. When a viewer watches live (``spawn`` / ``connect``), everything buffered goes out at
-every arrival. Rows of one entity at one instant collapse into the last, which is what the
-viewer would show anyway.
+Cost and memory. Rows go out as they are made, as columns (``send_columns``, which hands a
+chunk to the sinks without Rerun's batcher), so what the recorder holds does not grow with
+the run: a moving robot's steps until it arrives or ``flush_steps`` of them, and the scalars'
+and the log's rows in batches of ``series_rows`` (:attr:`Recorder.buffered_rows`); the
+network rows are sent when made. The columns are built from numpy arrays in
+:mod:`uwcover.sinks.columns` (an archetype's ``.columns`` costs far more per call, and a big
+run sends a few thousand chunks, one or two per robot). When a viewer watches live (``spawn``
+/ ``connect``), every robot's buffered steps and the series go out at every arrival too.
 """
 from __future__ import annotations
 
@@ -112,6 +123,7 @@ from uwcover import events as ev
 from uwcover.errors import InputError
 from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
+from uwcover.sinks.columns import MAJOR_WIREFRAME, column, times
 from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
                                    SHIP_COLORS, WORKSPACE_COLOR, ship_color)
 
@@ -129,8 +141,11 @@ EDGE_RADIUS = 0.15
 SPHERE_LINE_RADIUS = 0.1
 SONAR_RADIUS = 0.1
 
-MAX_STEPS = 256          # Step rows per move, at most (see Decimation)
-STATE_ROWS = 200         # batch rows at every change up to this many placed robots
+MAX_STEPS = 64           # Step rows per move, at most (see Decimation)
+STATE_ROWS = 32          # network rows at every change up to this many placed robots
+GROWTH = 4               # beyond: a network row once the robots placed grew by 1/GROWTH
+FLUSH_STEPS = 256        # a moving robot's steps are sent in batches of this many
+SERIES_ROWS = 1024       # scalar and log rows are sent in batches of this many
 CONNECT_TIMEOUT = 5.0    # [s] for a viewer to answer
 FLUSH_TIMEOUT = 10.0     # [s] for a viewer to take the data on close
 SPAWN_PORT = 9876
@@ -189,7 +204,9 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(
-                rrb.Spatial3DView(origin="/world", name="Deployment", overrides=overrides),
+                rrb.Spatial3DView(origin="/world", name="Deployment", overrides=overrides,
+                                  defaults=[rr.Ellipsoids3D.from_fields(fill_mode="MajorWireframe",
+                                                                        line_radii=SPHERE_LINE_RADIUS)]),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/metrics/coverage_estimate", name="Coverage estimate (lattice)"),
                     rrb.TimeSeriesView(origin="/metrics/localization_error",
@@ -299,46 +316,38 @@ def _u32(values) -> np.ndarray:
     return np.array(values, dtype=np.uint32).reshape(-1)
 
 
-def _per_row(value: float, rows: int) -> np.ndarray:
-    # One radius per row: Rerun repeats a single value over all instances of the row.
-    return np.full(rows, value, dtype=np.float32)
-
-
 def _cat(arrays: list[np.ndarray], shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
     if not arrays:
         return np.zeros((0, *shape), dtype=dtype)
     return np.concatenate([np.asarray(a, dtype=dtype).reshape(-1, *shape) for a in arrays])
 
 
-class _Rows:
-    """Buffered rows of one entity: ``(sim_time, deployment, payload)``. A ``state`` entity
-    keeps one row per instant (the viewer shows only the last); a series keeps every row."""
+class _Series:
+    """Rows of one entity waiting to be sent together: ``(sim_time, deployment, payload)``."""
 
-    __slots__ = ("times", "drops", "payloads", "state")
+    __slots__ = ("times", "drops", "payloads")
 
-    def __init__(self, state: bool) -> None:
+    def __init__(self) -> None:
         self.times: list[float] = []
         self.drops: list[int] = []
         self.payloads: list = []
-        self.state = state
 
-    def put(self, t: float, drops: int, payload) -> None:
-        if self.state and self.times and self.times[-1] == t and self.drops[-1] == drops:
-            self.payloads[-1] = payload
-            return
+    def put(self, t: float, drops: int, payload) -> int:
         self.times.append(t)
         self.drops.append(drops)
         self.payloads.append(payload)
-
-    def indexes(self) -> list:
-        return _indexes(self.times, self.drops)
+        return len(self.times)
 
 
-def _indexes(times, drops) -> list:
-    # Whole nanoseconds, rounded: Rerun would truncate float seconds (0.3 s -> 299999999 ns).
-    ns = np.round(np.asarray(times, dtype=float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
-    return [rr.TimeColumn("sim_time", duration=ns),
-            rr.TimeColumn("deployment", sequence=np.asarray(drops, dtype=np.int64))]
+
+def network_row_due(placed: int, last_row: int, state_rows: int | None, growth: int | None) -> bool:
+    """Whether the whole-network rows are due when ``placed`` robots are placed and the
+    previous network row had ``last_row`` (see Thinning): always while ``placed <=
+    state_rows`` (or ``state_rows`` is None), else once ``placed >= last_row + ceil(last_row /
+    growth)``. Integers only: no row hinges on a float's last bit."""
+    if state_rows is None or placed <= state_rows or growth is None:
+        return True
+    return placed >= last_row + -(-last_row // growth)
 
 
 def grpc_address(addr: str, flag: str = "--connect") -> tuple[str, str, int]:
@@ -408,6 +417,71 @@ def _stride(waypoints: np.ndarray, start: np.ndarray | None, speed: float, dt: f
     return max(1, math.ceil(n / max(max_steps - 1, 1)))
 
 
+
+
+def _series_columns(entity: str, p: list) -> list:
+    """Columns of a series' rows: the log's ``(text, level)`` or a scalar."""
+    if entity == LOG:
+        return [column("TextLog:text", [x[0] for x in p]), column("TextLog:level", [x[1] for x in p])]
+    return [column("Scalars:scalars", p)]
+
+
+def _send_row(stream: rr.RecordingStream, entity: str, t: float, drops: int, payload) -> None:
+    """One row of a network entity at (``t`` [s], ``drops``)."""
+    stream.send_columns(entity, indexes=times([t], [drops]), columns=_layer_columns(entity, [payload]))
+
+
+def _each(value, n: int) -> np.ndarray:
+    # One value a row: Rerun repeats it over the row's instances.
+    return np.full(n, value)
+
+
+def _layer_columns(entity: str, p: list) -> list:
+    """Columns of rows of a network entity, from the payloads its builder makes."""
+    n = len(p)
+    if entity == SONAR:
+        return [column("LineStrips3D:strips", _cat(p, (2, 3)), [len(x) for x in p]),
+                column("LineStrips3D:colors", _each(_rgba(FRONTIER_COLOR), n)),
+                column("LineStrips3D:radii", _each(SONAR_RADIUS, n))]
+    if entity == FRONTIER:
+        return [column("Points3D:positions", _cat(p, (3,)), [len(x) for x in p]),
+                column("Points3D:colors", _each(_rgba(FRONTIER_COLOR), n)),
+                column("Points3D:radii", _each(FRONTIER_RADIUS, n))]
+    if entity == GRAPH:
+        lengths = [len(x[0]) for x in p]
+        return [column("LineStrips3D:strips", _cat([x[0] for x in p], (2, 3)), lengths),
+                column("LineStrips3D:colors", _cat([x[1] for x in p], (), np.uint32), lengths),
+                column("LineStrips3D:radii", _each(EDGE_RADIUS, n))]
+    if entity == ROBOTS:
+        lengths, spheres = [len(x[0]) for x in p], [len(x[3]) for x in p]
+        return [column("Points3D:positions", _cat([x[0] for x in p], (3,)), lengths),
+                column("Points3D:colors", _cat([x[1] for x in p], (), np.uint32), lengths),
+                column("Points3D:labels", [s for x in p for s in x[2]], lengths),
+                column("Points3D:radii", _each(ROBOT_RADIUS, n)),
+                column("Ellipsoids3D:centers", _cat([x[3] for x in p], (3,)), spheres),
+                column("Ellipsoids3D:half_sizes", _cat([x[4] for x in p], (3,)), spheres),
+                column("Ellipsoids3D:colors", _cat([x[5] for x in p], (), np.uint32), spheres),
+                column("Ellipsoids3D:fill_mode", _each(MAJOR_WIREFRAME, n)),
+                column("Ellipsoids3D:line_radii", _each(SPHERE_LINE_RADIUS, n))]
+    if entity == ESTIMATES:
+        lengths = [len(x[0]) for x in p]
+        return [column("Points3D:positions", _cat([x[0] for x in p], (3,)), lengths),
+                column("Points3D:colors", _each(_rgba(ESTIMATE_COLOR), n)),
+                column("Points3D:radii", _each(ESTIMATE_RADIUS, n)),
+                column("LineStrips3D:strips", _cat([x[1] for x in p], (2, 3)), lengths),
+                column("LineStrips3D:colors", _each(_rgba(ESTIMATE_COLOR), n)),
+                column("LineStrips3D:radii", _each(ERROR_RADIUS, n))]
+    if entity == ROUTES:
+        legs, targets = [len(x[0]) for x in p], [len(x[2]) for x in p]
+        return [column("LineStrips3D:strips", _cat([x[0] for x in p], (2, 3)), legs),
+                column("LineStrips3D:colors", _cat([x[1] for x in p], (), np.uint32), legs),
+                column("LineStrips3D:radii", _each(ROUTE_RADIUS, n)),
+                column("Points3D:positions", _cat([x[2] for x in p], (3,)), targets),
+                column("Points3D:colors", _cat([x[3] for x in p], (), np.uint32), targets),
+                column("Points3D:radii", _each(TARGET_RADIUS, n))]
+    raise KeyError(entity)
+
+
 class Recorder:
     """An engine event sink that writes one Rerun recording.
 
@@ -416,30 +490,38 @@ class Recorder:
     (``rerun+http://HOST:PORT/proxy``, see :func:`grpc_address`). Any combination; at least
     one. A live viewer must answer within ``timeout`` [s] (else
     :class:`~uwcover.errors.InputError`); :meth:`close` waits at most ``flush_timeout`` [s]
-    for it. ``flush_steps``: send a moving robot's buffered steps after this many (else at
-    close, or on arrival when live). ``max_steps``: Step rows per move, at most;
-    ``state_rows``: placed robots up to which every state change gets its row (module
-    docstring, Decimation; ``None``: all). ``sonar_rays``: record ``world/sonar``. ``stream``
-    is the RecordingStream, for others (the verifier) to log into the same recording at the
-    run's current time. Use as a context manager, or call :meth:`close`.
+    for it. ``flush_steps``: send a moving robot's buffered steps after this many (and on its
+    arrival); ``series_rows``: send the scalars' and the log's rows in batches of this many.
+    ``max_steps``: Step rows per move, at most (module docstring, Decimation);
+    ``state_rows`` and ``growth``: the thinning of the whole-network rows (Thinning;
+    ``state_rows=None``: a row at every change). ``sonar_rays``: record ``world/sonar``.
+    ``stream`` is the RecordingStream, for others (the verifier) to log into the same
+    recording at the run's current time. Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, scene: Scene, *, rrd: Path | None = None, spawn: bool = False,
                  connect: str | None = None, recording_id: str | None = None,
-                 flush_steps: int = 256, max_steps: int | None = MAX_STEPS,
+                 flush_steps: int = FLUSH_STEPS, max_steps: int | None = MAX_STEPS,
                  sonar_rays: bool = False, timeout: float = CONNECT_TIMEOUT,
                  flush_timeout: float = FLUSH_TIMEOUT, spawn_port: int = SPAWN_PORT,
-                 state_rows: int | None = STATE_ROWS) -> None:
+                 state_rows: int | None = STATE_ROWS, growth: int | None = GROWTH,
+                 series_rows: int = SERIES_ROWS) -> None:
         if rrd is None and not spawn and connect is None:
             raise ValueError("Recorder needs a sink: rrd, spawn or connect")
         if flush_steps < 1:
             raise ValueError(f"flush_steps must be >= 1, got {flush_steps}")
+        if series_rows < 1:
+            raise ValueError(f"series_rows must be >= 1, got {series_rows}")
         if max_steps is not None and max_steps < 2:
             raise ValueError(f"max_steps must be >= 2 (the first and the last step), got {max_steps}")
+        if growth is not None and growth < 1:
+            raise ValueError(f"growth must be >= 1, got {growth}")
         self.scene = scene
         self.flush_steps = flush_steps
+        self.series_rows = series_rows
         self.max_steps = max_steps
         self.state_rows = state_rows
+        self.growth = growth
         self.sonar_rays = sonar_rays
         self.flush_timeout = flush_timeout
         self.live = spawn or connect is not None
@@ -454,8 +536,9 @@ class Recorder:
         if spawn and _no_display():
             raise InputError("--spawn", "", "no display for a viewer (DISPLAY and WAYLAND_DISPLAY are "
                              "unset); use --connect to a running viewer, or --rrd")
-        # Writing a file, nothing needs sending before close(): without the batcher's periodic
-        # tick, its thread stays out of the way of the engine's (Open3D uses every core).
+        # Rows go out as columns (send_columns bypasses the batcher); what is logged row by
+        # row (the static scene, the verdict) waits for close() when writing a file only, so
+        # the batcher's thread has no periodic tick to take from the engine's.
         self.stream = rr.RecordingStream(
             "uwcover", recording_id=recording_id,
             batcher_config=None if self.live else rr.ChunkBatcherConfig.NEVER())
@@ -485,16 +568,22 @@ class Recorder:
         self._t = 0.0
         self._ship: dict[int, int] = {}
         self._r_dc: dict[int, float] = {}
-        self._where: dict[int, np.ndarray] = {}          # last known true position [m]
-        self._steps: dict[int, list[tuple[float, int, np.ndarray]]] = {}
+        self._where: dict[int, np.ndarray] = {}          # last position sent [m]
+        self._steps: dict[int, list[tuple[float, int, np.ndarray]]] = {}  # step rows not sent yet
         self._placed: dict[int, np.ndarray] = {}         # true position on arrival [m]
         self._estimate: dict[int, np.ndarray] = {}       # [m]
         self._broken: set[int] = set()
         self._frontier: dict[int, np.ndarray] = {}       # robot -> (k, 3) open points [m]
         self._edges: dict[tuple[int, int], float] = {}   # (src, dst) -> weight [m]
+        self._touching: dict[int, set[tuple[int, int]]] = {}  # robot -> its edges
         self._routes: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # robot -> legs, target
-        self._dirty: set[str] = set()                    # batch entities that changed
-        self._rows: dict[str, _Rows] = {}
+        self._dirty: set[str] = set()                    # network entities changed since their row
+        self._open = False                               # changes at the current instant
+        self._broke = False                              # ... among them a break
+        self._arrived_now: list[int] = []                # robots arrived at the current instant
+        self._moved: set[int] = set()                    # robots shown in their own entity
+        self._last_row = 0                               # robots placed at the last network row
+        self._series: dict[str, _Series] = {}
         self._max_error = 0.0
         self._speed: dict[int, float] = {}
         self._move_steps: dict[int, int] = {}            # steps of the current move so far
@@ -503,12 +592,21 @@ class Recorder:
         self._skipped: dict[int, tuple] = {}             # the newest step not recorded
         self._newest: int | None = None                  # the newest robot placed
         self._rays: tuple[np.ndarray, np.ndarray] | None = None  # its origin and ray ends
+        self._buffered = 0                               # step and series rows held here
+        self.peak_buffered = 0                           # ... at most, so far
         self._closed = False
         self._handlers: dict[type, Callable] = {
             ev.Planned: self._planned,
             ev.Dropped: self._dropped, ev.TargetChosen: self._target, ev.Arrived: self._arrived,
             ev.GraphsMerged: self._merged, ev.Broken: self._broken_event,
             ev.Replaced: self._replaced, ev.Finished: self._finished,
+        }
+        # The whole-network entities, in the order their rows go out: what each row holds
+        # (from the recorder's state) and its columns. A new layer is one entry here, one
+        # builder, one columns function and the events that mark it dirty.
+        self._layers: dict[str, Callable[[], object]] = {
+            GRAPH: self._graph_row, FRONTIER: self._frontier_row, ROBOTS: self._robots_row,
+            ESTIMATES: self._estimates_row, SONAR: self._sonar_row, ROUTES: self._routes_row,
         }
         self._log_scene()
 
@@ -518,11 +616,13 @@ class Recorder:
         """Consume one engine event."""
         kind = type(event)
         if kind is ev.Step:
-            # The hot path: one list append per dt step, no Rerun call.
-            robot = event.robot
+            # The hot path: one list append per dt step, a Rerun call per flush_steps steps.
+            robot, t = event.robot, event.t
+            if self._open and t != self._t:
+                self._end_instant()  # the changes before this step get their rows first
             i = self._move_steps.get(robot, 0)
             self._move_steps[robot] = i + 1
-            row = (event.t, self._drops, np.array(event.position, dtype=float))
+            row = (t, self._drops, np.array(event.position, dtype=float))
             kept = self._kept.get(robot, 0)
             if i % self._every.get(robot, 1) or (self.max_steps is not None and kept >= self.max_steps - 1):
                 self._skipped[robot] = row   # recorded only if it turns out the last
@@ -531,14 +631,19 @@ class Recorder:
             self._kept[robot] = kept + 1
             buf = self._steps.setdefault(robot, [])
             buf.append(row)
+            self._count(1)
             if len(buf) >= self.flush_steps:
-                self._flush_steps(robot)
+                self._send_moving(robot)
             return
         # Frontier changes and edges come in bursts around an arrival: one row after the burst.
         if kind is ev.EdgeAdded or kind is ev.FrontierChanged:
             self._now(float(event.t))
+            self._open = True
             if kind is ev.EdgeAdded:
-                self._edges[(event.src, event.dst)] = event.weight
+                pair = (event.src, event.dst)
+                self._edges[pair] = event.weight
+                self._touching.setdefault(event.src, set()).add(pair)
+                self._touching.setdefault(event.dst, set()).add(pair)
                 self._dirty.add(GRAPH)
             else:
                 self._frontier[event.robot] = _f32(event.points)
@@ -552,18 +657,25 @@ class Recorder:
             raise TypeError(f"not an engine event: {event!r}")
         self._now(float(event.t))
         handler(event)
-        self._snapshot()
+        self._open = True
 
     def _now(self, t: float) -> None:
-        # Changes from an earlier instant get their row at that instant.
+        # A new instant: the changes of the one before get their rows at that instant.
         if t != self._t or self._drops != self._stream_drops:
-            self._snapshot()
+            self._end_instant()
             self._t = t
             # Rows go out as columns; the stream's own clock is for others who log into it
             # (the verifier logs its verdict at the end of the run).
             self.stream.set_time("sim_time", duration=np.timedelta64(round(t * 1e9), "ns"))
             self.stream.set_time("deployment", sequence=self._drops)
             self._stream_drops = self._drops
+
+    @property
+    def buffered_rows(self) -> int:
+        """Rows held in this process, not yet handed to Rerun: buffered steps and series rows
+        (at most ``flush_steps`` per moving robot plus ``series_rows`` per series entity; the
+        network rows go out as they are made)."""
+        return self._buffered
 
     def verdict(self, verdict, prefix: str = "world/verify") -> None:
         """Log ``verdict`` into the run's recording at the current time: what the verifier
@@ -575,16 +687,17 @@ class Recorder:
         self.stream.log(VERDICT_TEXT, rr.TextDocument(verdict_text(verdict), media_type=rr.MediaType.MARKDOWN))
 
     def close(self) -> None:
-        """Send everything still buffered, flush and finish the sinks (idempotent)."""
+        """Send everything still buffered, the final network state, flush and finish the
+        sinks (idempotent)."""
         if self._closed:
             return
         self._closed = True
         for robot in list(self._skipped):
             self._keep_last(robot)
+        self._end_instant(force=True)  # the final state, always
         for robot in list(self._steps):
-            self._flush_steps(robot)
-        self._snapshot(force=True)
-        self._send_rows()
+            self._send_moving(robot)
+        self._send_series()
         try:
             self.stream.flush(timeout_sec=self.flush_timeout)
         except Exception as err:  # a viewer gone away: the run and its file are still good
@@ -601,126 +714,109 @@ class Recorder:
 
     # -- rows -----------------------------------------------------------------------------
 
-    def _put(self, entity: str, payload, *, state: bool = True) -> None:
-        rows = self._rows.get(entity)
-        if rows is None:
-            rows = self._rows[entity] = _Rows(state)
-        rows.put(self._t, self._drops, payload)
+    def _count(self, rows: int) -> None:
+        self._buffered += rows
+        if self._buffered > self.peak_buffered:
+            self.peak_buffered = self._buffered
+
+    def _put(self, entity: str, payload) -> None:
+        """A row of a series (scalars, log): sent in batches of ``series_rows``."""
+        series = self._series.get(entity)
+        if series is None:
+            series = self._series[entity] = _Series()
+        self._count(1)
+        if series.put(self._t, self._drops, payload) >= self.series_rows:
+            self._send_series(entity)
 
     def _text(self, text: str, level: str = "INFO") -> None:
-        self._put(LOG, (text, level), state=False)
+        self._put(LOG, (text, level))
 
     def _scalar(self, name: str, value: float) -> None:
-        self._put(f"metrics/{name}", float(value), state=False)
+        self._put(f"metrics/{name}", float(value))
 
-    def _snapshot(self, force: bool = False) -> None:
-        """One row for each batch entity that changed since the last snapshot (thinned in big
-        networks: see Decimation)."""
-        if not self._dirty:
+    def _send_series(self, only: str | None = None) -> None:
+        for entity in [only] if only is not None else list(self._series):
+            series = self._series.pop(entity, None)
+            if series is None or not series.times:
+                continue
+            self.stream.send_columns(entity, indexes=times(series.times, series.drops),
+                                     columns=_series_columns(entity, series.payloads))
+            self._buffered -= len(series.times)
+
+    def _end_instant(self, force: bool = False) -> None:
+        """The current instant is over: its network rows if due (Thinning), else its arrivals
+        in their own entities; in live mode, everything buffered goes out at an arrival."""
+        if not self._open and not force:
             return
-        placed = len(self._placed)
-        if not force and self.state_rows is not None and placed > self.state_rows \
-                and placed % math.ceil(placed / self.state_rows):
-            return  # the changes wait for a later row
-        if GRAPH in self._dirty:
-            where = {r: self._position(r) for pair in self._edges for r in pair}
-            pairs = [p for p in sorted(self._edges) if where[p[0]] is not None and where[p[1]] is not None]
-            self._put(GRAPH, (np.array([[where[a], where[b]] for a, b in pairs],
-                                       dtype=np.float32).reshape(-1, 2, 3),
-                              _u32([_rgba(ship_color(self._ship.get(a))) for a, _ in pairs])))
-        if FRONTIER in self._dirty:
-            live = [self._frontier[r] for r in sorted(self._frontier) if r not in self._broken]
-            self._put(FRONTIER, _cat(live, (3,)))
+        arrived, self._arrived_now = self._arrived_now, []
+        due = self._dirty and (force or self._broke or network_row_due(
+            len(self._placed), self._last_row, self.state_rows, self.growth))
+        self._open = self._broke = False
+        if due:
+            for robot in arrived:
+                self._send_moving(robot)
+            self._network_rows()
+        else:
+            for robot in arrived:  # shown in its own entity until a network row shows it
+                self._send_moving(robot, settled=True)
+        if self.live and arrived:
+            for robot in list(self._steps):
+                self._send_moving(robot)
+            self._send_series()
+
+    def _network_rows(self) -> None:
+        """One row, at the current instant, of every network entity that changed since its
+        last row; robots shown in their own entity only until now are cleared there."""
+        for entity, build in self._layers.items():
+            if entity in self._dirty:
+                _send_row(self.stream, entity, self._t, self._drops, build())
         if ROBOTS in self._dirty:
-            ids = sorted(self._placed)
-            working = [r for r in ids if r not in self._broken and r in self._r_dc]
-            self._put(ROBOTS, (
-                _cat([self._placed[r] for r in ids], (3,)),
-                _u32([_rgba(BROKEN_COLOR if r in self._broken else ship_color(self._ship.get(r)))
-                      for r in ids]),
-                [str(r) for r in ids],
-                _cat([self._placed[r] for r in working], (3,)),
-                _cat([[self._r_dc[r]] * 3 for r in working], (3,)),
-                _u32([_rgba(ship_color(self._ship.get(r)), SPHERE_ALPHA) for r in working])))
-        if ESTIMATES in self._dirty:
-            ids = sorted(self._estimate)
-            self._put(ESTIMATES, (
-                _cat([self._estimate[r] for r in ids], (3,)),
-                np.array([[self._placed[r], self._estimate[r]] for r in ids],
-                         dtype=np.float32).reshape(-1, 2, 3)))
-        if SONAR in self._dirty:
-            origin, ends = self._rays if self._rays is not None else (np.zeros(3), np.zeros((0, 3)))
-            self._put(SONAR, np.stack([np.broadcast_to(origin, ends.shape), ends], axis=1).astype(np.float32))
-        if ROUTES in self._dirty:
-            ids = sorted(self._routes)
-            legs = [self._routes[r][0] for r in ids]
-            colors = [_rgba(ship_color(self._ship.get(r))) for r in ids]
-            self._put(ROUTES, (
-                _cat(legs, (2, 3)),
-                _u32([c for c, leg in zip(colors, legs) for _ in range(len(leg))]),
-                _cat([self._routes[r][1] for r in ids], (3,)),
-                _u32(colors)))
+            self._last_row = len(self._placed)
+            for robot in [r for r in self._moved if r in self._placed]:
+                self._clear_moving(robot)
         self._dirty.clear()
 
-    def _send_rows(self) -> None:
-        """Send every buffered row, one ``send_columns`` per entity."""
-        for entity, rows in self._rows.items():
-            if not rows.times:
-                continue
-            self.stream.send_columns(entity, indexes=rows.indexes(), columns=self._columns(entity, rows))
-        self._rows.clear()
+    def _graph_row(self):
+        where = {r: self._position(r) for pair in self._edges for r in pair}
+        pairs = [p for p in sorted(self._edges) if where[p[0]] is not None and where[p[1]] is not None]
+        return (np.array([[where[a], where[b]] for a, b in pairs], dtype=np.float32).reshape(-1, 2, 3),
+                _u32([self._color(a) for a, _ in pairs]))
 
-    def _columns(self, entity: str, rows: _Rows) -> list:
-        p, n = rows.payloads, len(rows.payloads)
-        if entity == LOG:
-            return rr.TextLog.columns(text=[x[0] for x in p], level=[x[1] for x in p])
-        if entity.startswith("metrics/"):
-            return rr.Scalars.columns(scalars=np.array(p, dtype=float))
-        if entity.startswith(MOVING + "/"):  # the arrival clears the moving point
-            return rr.Clear.columns(is_recursive=np.zeros(n, dtype=bool))
-        if entity == SONAR:
-            return [*rr.LineStrips3D.columns(strips=_cat(p, (2, 3))).partition([len(x) for x in p]),
-                    *rr.LineStrips3D.columns(colors=_u32([_rgba(FRONTIER_COLOR)] * n),
-                                             radii=_per_row(SONAR_RADIUS, n))]
-        if entity == FRONTIER:
-            return [*rr.Points3D.columns(positions=_cat(p, (3,))).partition([len(x) for x in p]),
-                    *rr.Points3D.columns(colors=_u32([_rgba(FRONTIER_COLOR)] * n),
-                                         radii=_per_row(FRONTIER_RADIUS, n))]
-        if entity == GRAPH:
-            return [*rr.LineStrips3D.columns(strips=_cat([x[0] for x in p], (2, 3)),
-                                             colors=_cat([x[1] for x in p], (), np.uint32)
-                                             ).partition([len(x[0]) for x in p]),
-                    *rr.LineStrips3D.columns(radii=_per_row(EDGE_RADIUS, n))]
-        if entity == ROBOTS:
-            return [*rr.Points3D.columns(positions=_cat([x[0] for x in p], (3,)),
-                                         colors=_cat([x[1] for x in p], (), np.uint32),
-                                         labels=[s for x in p for s in x[2]]
-                                         ).partition([len(x[0]) for x in p]),
-                    *rr.Points3D.columns(radii=_per_row(ROBOT_RADIUS, n)),
-                    *rr.Ellipsoids3D.columns(centers=_cat([x[3] for x in p], (3,)),
-                                             half_sizes=_cat([x[4] for x in p], (3,)),
-                                             colors=_cat([x[5] for x in p], (), np.uint32)
-                                             ).partition([len(x[3]) for x in p]),
-                    *rr.Ellipsoids3D.columns(fill_mode=["MajorWireframe"] * n,
-                                             line_radii=_per_row(SPHERE_LINE_RADIUS, n))]
-        if entity == ESTIMATES:
-            lengths = [len(x[0]) for x in p]
-            return [*rr.Points3D.columns(positions=_cat([x[0] for x in p], (3,))).partition(lengths),
-                    *rr.Points3D.columns(colors=_u32([_rgba(ESTIMATE_COLOR)] * n),
-                                         radii=_per_row(ESTIMATE_RADIUS, n)),
-                    *rr.LineStrips3D.columns(strips=_cat([x[1] for x in p], (2, 3))).partition(lengths),
-                    *rr.LineStrips3D.columns(colors=_u32([_rgba(ESTIMATE_COLOR)] * n),
-                                             radii=_per_row(ERROR_RADIUS, n))]
-        if entity == ROUTES:
-            return [*rr.LineStrips3D.columns(strips=_cat([x[0] for x in p], (2, 3)),
-                                             colors=_cat([x[1] for x in p], (), np.uint32)
-                                             ).partition([len(x[0]) for x in p]),
-                    *rr.LineStrips3D.columns(radii=_per_row(ROUTE_RADIUS, n)),
-                    *rr.Points3D.columns(positions=_cat([x[2] for x in p], (3,)),
-                                         colors=_cat([x[3] for x in p], (), np.uint32)
-                                         ).partition([len(x[2]) for x in p]),
-                    *rr.Points3D.columns(radii=_per_row(TARGET_RADIUS, n))]
-        raise KeyError(entity)
+    def _frontier_row(self):
+        return _cat([self._frontier[r] for r in sorted(self._frontier) if r not in self._broken], (3,))
+
+    def _robots_row(self):
+        ids = sorted(self._placed)
+        working = [r for r in ids if r not in self._broken and r in self._r_dc]
+        broken = _rgba(BROKEN_COLOR)
+        return (_cat([self._placed[r] for r in ids], (3,)),
+                _u32([broken if r in self._broken else self._color(r) for r in ids]),
+                [str(r) for r in ids],
+                _cat([self._placed[r] for r in working], (3,)),
+                np.repeat(np.array([self._r_dc[r] for r in working], dtype=np.float32).reshape(-1, 1), 3, axis=1),
+                _u32([self._color(r, SPHERE_ALPHA) for r in working]))
+
+    def _color(self, robot: int, alpha: int = 255) -> int:
+        """``robot``'s ship colour, packed (grey for a robot of no known ship)."""
+        return _rgba(ship_color(self._ship.get(robot)), alpha)
+
+    def _estimates_row(self):
+        ids = sorted(self._estimate)
+        return (_cat([self._estimate[r] for r in ids], (3,)),
+                np.array([[self._placed[r], self._estimate[r]] for r in ids], dtype=np.float32).reshape(-1, 2, 3))
+
+    def _sonar_row(self):
+        origin, ends = self._rays if self._rays is not None else (np.zeros(3), np.zeros((0, 3)))
+        return np.stack([np.broadcast_to(origin, ends.shape), ends], axis=1).astype(np.float32)
+
+    def _routes_row(self):
+        ids = sorted(self._routes)
+        legs = [self._routes[r][0] for r in ids]
+        colors = [self._color(r) for r in ids]
+        return (_cat(legs, (2, 3)),
+                _u32([c for c, leg in zip(colors, legs) for _ in range(len(leg))]),
+                _cat([self._routes[r][1] for r in ids], (3,)),
+                _u32(colors))
 
     def _position(self, robot: int) -> np.ndarray | None:
         """Where ``robot`` is at the current instant: placed, at its newest step so far, or
@@ -741,23 +837,49 @@ class Recorder:
         if row is not None:
             self._steps.setdefault(robot, []).append(row)
             self._kept[robot] = self._kept.get(robot, 0) + 1
+            self._count(1)
 
     def _new_move(self, robot: int, stride: int = 1) -> None:
         self._keep_last(robot)
         self._move_steps[robot] = self._kept[robot] = 0
         self._every[robot] = stride
 
-    def _flush_steps(self, robot: int) -> None:
-        buf = self._steps.pop(robot, None)
-        if not buf:
+    def _send_moving(self, robot: int, settled: bool = False) -> None:
+        """Send ``robot``'s buffered steps to its own entity, and with ``settled`` a last row
+        at the current instant: where it settled (label, sphere), shown until a network row
+        shows it."""
+        buf = self._steps.pop(robot, None) or []
+        if not buf and not settled:
             return
-        n = len(buf)
-        self.stream.send_columns(
-            moving_path(robot), indexes=_indexes([b[0] for b in buf], [b[1] for b in buf]),
-            columns=rr.Points3D.columns(positions=_f32([b[2] for b in buf]),
-                                        colors=_u32([_rgba(ship_color(self._ship.get(robot)))] * n),
-                                        radii=_per_row(STEP_RADIUS, n)))
-        self._where[robot] = buf[-1][2]
+        self._buffered -= len(buf)
+        color = self._color(robot)
+        seconds, drops = [b[0] for b in buf], [b[1] for b in buf]
+        positions = [b[2] for b in buf]
+        radii = [STEP_RADIUS] * len(buf)
+        if settled:
+            seconds.append(self._t)
+            drops.append(self._drops)
+            positions.append(self._placed[robot])
+            radii.append(ROBOT_RADIUS)
+        n = len(positions)
+        columns = [column("Points3D:positions", positions), column("Points3D:colors", _each(color, n)),
+                   column("Points3D:radii", radii)]
+        if settled:  # the last row only; no label, and the 3D view's default sphere style
+            # (every component is about half a kilobyte of schema in each chunk)
+            last = [0] * (n - 1) + [1]
+            columns += [column("Ellipsoids3D:centers", self._placed[robot], last),
+                        column("Ellipsoids3D:half_sizes", [self._r_dc.get(robot, 0.0)] * 3, last),
+                        column("Ellipsoids3D:colors", [self._color(robot, SPHERE_ALPHA)], last)]
+        self.stream.send_columns(moving_path(robot), indexes=times(seconds, drops), columns=columns)
+        self._moved.add(robot)
+        if buf:
+            self._where[robot] = buf[-1][2]
+
+    def _clear_moving(self, robot: int) -> None:
+        """From this instant on ``world/robots`` shows ``robot``: clear its own entity."""
+        self._moved.discard(robot)
+        self.stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
+                                 columns=[column("Clear:is_recursive", [False])])
 
     # -- static scene ---------------------------------------------------------------------
 
@@ -798,6 +920,7 @@ class Recorder:
         self._text(f"blueprint: {len(e.sites)} sites planned over the box before the first drop")
 
     def _dropped(self, e: ev.Dropped) -> None:
+        self._end_instant()  # a drop starts a new instant on the deployment timeline
         self._drops += 1
         self.stream.set_time("deployment", sequence=self._drops)
         self._stream_drops = self._drops
@@ -820,17 +943,13 @@ class Recorder:
 
     def _arrived(self, e: ev.Arrived) -> None:
         self._keep_last(e.robot)
-        moved = self._kept.get(e.robot, 0) > 0
-        if self.live:
-            self._flush_steps(e.robot)
-        if moved:
-            self._put(moving_path(e.robot), None, state=True)  # its point, cleared
         pos = np.array(e.position, dtype=float)
         est = np.array(e.estimate, dtype=float)
         self._where[e.robot] = self._placed[e.robot] = pos
         self._estimate[e.robot] = est
+        self._arrived_now.append(e.robot)
         self._dirty |= {ROBOTS, ESTIMATES}
-        if any(e.robot in pair for pair in self._edges):
+        if self._touching.get(e.robot):
             self._dirty.add(GRAPH)  # drawn from where it was before it settled
         if self.sonar_rays:
             self._newest, self._rays = e.robot, None
@@ -844,9 +963,6 @@ class Recorder:
         self._scalar("localization_error/max", self._max_error)
         self._text(f"arrived: {self._name(e.robot)} at {_xyz(pos)}, localized {error:.2f} m off, "
                    f"{e.hops} hops; {e.placed} placed, {100 * e.coverage_estimate:.1f} % covered (estimate)")
-        if self.live:
-            self._snapshot()
-            self._send_rows()
 
     def _merged(self, e: ev.GraphsMerged) -> None:
         names = ", ".join(self.scene.ships[k].name if k < len(self.scene.ships) else str(k)
@@ -855,10 +971,13 @@ class Recorder:
 
     def _broken_event(self, e: ev.Broken) -> None:
         self._broken.add(e.robot)
+        self._broke = True  # a network row at this instant: world/robots turns it grey
         self._dirty |= {ROBOTS, FRONTIER}
-        gone = [pair for pair in self._edges if e.robot in pair]
+        gone = self._touching.pop(e.robot, set())
         for pair in gone:
-            del self._edges[pair]
+            self._edges.pop(pair, None)
+            other = pair[1] if pair[0] == e.robot else pair[0]
+            self._touching.get(other, set()).discard(pair)
         if gone:
             self._dirty.add(GRAPH)
         self._text(f"broken: {self._name(e.robot)}; its edges are gone", level="WARN")
@@ -867,11 +986,6 @@ class Recorder:
         self._text(f"replaced: {self._name(e.robot)} closes the hole of broken robot {e.broken}")
 
     def _finished(self, e: ev.Finished) -> None:
-        if self.live:
-            for robot in list(self._skipped):
-                self._keep_last(robot)
-            for robot in list(self._steps):
-                self._flush_steps(robot)
         extra = "".join(f", {k} {v}" for k, v in sorted(e.extra.items()))
         self._text(f"finished: {e.status}, {e.frontier_left} frontierPoints left{extra}")
 
