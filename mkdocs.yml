@@ -70,6 +70,7 @@ nav:
       - Placement: placement.md
       - Localization: localization.md
       - Speed: speed.md
+      - Physics beyond the paper: physics.md
   - The code:
       - API reference: reference.md
       - Code layout: layout.md

@@ -11,8 +11,8 @@ from uwcover import bundled
 from uwcover.cli import scenes as scenes_cli
 from uwcover.scene import load_scene
 
-EXPECTED = ["cave", "cove", "georgia", "harbour", "kelp", "narrow-passage", "paper", "paper-open",
-            "rocks", "seabed", "shallow", "wreck"]
+EXPECTED = ["cave", "cove", "georgia", "harbour", "harbour-ranges", "kelp", "narrow-passage", "paper",
+            "paper-open", "rocks", "seabed", "shallow", "survey-budget", "tidal-channel", "wreck"]
 
 
 def test_a_checkout_reads_its_scenes_folder_in_place():

@@ -247,3 +247,43 @@ def read_netcdf(path: Path | str, scene_path: Path | str = "<scene>") -> Gridded
         elif len(nodes) > 1 and not np.all(np.diff(nodes) > 0):
             raise fail(f"coordinate {name!r} must be strictly increasing or decreasing")
     return Gridded(axes[0], axes[1], axes[2], np.ascontiguousarray(uvw))
+
+
+def trajectory(waypoints: np.ndarray, speed: float, dt: float, field: Field,
+               step_m: float = LEG_STEP_M) -> tuple[np.ndarray, Leg]:
+    """Ground positions after each ``dt`` [s] step of a robot holding its track along
+    ``waypoints (k, 3)`` [m] at ``speed`` [m/s] through the water in ``field``: each leg is
+    crossed at its ground speed (:func:`hold_track`; a non-uniform field piece by piece, as
+    :func:`leg`), so the positions lie on the legs, spaced by ground speed x ``dt``. The
+    time-parametrised sibling of :func:`uwcover.algorithm.motion.trajectory` (still water
+    keeps that one). Returns ``((m, 3) float, Leg)``: m = ceil(T / dt) rows with T the
+    path's time (:func:`path_time`), the last exactly ``waypoints[-1]``; no rows when the path
+    has zero length or is unreachable (then the Leg's ``reason`` says why)."""
+    p = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    whole = path_time(p, speed, field)
+    if whole.reason is not None or whole.time_s <= 0.0:
+        return np.zeros((0, 3)), whole
+    nodes, times, clock = [p[0]], [0.0], 0.0
+    for a, b in zip(p[:-1], p[1:]):
+        length = float(np.linalg.norm(b - a))
+        if length == 0.0:
+            continue
+        one = leg(a, b, speed, field, step_m)
+        pieces = 1 if isinstance(field, Uniform) else min(MAX_LEG_PIECES, max(1, math.ceil(length / step_m)))
+        if pieces > 1:  # where the robot is inside the leg: the pieces' times, in order
+            e = (b - a) / length
+            mids = a + np.outer((np.arange(pieces) + 0.5) / pieces, b - a)
+            ground, _ = hold_track(np.broadcast_to(e, (pieces, 3)), speed, field.velocity(mids))
+            inner = clock + np.cumsum((length / pieces) / ground)[:-1]
+            nodes.extend(a + np.outer(np.arange(1, pieces) / pieces, b - a))
+            times.extend(inner.tolist())
+        clock += one.time_s
+        nodes.append(b)
+        times.append(clock)
+    at, nodes_a = np.array(times), np.array(nodes)
+    total = at[-1]
+    n = max(1, int(np.ceil(total / dt - 1e-12)))  # as motion.trajectory: exact multiples stay
+    s = np.minimum(dt * np.arange(1, n + 1), total)
+    out = np.column_stack([np.interp(s, at, nodes_a[:, k]) for k in range(3)])
+    out[-1] = p[-1]
+    return out, whole

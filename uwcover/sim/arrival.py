@@ -19,7 +19,7 @@ def corrected(robot: Robot, host: Robot, sensors: Sensors, range_sigma: float) -
     guard = 3.0 * range_sigma + TOL.link
     if not sensors.line_of_sight(host.pos[None], robot.pos[None])[0]:
         return robot.target.copy()
-    if measured > host.r_dc - guard:
+    if measured > host.r_c - guard:  # the host's link range (r_dc in the paper's mode)
         back = host.pos - robot.pos
-        return robot.pos + back * min(1.0, (measured - (host.r_dc - guard)) / np.linalg.norm(back))
+        return robot.pos + back * min(1.0, (measured - (host.r_c - guard)) / np.linalg.norm(back))
     return robot.pos

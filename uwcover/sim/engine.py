@@ -8,9 +8,10 @@ Read top to bottom:
    n_1^s finds the nearest robot m with an open frontierPoint; the policy picks one
    (:mod:`uwcover.sim.policies`, one module each), the ship drops its next robot, which
    travels the search path and then to the target (lines 8-12).
-   The target lies ``margin`` inside m's Boundary^dc, so placement noise does not break m's
-   edge to it. A target claimed by a moving robot is not handed out again: frontierPoints
-   inside the claimed sphere are reserved until the robot arrives.
+   The target lies ``margin`` inside m's Boundary^dc (its reach, min(r_d, r_c), when the
+   scene keeps two ranges), so placement noise does not break m's edge to it. A target
+   claimed by a moving robot is not handed out again: frontierPoints inside the claimed
+   sphere are reserved until the robot arrives.
 3. On arrival (lines 13-16) the robot settles with placement noise, is localized from m through
    USBL (Theorem 2), runs its sonar, exchanges positions and ranges with its neighbours
    (5|N(n)| pings), deletes their frontierPoints inside its sphere and broadcasts (|V(I^s)|
@@ -19,6 +20,12 @@ Read top to bottom:
 4. A ship stops when it is empty or finds no frontierPoint while nothing else can change the
    network (line 19). Then robots may break (Section 3.2): their neighbours regenerate
    frontierPoints and the ships send replacements through the same loop.
+
+Beyond the paper (docs/physics.md), each only when the scene sets it: sensing uses each
+robot's r_d and links its r_c (``sensing.ranges = "separate"``), r_c capped where the
+``[acoustics]`` budget stops closing; robots cross a ``[current]`` holding their tracks; robots
+with a battery pay for transit and pings. A target a robot cannot reach against the current or
+pay for is refused and the policy asked again (:meth:`Engine._plan`, :attr:`Engine.refused`).
 
 The engine touches the world only through :class:`~uwcover.sim.sensors.Sensors` and emits
 :mod:`uwcover.events` to one callback; it never logs or plots. What is not the loop lives
@@ -32,8 +39,11 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from uwcover.algorithm import current as water
+from uwcover.algorithm.acoustics import capped_link_range
 from uwcover.algorithm.coverage import LatticeCoverage
 from uwcover.algorithm.directions import directions
+from uwcover.algorithm.energy import affordable, pings_j, transit_j
 from uwcover.algorithm.faults import choose_broken
 from uwcover.algorithm.frontier import unit_ball_samples
 from uwcover.algorithm.graph import TraversableGraph
@@ -61,6 +71,9 @@ if TYPE_CHECKING:  # for the annotations only
 
 
 RELINK_ROUNDS = 3  # re-link attempts after failures; each one that adds no link ends the tries
+#: Targets refused in a row for one robot (a current it cannot make headway against, a
+#: battery it would empty) before its ship waits for the network to change.
+REFUSE_TRIES = 8
 
 
 class Engine:
@@ -91,13 +104,21 @@ class Engine:
         self.graph = TraversableGraph()
         self.robots: list[Robot] = []
         self.ships: list[Ship] = []
+        # Links close within r_c and within the acoustic budget's range, taken at the
+        # shallowest depth a link may reach (absorption falls with depth, so it holds for all).
+        shallowest = min([float(self.lo[2])] + [float(sh.position[2]) for sh in scene.ships])
         for s, ship in enumerate(scene.ships):
             ids = []
             for i, spec in enumerate(ship.robots, start=1):
                 ids.append(len(self.robots))
-                self.robots.append(Robot(len(self.robots), s, i, spec.r_dc, spec.speed))
+                r_c = capped_link_range(spec.link_range, scene.acoustics, shallowest)
+                self.robots.append(Robot(len(self.robots), s, i, spec.r_dc, spec.speed,
+                                         r_d=spec.sensing_range, r_c=r_c, spec=spec))
             self.ships.append(Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
-        self.placed = Placed(self.robots, max((r.r_dc for r in self.robots), default=1.0))
+        self.placed = Placed(self.robots, max((r.extent for r in self.robots), default=1.0))
+        self.field = water.field_of(scene.current, scene.path or "<scene>")  # None: still water
+        #: Targets refused: ``(t [s], robot id, "current" | "energy", reason)``, in order.
+        self.refused: list[tuple[float, int, str, str]] = []
         self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
         self.repairs = RepairQueue()  # holes to cover, from outside the engine
@@ -197,9 +218,13 @@ class Engine:
 
     def _finish(self) -> Deployment:
         status = self._status()
-        self.emit(Finished(self.t, status, self._frontier_left(),
-                           {"pings": self._ping_total(), "steps": self.steps,
-                            "repair_round": self.repairs.rounds, "repair_unserved": self.repairs.unserved}))
+        extra = {"pings": self._ping_total(), "steps": self.steps,
+                 "repair_round": self.repairs.rounds, "repair_unserved": self.repairs.unserved}
+        for kind in ("current", "energy"):  # only when some were: paper runs keep their events
+            n = sum(1 for _, _, k, _ in self.refused if k == kind)
+            if n:
+                extra[f"refused_{kind}"] = n
+        self.emit(Finished(self.t, status, self._frontier_left(), extra))
         return self._record(status)
 
     # ---- lines 8-12: choose a target, drop, travel -----------------------------------------
@@ -214,6 +239,115 @@ class Engine:
         if ship.root is None:
             self._drop_root(ship)
             return
+        before = len(self.refused)
+        plan = self._plan(ship)
+        if plan is None:
+            if self._pass_over(ship, before):
+                return
+            # Line 19, with several ships: a robot still moving or a ship still deciding may
+            # open new frontierPoints, so wait for the next arrival before giving up.
+            ship.waiting = True
+            return
+        ship.passed = 0
+        found, repairing, target, path, traj, trip = plan
+        host, _, _, frontier_point = found
+        robot = self._drop(ship)
+        m = self.robots[host]
+        robot.host, robot.hops = host, len(found[1])
+        robot.target = target
+        robot.target_est = m.est + (robot.target - m.pos)
+        robot.path = path
+        robot.traj = traj
+        robot.water_m = trip.water_m
+        robot.status = "moving"
+        ship.moving = robot.id
+        robot.replaces = self._replaces(frontier_point)
+        self.claims[robot.id] = (robot.target_est, robot.r_d)
+        self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
+        start = self.t + self.scene.delays.path_search_s
+        if len(robot.traj):
+            self.schedule.push(start + self.scene.dt, STEP, self._step_key(robot.id, 0))
+        else:
+            self.schedule.push(start, ARRIVE, robot.id)
+
+    def _plan(self, ship: Ship) -> tuple[Choice, bool, np.ndarray, list[np.ndarray], np.ndarray, water.Leg] | None:
+        """The ship's next robot's target and trip, or ``None``: the policy's choice (or a
+        repair point's), whether it is a repair, where the robot stops in truth ``(3,)`` [m],
+        its path (waypoints [m]), its trajectory ``(m, 3)`` [m] and the trip's
+        :class:`~uwcover.algorithm.current.Leg` (time, water distance). A target the robot
+        cannot reach against the current, or whose transit (and the pings of its arrival) its
+        battery cannot pay for, is refused (:attr:`refused`) and held as claimed while the
+        policy is asked again, up to :data:`REFUSE_TRIES` times."""
+        robot = self.robots[ship.robots[ship.dropped]]
+        held: list[int] = []
+        try:
+            for _ in range(REFUSE_TRIES):
+                found, repairing = self._choice(ship)
+                if found is None:
+                    return None
+                host, search, offset, _ = found
+                m = self.robots[host]
+                # The target passed the workspace test in localized coordinates; in truth it
+                # may lie a localization error outside the box, where the robot stops.
+                target = self.sensors.geofence(m.pos, m.pos + offset)
+                if repairing:   # a repair target may hug rock: back to where a body fits
+                    target = self.body.pull_back(m.pos, target)
+                # search[0] is n_1^s, which sits at the drop point.
+                path = [self.robots[p].pos.copy() for p in search] + [target]
+                if self.field is None:
+                    traj = trajectory(np.array(path), robot.speed, self.scene.dt)
+                    trip = water.path_time(np.array(path), robot.speed, None)
+                else:
+                    traj, trip = water.trajectory(np.array(path), robot.speed, self.scene.dt, self.field)
+                refusal = self._refusal(robot, trip, target)
+                if refusal is None:
+                    return found, repairing, target, path, traj, trip
+                self.refused.append((self.t, robot.id, *refusal))
+                if repairing:  # the queue handed the point out: it stays pending for others
+                    self.repairs.give_back(found[3])
+                # Held as if a robot were on its way there, for this decision only.
+                key = -1 - len(held)
+                self.claims[key] = (m.est + (target - m.pos), robot.r_d)
+                held.append(key)
+            return None
+        finally:
+            for key in held:
+                del self.claims[key]
+
+    def _pass_over(self, ship: Ship, before: int) -> bool:
+        """After the ship's next robot was refused every target for its battery (refusals
+        from index ``before`` of :attr:`refused` on): keep it aboard, behind the robots still
+        to go, and decide again for the next one, once for each robot aboard. Returns whether
+        it did."""
+        kinds = {kind for _, _, kind, _ in self.refused[before:]}
+        aboard = len(ship.robots) - ship.dropped
+        if "energy" not in kinds or ship.passed + 1 >= aboard:
+            return False
+        ship.robots.append(ship.robots.pop(ship.dropped))
+        ship.passed += 1
+        self.schedule.push(self.t, READY, ship.idx)
+        return True
+
+    def _refusal(self, robot: Robot, trip: water.Leg, target: np.ndarray) -> tuple[str, str] | None:
+        """Why ``robot`` cannot take a trip (``(kind, reason)``), or ``None``: the current
+        (``trip.reason``), or a battery that cannot pay its transit and the pings of its
+        arrival (5 per placed robot it may link to, its broadcast and its report's first hop;
+        counted over the placed robots whose ranges may reach it, an upper bound)."""
+        if trip.reason is not None:
+            return "current", trip.reason
+        spec = robot.spec
+        if spec is None or spec.energy_j is None:
+            return None
+        pings = 5 * len(self.placed.near(target, robot.extent)) + 2
+        cost = transit_j(trip.water_m, spec) + pings_j(pings, spec)
+        if affordable(spec, robot.used_j, cost):
+            return None
+        return "energy", (f"the trip needs {cost:,.1f} J (transit {trip.water_m:,.1f} m through "
+                          f"the water and up to {pings} pings); {spec.energy_j - robot.used_j:,.1f} J left")
+
+    def _choice(self, ship: Ship) -> tuple[Choice | None, bool]:
+        """The policy's answer for the ship's next robot, else a repair point's; and whether
+        it is a repair."""
         found = self._find_target(ship)
         while found is not None:
             # A frontierPoint whose target the box stops the robot far short of, within a
@@ -224,41 +358,13 @@ class Engine:
             stop = self.sensors.geofence(m.pos, m.pos + offset)
             if np.linalg.norm(stop - m.pos) >= 0.25 * np.linalg.norm(offset):
                 break
-            k = int(np.argmin(np.linalg.norm(m.pos + m.r_dc * m.dirs - found[3], axis=1)))
+            k = int(np.argmin(np.linalg.norm(m.pos + m.r_d * m.dirs - found[3], axis=1)))
             m.frontier[k] = False
-            self.emit(FrontierChanged(self.t, m.id, m.est + m.r_dc * m.dirs[m.frontier]))
+            self.emit(FrontierChanged(self.t, m.id, m.est + m.r_d * m.dirs[m.frontier]))
             found = self._find_target(ship)
-        repairing = found is None
-        if repairing:
-            found = self._find_repair(ship)
-        if found is None:
-            # Line 19, with several ships: a robot still moving or a ship still deciding may
-            # open new frontierPoints, so wait for the next arrival before giving up.
-            ship.waiting = True
-            return
-        host, path, offset, frontier_point = found
-        robot = self._drop(ship)
-        m = self.robots[host]
-        robot.host, robot.hops = host, len(path)
-        # The target passed the workspace test in localized coordinates; in truth it may lie
-        # a localization error outside the box, where the robot stops.
-        robot.target = self.sensors.geofence(m.pos, m.pos + offset)
-        if repairing:   # a repair target may hug rock: back to where a body fits
-            robot.target = self.body.pull_back(m.pos, robot.target)
-        robot.target_est = m.est + (robot.target - m.pos)
-        # path[0] is n_1^s, which sits at the drop point.
-        robot.path = [self.robots[p].pos.copy() for p in path] + [robot.target]
-        robot.traj = trajectory(np.array(robot.path), robot.speed, self.scene.dt)
-        robot.status = "moving"
-        ship.moving = robot.id
-        robot.replaces = self._replaces(frontier_point)
-        self.claims[robot.id] = (robot.target_est, robot.r_dc)
-        self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
-        start = self.t + self.scene.delays.path_search_s
-        if len(robot.traj):
-            self.schedule.push(start + self.scene.dt, STEP, self._step_key(robot.id, 0))
-        else:
-            self.schedule.push(start, ARRIVE, robot.id)
+        if found is not None:
+            return found, False
+        return self._find_repair(ship), True
 
     def _step_key(self, robot: int, k: int) -> int:
         # Steps carry (robot, step index) in one int so the heap holds plain tuples.
@@ -282,7 +388,7 @@ class Engine:
                            self.coverage, self._samples, self.rng, self.placed.near, self.sensors.line_of_sight)
         if not view.any_open(ship.root):
             return None
-        return self.policy.choose(view, ship, self.robots[ship.robots[ship.dropped]].r_dc)
+        return self.policy.choose(view, ship, self.robots[ship.robots[ship.dropped]].r_d)
 
     def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
         """A pending repair point and how to reach it, where a body fits
@@ -290,7 +396,7 @@ class Engine:
         if not self.repairs:
             return None
         reach = self.graph.search(ship.root)
-        return self.repairs.find_fitting(self.body, self.sensors.geofence, self.robots[ship.robots[ship.dropped]].r_dc,
+        return self.repairs.find_fitting(self.body, self.sensors.geofence, self.robots[ship.robots[ship.dropped]].r_d,
                                          [self.robots[node] for node, _, _ in reach], [p for _, _, p in reach],
                                          list(self.claims.values()), self.dirs, self.sensors.line_of_sight,
                                          self.lo, self.hi, self.margin)
@@ -344,7 +450,9 @@ class Engine:
         self.fixes.add(host.id, robot.id, rel, slant, elevation)
         robot.est = chain(host.est, rel)
         del self.claims[robot.id]
-        self.repairs.served_by(robot.est, robot.pos, robot.r_dc, self.sensors.line_of_sight)
+        self.repairs.served_by(robot.est, robot.pos, robot.r_d, self.sensors.line_of_sight)
+        if robot.spec is not None and robot.spec.energy_j is not None:
+            robot.used_j += transit_j(robot.water_m, robot.spec)
         delay = self._settle(robot)
         ship = self.ships[robot.ship]
         ship.moving = None
@@ -359,10 +467,10 @@ class Engine:
         self.placed.add(robot)
         robot.t_arrive = self.t
         self.t_last_arrival = max(self.t_last_arrival, self.t)
-        robot.dirs = probe_directions(self.dirs, robot.est, robot.r_dc, self.lo, self.hi,
+        robot.dirs = probe_directions(self.dirs, robot.est, robot.r_d, self.lo, self.hi,
                                       self.scene.sensing.wall_probes)
-        robot.free = self.sensors.sonar(robot.pos, robot.dirs, robot.r_dc)
-        near, out_ok, in_ok = links(robot, self.placed.near(robot.pos, robot.r_dc), self.sensors.line_of_sight)
+        robot.free = self.sensors.sonar(robot.pos, robot.dirs, robot.r_d)
+        near, out_ok, in_ok = links(robot, self.placed.near(robot.pos, robot.extent), self.sensors.line_of_sight)
         linked = out_ok | in_ok
         ranges = np.zeros(len(near))
         for j in np.flatnonzero(linked):  # A1, A2: 5 pings per linked neighbour (Section 2.4)
@@ -371,20 +479,21 @@ class Engine:
         self.pings["neighbor"] += 5 * int(linked.sum())
         add_edges(self.graph, self.ships, robot, near, out_ok, in_ok, ranges, self.emit, self.t)
         nbs, rel = known_neighbours(robot, near, linked, self.sensors, self.fixes)
-        boundary = robot.r_dc * robot.dirs
-        # A frontierPoint is open only where the body fits at its target (r_dc - margin along
+        boundary = robot.r_d * robot.dirs
+        # A frontierPoint is open only where the body fits at its target (reach - margin along
         # the ray, in truth) clear of rock: water thinner than a robot is no place to send one.
         room = in_box(robot.est + boundary, self.lo, self.hi)
         if self.body.radius > 0 and room.any():
-            room[room] = self.body.fits(robot.pos + (robot.r_dc - self.margin) * robot.dirs[room])
+            room[room] = self.body.fits(robot.pos + (robot.reach - self.margin) * robot.dirs[room])
         robot.frontier = own_frontier(robot, room, nbs, rel)
         self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
         for nb in delete_inside(robot, nbs, rel):  # deletion, in robot's frame
-            self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_dc * nb.dirs[nb.frontier]))
+            self.emit(FrontierChanged(self.t, nb.id, nb.est + nb.r_d * nb.dirs[nb.frontier]))
         ship = self.ships[robot.ship]
         self.pings["broadcast"] += self.graph.component_size(robot.id)
         hops = self.graph.hops(robot.id, ship.root) if robot.id != ship.root else 0
-        self.coverage.add(robot.est, robot.r_dc)
+        self.coverage.add(robot.est, robot.r_d)
+        self._pay_pings(robot, 5 * int(linked.sum()) + 1 + (1 if hops else 0))
         self.emit(Arrived(self.t, robot.id, robot.pos.copy(), robot.est.copy(), robot.hops,
                           self._ping_total() + (hops or 0), len(self.placed),
                           self.coverage.fraction()))
@@ -411,12 +520,13 @@ class Engine:
                 ship.root = None
         broken = [self.robots[i] for i in ids]
         for robot in self.placed.near_any(broken):
-            if not any(np.linalg.norm(robot.pos - b.pos) < robot.r_dc + b.r_dc for b in broken):
+            if not any(np.linalg.norm(robot.pos - b.pos) < robot.r_d + b.r_d for b in broken):
                 continue
-            near, out_ok, in_ok = links(robot, self.placed.near(robot.pos, robot.r_dc), self.sensors.line_of_sight)
+            near, out_ok, in_ok = links(robot, self.placed.near(robot.pos, robot.extent), self.sensors.line_of_sight)
             self.pings["repair"] += 5 * int((out_ok | in_ok).sum())
+            self._pay_pings(robot, 5 * int((out_ok | in_ok).sum()))
             neighbors, rel = known_neighbours(robot, near, out_ok | in_ok, self.sensors, self.fixes)
-            boundary = robot.r_dc * robot.dirs
+            boundary = robot.r_d * robot.dirs
             robot.frontier = own_frontier(robot, in_box(robot.est + boundary, self.lo, self.hi), neighbors, rel)
             self.emit(FrontierChanged(self.t, robot.id, robot.est + boundary[robot.frontier]))
 
@@ -424,12 +534,18 @@ class Engine:
         """The open broken robot whose sphere held this frontierPoint, if any."""
         for rid in self.broken_open:
             b = self.robots[rid]
-            if np.linalg.norm(frontier_point - b.pos) < b.r_dc:
+            if np.linalg.norm(frontier_point - b.pos) < b.r_d:
                 self.broken_open.remove(rid)
                 return rid
         return None
 
     # ---- bookkeeping -----------------------------------------------------------------------
+
+    def _pay_pings(self, robot: Robot, pings: int) -> None:
+        """Charge ``robot`` for ``pings`` it sends (a manifest ``ping_j``; robots without a
+        battery keep no account)."""
+        if robot.spec is not None and robot.spec.energy_j is not None:
+            robot.used_j += pings_j(pings, robot.spec)
 
     def _placed_ids(self) -> list[int]:
         return self.placed.ids()

@@ -33,20 +33,20 @@ def probe_directions(dirs: np.ndarray, est: np.ndarray, r_dc: float, lo: np.ndar
 
 def own_frontier(robot: Robot, room: np.ndarray, nbs: list[Robot], rel: np.ndarray) -> np.ndarray:
     """``robot``'s open frontierPoints, ``(q,) bool``: free rays (``robot.free``) whose
-    boundary point has ``room`` and lies outside every neighbour's sphere (``nbs`` at ``rel:
-    (k, 3)`` [m], in robot's frame)."""
-    return frontier_mask(robot.free, robot.r_dc * robot.dirs, room, rel, np.array([nb.r_dc for nb in nbs]))
+    boundary point (at its sensing range r_d) has ``room`` and lies outside every neighbour's
+    sensing sphere (``nbs`` at ``rel: (k, 3)`` [m], in robot's frame)."""
+    return frontier_mask(robot.free, robot.r_d * robot.dirs, room, rel, np.array([nb.r_d for nb in nbs]))
 
 
 def delete_inside(robot: Robot, nbs: list[Robot], rel: np.ndarray) -> list[Robot]:
-    """Close the neighbours' frontierPoints inside ``robot``'s sphere (``nbs`` at ``rel: (k,
-    3)`` [m], in robot's frame); returns the neighbours whose frontier changed."""
+    """Close the neighbours' frontierPoints inside ``robot``'s sensing sphere (r_d; ``nbs`` at
+    ``rel: (k, 3)`` [m], in robot's frame); returns the neighbours whose frontier changed."""
     changed = []
     for nb, rel_nb in zip(nbs, rel):
         ks = np.flatnonzero(nb.frontier)
         if len(ks) == 0:
             continue
-        inside = ~outside_spheres(rel_nb + nb.r_dc * nb.dirs[ks], np.zeros((1, 3)), np.array([robot.r_dc]))
+        inside = ~outside_spheres(rel_nb + nb.r_d * nb.dirs[ks], np.zeros((1, 3)), np.array([robot.r_d]))
         if inside.any():
             nb.frontier[ks[inside]] = False
             changed.append(nb)

@@ -15,19 +15,21 @@ from uwcover.sim.state import FixLog, Robot, Ship
 
 def links(robot: Robot, candidates: list[Robot], line_of_sight: Callable[[np.ndarray, np.ndarray], np.ndarray]
           ) -> tuple[list[Robot], np.ndarray, np.ndarray]:
-    """Of ``candidates`` (placed robots), those whose Sphere^dc overlaps ``robot``'s, and
-    whether each link exists: ``out_ok[j]`` robot -> near[j], ``in_ok[j]`` near[j] -> robot.
-    A link i -> j needs ||n_i - n_j|| <= r_i and a clear segment (assumption A1; the
-    verifier's rule too)."""
+    """Of ``candidates`` (placed robots), those whose sensing spheres (r_d) or link spheres
+    (r_c) overlap ``robot``'s, and whether each link exists: ``out_ok[j]`` robot -> near[j],
+    ``in_ok[j]`` near[j] -> robot. A link i -> j needs ||n_i - n_j|| <= r_c of i and a clear
+    segment (assumption A1; the verifier's rule too); r_c is already capped where the
+    scene's acoustic budget closes no farther (:func:`~uwcover.algorithm.acoustics.capped_link_range`),
+    so every link made here closes it. In the paper's mode both ranges are r_dc."""
     near = [r for r in candidates if r.id != robot.id and
-            np.linalg.norm(r.pos - robot.pos) < r.r_dc + robot.r_dc]
+            np.linalg.norm(r.pos - robot.pos) < max(r.r_d + robot.r_d, r.r_c + robot.r_c)]
     if not near:
         return near, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
     pos = np.array([nb.pos for nb in near])
     dist = np.linalg.norm(pos - robot.pos, axis=1)
     clear = line_of_sight(np.broadcast_to(robot.pos, pos.shape), pos)
-    radii = np.array([nb.r_dc for nb in near])
-    return near, clear & (dist <= robot.r_dc), clear & (dist <= radii)
+    radii = np.array([nb.r_c for nb in near])
+    return near, clear & (dist <= robot.r_c), clear & (dist <= radii)
 
 
 def known_neighbours(robot: Robot, near: list[Robot], linked: np.ndarray, sensors: Sensors,

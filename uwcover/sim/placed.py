@@ -17,8 +17,9 @@ class Placed:
         self._at, self._at_est = HashGrid(cell, len(robots)), HashGrid(cell, len(robots))
 
     def add(self, robot: Robot) -> None:
-        self._at.insert(robot.id, robot.pos, robot.r_dc)
-        self._at_est.insert(robot.id, robot.est, robot.r_dc)
+        # The larger of its two ranges: near() serves sensing and link queries alike.
+        self._at.insert(robot.id, robot.pos, robot.extent)
+        self._at_est.insert(robot.id, robot.est, robot.extent)
 
     def remove(self, rid: int) -> None:
         self._at.remove(rid)
@@ -37,7 +38,7 @@ class Placed:
     def near(self, point: np.ndarray, reach: float, *, estimate: bool = False) -> list[Robot]:
         """Placed robots, in id order, whose Sphere^dc may reach within ``reach`` [m] of
         ``point`` (true positions, or localized ones with ``estimate``): a superset of those
-        with ``|p - point| < r_dc + reach``, for the caller's exact test."""
+        with ``|p - point| < max(r_d, r_c) + reach``, for the caller's exact test."""
         grid = self._at_est if estimate else self._at
         return [self.robots[i] for i in grid.near(point, reach)]
 
@@ -46,5 +47,5 @@ class Placed:
         positions)."""
         ids = set()
         for b in robots:
-            ids.update(self._at.near(b.pos, b.r_dc))
+            ids.update(self._at.near(b.pos, b.extent))
         return [self.robots[i] for i in sorted(ids)]

@@ -36,7 +36,7 @@ GREEDY_DIRS = 256  # candidate directions around each host for line-of-sight rep
 #: Planned repair: pending points that score candidates (a spread sample), at most.
 PLAN_POINTS = 1024
 #: Directions of the candidates cast from each scoring point, and their distances, as
-#: shares of the shortest reach in the fleet (r_dc - margin).
+#: shares of the shortest reach in the fleet (min(r_d, r_c) - margin).
 PLAN_RAY_DIRS = 24
 PLAN_RAY_SHARES = (0.2, 0.45, 0.8)
 #: Rays spent scoring candidates in one round, at most (candidates are thinned to fit).
@@ -98,12 +98,19 @@ class RepairQueue:
     def __bool__(self) -> bool:
         return bool(self.points)
 
+    def give_back(self, point: np.ndarray) -> None:
+        """A point handed out for a robot that was not sent (its target refused): pending
+        again, unless it still is (planned repair keeps its points until they are served)."""
+        p = np.asarray(point, dtype=float)
+        if not any(np.array_equal(p, q) for q in self.points):
+            self.points.append(p)
+
     def find(self, r_new: float, hosts: list, paths: list[list[int]], claims, dirs: np.ndarray,
              clear, lo: np.ndarray, hi: np.ndarray, margin: float):
         """The first pending point no moving robot will cover, and how to reach it: straight
         toward it, else from around it, else a step closer (the point then stays pending).
         Points no robot can approach are dropped. ``hosts``: robots the ship's search
-        reaches (with ``est``, ``pos``, ``r_dc``, ``id``), ``paths`` their search paths,
+        reaches (with ``est``, ``pos``, ``id`` and ``reach`` or ``r_dc``), ``paths`` their search paths,
         ``claims``: ``(target_est, r)`` of moving robots. Returns (host id, path, offset, the
         point) or ``None``."""
         if not self.points:
@@ -117,7 +124,7 @@ class RepairQueue:
             self._fine = fibonacci_directions(REPAIR_DIRECTIONS)
         est = np.array([h.est for h in hosts])
         pos = np.array([h.pos for h in hosts])
-        span = np.array([h.r_dc for h in hosts]) - margin
+        span = np.array([_reach(h) for h in hosts]) - margin
         if self.see and len(self.points) > 1:
             found = self._greedy(r_new, est, pos, span, claims, clear, lo, hi, margin)
             if found is not None:
@@ -312,8 +319,8 @@ class _Plan:
     def _build(self, pts: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear) -> None:
         from scipy.spatial import cKDTree
 
-        span = min([h.r_dc for h in hosts] + [r_new]) - self.margin
-        self.r_scan = max([h.r_dc for h in hosts] + [r_new])
+        span = min([_reach(h) for h in hosts] + [r_new]) - self.margin
+        self.r_scan = max([_reach(h) for h in hosts] + [r_new])
         # Scoring points: the pending points, a spread sample (farthest-point order, from the
         # first point given, which the pipeline puts at the largest hole's centroid).
         spts = pts[_spread(pts, PLAN_POINTS)]
@@ -373,11 +380,11 @@ class _Plan:
         return score
 
     def _reaches(self, h, idx: np.ndarray, clear) -> np.ndarray:
-        """Which candidates ``idx (n,)`` robot ``h`` reaches: within its reach (r_dc - margin,
+        """Which candidates ``idx (n,)`` robot ``h`` reaches: within its reach (``reach`` - margin,
         localized coordinates) along a clear line (in truth). Answers are kept per robot and
         candidate (placed robots do not move)."""
         c = self.cand[idx]
-        out = np.linalg.norm(c - h.est, axis=1) <= h.r_dc - self.margin
+        out = np.linalg.norm(c - h.est, axis=1) <= _reach(h) - self.margin
         todo = np.flatnonzero(out)
         if not len(todo):
             return out
@@ -433,7 +440,7 @@ class _Plan:
         if not len(live):
             return None
         est = np.array([h.est for h in hosts])
-        span = np.array([h.r_dc for h in hosts]) - self.margin
+        span = np.array([_reach(h) for h in hosts]) - self.margin
         within = np.zeros(len(live), dtype=bool)
         for s0 in range(0, len(live), 4096):
             part = live[s0:s0 + 4096]
@@ -498,7 +505,7 @@ class _Plan:
         stops = live[~self.unfit[live]]
         reach = [(k, h, stops[self._reaches(h, stops, clear)]) for k, h in enumerate(hosts)]
         fleet = (np.array([h.est for h in hosts]), np.array([h.pos for h in hosts]),
-                 np.array([h.r_dc for h in hosts]) - self.margin)
+                 np.array([_reach(h) for h in hosts]) - self.margin)
         best, best_value = None, 0.0
         gain = max(self.margin, 1.0)
         for w, row, way in zip(worth, dist, route):
@@ -577,6 +584,12 @@ class _Plan:
                 if ok.any():
                     return int(near[np.flatnonzero(ok)[0]]), points[n], float(left[n])
         return None
+
+
+def _reach(host) -> float:
+    """How far ``host`` sends a robot [m]: the engine's robots carry ``reach``, min(r_d, r_c);
+    a host given with ``r_dc`` alone (the paper's one range) reaches r_dc."""
+    return float(getattr(host, "reach", host.r_dc))
 
 
 def _spread(points: np.ndarray, n: int) -> np.ndarray:

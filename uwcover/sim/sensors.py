@@ -18,11 +18,12 @@ class Sensors:
         self.noise = noise
         self.rng = rng
 
-    def sonar(self, position: np.ndarray, directions: np.ndarray, r_dc: float) -> np.ndarray:
-        """freePoints: which sonar rays from ``position`` reach their Boundary^dc point
-        unobstructed. ``directions: (q, 3)`` unit -> ``(q,) bool``."""
+    def sonar(self, position: np.ndarray, directions: np.ndarray, r_d: float) -> np.ndarray:
+        """freePoints: which sonar rays from ``position`` reach their boundary point at the
+        sensing range ``r_d`` [m] (r_dc in the paper's mode) unobstructed.
+        ``directions: (q, 3)`` unit -> ``(q,) bool``."""
         a = np.broadcast_to(position, directions.shape)
-        return self.world.segments_clear(a, position + r_dc * directions)
+        return self.world.segments_clear(a, position + r_d * directions)
 
     def line_of_sight(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether the acoustic path a -> b is clear (an edge of I^s needs it).

@@ -10,9 +10,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uwcover._version import __version__
+from uwcover.algorithm.energy import left_j
 from uwcover.algorithm.localize import cooperative
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
 from uwcover.scene import Scene
+from uwcover.scene.model import RobotSpec
 
 
 @dataclass
@@ -37,6 +39,30 @@ class Robot:
     dirs: np.ndarray | None = None      # (q, 3) its sonar directions
     free: np.ndarray | None = None      # (q,) freePoints
     frontier: np.ndarray | None = None  # (q,) open frontierPoints
+    # The two ranges [m] (docs/physics.md): sensing r_d (coverage, sonar, frontierPoints) and
+    # the link range r_c, capped where the scene's acoustic budget closes no farther. Both
+    # r_dc in the paper's mode (0 given: r_dc).
+    r_d: float = 0.0
+    r_c: float = 0.0
+    spec: RobotSpec | None = None
+    used_j: float = 0.0        # energy used so far [J] (transit through the water, pings)
+    water_m: float = 0.0       # its trip's distance through the water [m], paid on arrival
+
+    def __post_init__(self) -> None:
+        self.r_d = self.r_d or self.r_dc
+        self.r_c = self.r_c or self.r_dc
+
+    @property
+    def reach(self) -> float:
+        """How far from itself this robot, as a host, sends a new one [m]: within its sensing
+        sphere (the target lies on its clear sonar ray) and its link range (its edge to the
+        new robot, Theorem 1): min(r_d, r_c), r_dc in the paper's mode."""
+        return min(self.r_d, self.r_c)
+
+    @property
+    def extent(self) -> float:
+        """The farthest this robot senses or links [m]: max(r_d, r_c), for the spatial index."""
+        return max(self.r_d, self.r_c)
 
 
 @dataclass
@@ -50,6 +76,7 @@ class Ship:
     moving: int | None = None  # its robot under way: one at a time per ship
     done: bool = False
     waiting: bool = False
+    passed: int = 0  # robots passed over in a row (no target they can pay for), kept aboard
 
     @property
     def empty(self) -> bool:
@@ -127,6 +154,22 @@ def estimates_of(scene: Scene, robots: list[Robot], ships: list[Ship], fixes: Fi
     return out
 
 
+def _physics_fields(r: Robot) -> dict[str, float]:
+    """The record's optional fields of robot ``r``, only those its scene sets: r_d and r_c
+    (the manifest's, ``sensing.ranges = "separate"``; the acoustic cap is the scene's, which
+    the verifier applies itself), energy used and left [J] (a manifest ``energy_j``)."""
+    out: dict[str, float] = {}
+    spec = r.spec
+    if spec is None:
+        return out
+    if spec.r_d is not None and spec.r_c is not None:
+        out["r_d"], out["r_c"] = float(spec.r_d), float(spec.r_c)
+    if spec.energy_j is not None:
+        out["energy_used_j"] = float(r.used_j)
+        out["energy_left_j"] = float(left_j(spec, r.used_j))
+    return out
+
+
 def _vec(v: np.ndarray | None) -> list[float] | None:
     return None if v is None else [float(x) for x in v]
 
@@ -141,7 +184,8 @@ def deployment_of(scene: Scene, robots: list[Robot], ships: list[Ship],
                            ship=r.ship, index=r.index, speed=r.speed, status=r.status,
                            estimate=_vec(r.est), target=_vec(r.target),
                            path=[_vec(p) for p in r.path], t_drop=r.t_drop, t_arrive=r.t_arrive,
-                           host=r.host, hops=r.hops, replaces=r.replaces, estimates=estimates[r.id])
+                           host=r.host, hops=r.hops, replaces=r.replaces, estimates=estimates[r.id],
+                           **_physics_fields(r))
                for r in robots]
     return Deployment(
         robots=records,

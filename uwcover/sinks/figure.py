@@ -9,7 +9,10 @@ One PNG of seven panels, read left to right, top to bottom:
 (b) the top view (x-y) and (c) the side view (x-depth, looking along y) of the same: each
     Sphere^dc as its outline, obstacles as their silhouettes, a seabed as depth contours (b)
     and as the band of its depths across y (c), holes as their bounding boxes. They read
-    better than the 3D view once hundreds of robots overlap;
+    better than the 3D view once hundreds of robots overlap. Where the scene sets them, the
+    top view also draws the record's links coloured by their acoustic margin (``[acoustics]``)
+    and the current at mid-depth as arrows (``[current]``); spheres are each robot's sensing
+    range r_d (r_dc in the paper's mode);
 (d) the paths by ship: an asterisk at every dt step along each robot's route (Figure 3);
 (e) the coverage estimate of the free space against robots placed, in arrival order, and the
     verifier's figures at the end when given (the estimate may say 100 % where voxels find
@@ -17,7 +20,8 @@ One PNG of seven panels, read left to right, top to bottom:
 (f) localization error (estimate against true position) by hop count, every robot a dot, the
     median and the maximum per hop count, the median of the literal and cooperative estimates
     where the record keeps them, and the verifier's mean per graph hop count;
-(g) the run's figures and, when given, every check of the verdict. Nothing that failed is
+(g) the run's figures (with the ranges, the link budget, the current and the energy where
+    the scene sets them) and, when given, every check of the verdict. Nothing that failed is
     cut: notes wrap, failing robot ids and holes are listed up to a count and the rest
     counted ("and 12 more"), and the font shrinks when the lines would not fit.
 
@@ -131,7 +135,7 @@ def coverage_curve(deployment: Deployment, scene: Scene,
     def covering(robots: list[RobotRecord]) -> LatticeCoverage:
         cov = LatticeCoverage(lo, hi, points_on_longest, free=free)
         for q in robots:
-            cov.add(np.asarray(q.position, dtype=float), float(q.r_dc))
+            cov.add(np.asarray(q.position, dtype=float), float(q.sensing_range))
         return cov
 
     order = arrival_order(deployment)
@@ -147,7 +151,7 @@ def coverage_curve(deployment: Deployment, scene: Scene,
             broken_at = k
             cov = covering([q for q in order[:k] if q.id not in broken])
             restart = cov.fraction()
-        cov.add(np.asarray(r.position, dtype=float), float(r.r_dc))
+        cov.add(np.asarray(r.position, dtype=float), float(r.sensing_range))
         fraction[k] = cov.fraction()
     after = covering([q for q in order if q.id not in broken]).fraction() if broken else (
         float(fraction[-1]) if len(order) else 0.0)
@@ -400,7 +404,7 @@ def _configuration(ax, deployment: Deployment, scene: Scene, verdict) -> None:
     alpha = _wire_alpha(len(placed))
     for ship in _by_ship(placed):
         mine = [r for r in placed if r.ship == ship]
-        for lines in sphere_wires([r.position for r in mine], [r.r_dc for r in mine], scene, *wire):
+        for lines in sphere_wires([r.position for r in mine], [r.sensing_range for r in mine], scene, *wire):
             wires = Line3DCollection(list(lines), colors=[ship_rgb(ship)], linewidths=0.3, alpha=alpha)
             wires.set_label(f"_spheres of {_ship_name(deployment, ship)}")
             ax.add_collection3d(wires)
@@ -464,7 +468,7 @@ def _projection(ax, deployment: Deployment, scene: Scene, verdict, view: str) ->
     for ship in _by_ship(placed):
         mine = [r for r in placed if r.ship == ship]
         pos = np.array([r.position for r in mine], dtype=float)[:, list(dims)]
-        d = 2 * np.array([r.r_dc for r in mine], dtype=float)
+        d = 2 * np.array([r.sensing_range for r in mine], dtype=float)
         rings = EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=pos, offset_transform=ax.transData,
                                   facecolors="none", edgecolors=[ship_rgb(ship)], linewidths=0.5, alpha=alpha,
                                   zorder=3)
@@ -491,6 +495,9 @@ def _projection(ax, deployment: Deployment, scene: Scene, verdict, view: str) ->
             ax.add_collection(outline)
         centroids = np.array([h["centroid"] for h in found], dtype=float)[:, list(dims)]
         ax.scatter(*centroids.T, marker=marker, s=40, color=unit(color), zorder=7, label=f"{name} ({len(found)})")
+    if view == "top":
+        _link_margins(ax, deployment, scene)
+        _current_arrows(ax, scene)
     _ships(ax, deployment, scene, dims)
     ax.set_xlim(lo[i], hi[i])
     if view == "side":
@@ -503,6 +510,97 @@ def _projection(ax, deployment: Deployment, scene: Scene, verdict, view: str) ->
     ax.tick_params(labelsize=7)
     ax.grid(True, linewidth=0.3, alpha=0.5)
     ax.set_title(f"{title}: {len(placed)} robots, Sphere$^{{dc}}$ outlines", fontsize=11)
+
+
+#: Arrows a side of the current's field in the top view (b), at mid-depth.
+CURRENT_ARROWS = (9, 6)
+#: Link margins [dB] the colour scale of the top view's links spans (0 dB: the budget's edge).
+MARGIN_SCALE_DB = 10.0
+
+
+def link_margins(deployment: Deployment, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """The record's links between placed robots as segments ``(e, 2, 3)`` [m] and their
+    margins ``(e,)`` [dB] in the scene's budget (``[acoustics]``; empty without it)."""
+    from uwcover.algorithm.acoustics import margin_db
+
+    if scene.acoustics is None:
+        return np.zeros((0, 2, 3)), np.zeros(0)
+    pos = {r.id: np.asarray(r.position, dtype=float) for r in deployment.placed()}
+    pairs = [(pos[int(a)], pos[int(b)]) for a, b, _ in deployment.edges if int(a) in pos and int(b) in pos]
+    if not pairs:
+        return np.zeros((0, 2, 3)), np.zeros(0)
+    seg = np.array(pairs, dtype=float)
+    d = np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1)
+    depth = 0.5 * (seg[:, 0, 2] + seg[:, 1, 2])
+    return seg, np.asarray(margin_db(scene.acoustics, np.maximum(d, 1e-3), depth), dtype=float)
+
+
+def _link_margins(ax, deployment: Deployment, scene: Scene) -> None:
+    """The links in the top view, coloured by their margin (red at 0 dB, green at
+    :data:`MARGIN_SCALE_DB` and above), when the scene has a link budget."""
+    from matplotlib.collections import LineCollection
+
+    seg, margin = link_margins(deployment, scene)
+    if not len(seg):
+        return
+    import matplotlib
+
+    colors = matplotlib.colormaps["RdYlGn"](np.clip(margin / MARGIN_SCALE_DB, 0.0, 1.0))
+    lines = LineCollection(seg[:, :, :2], colors=colors, linewidths=0.6, alpha=0.8, zorder=4,
+                           label=f"links by margin (least {margin.min():.1f} dB)")
+    ax.add_collection(lines)
+
+
+def _current_arrows(ax, scene: Scene) -> None:
+    """The current at mid-depth as arrows in the top view, when the scene has one."""
+    from uwcover.algorithm.current import field_of
+
+    if scene.current is None:
+        return
+    field = field_of(scene.current, scene.path or "<scene>")
+    lo, hi = np.array(scene.workspace.min, dtype=float), np.array(scene.workspace.max, dtype=float)
+    nx, ny = CURRENT_ARROWS
+    x, y = np.meshgrid(lo[0] + (np.arange(nx) + 0.5) * (hi[0] - lo[0]) / nx,
+                       lo[1] + (np.arange(ny) + 0.5) * (hi[1] - lo[1]) / ny)
+    at = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.5 * (lo[2] + hi[2]))])
+    uvw = field.velocity(at)
+    top = float(np.max(np.linalg.norm(uvw, axis=1)))
+    ax.quiver(at[:, 0], at[:, 1], uvw[:, 0], uvw[:, 1], color="0.25", width=0.003, zorder=5,
+              label=f"current at mid-depth (up to {top:.2f} m/s)")
+
+
+def physics_lines(deployment: Deployment, scene: Scene) -> list[str]:
+    """Panel (g)'s lines for the physics beyond the paper the scene sets: the two ranges, the
+    link budget, the current, the energy (none for the paper's scene)."""
+    lines = []
+    placed = deployment.placed()
+    if any(r.r_d is not None for r in placed):
+        lines.append(f"ranges            r_d {_span_of([r.sensing_range for r in placed])} m, "
+                     f"r_c {_span_of([r.link_range for r in placed])} m (separate)")
+    if scene.acoustics is not None:
+        from uwcover.algorithm.acoustics import closing_range_m
+
+        _, margin = link_margins(deployment, scene)
+        a = scene.acoustics
+        lines.append(f"link budget       {a.frequency_khz:g} kHz, closes within {closing_range_m(a, float(scene.workspace.min[2])):.1f} m"
+                     + (f"; least margin {margin.min():.2f} dB" if len(margin) else ""))
+    if scene.current is not None:
+        c = scene.current
+        what = (f"[{', '.join(f'{v:g}' for v in c.velocity)}] m/s" if c.velocity is not None
+                else f"a profile of {len(c.profile)} rows" if c.profile is not None else f"file {c.file}")
+        lines.append(f"current           {what}")
+    energy = [r for r in deployment.robots if r.energy_left_j is not None]
+    if energy:
+        low = min(energy, key=lambda r: r.energy_left_j)
+        aboard = sum(1 for r in energy if r.status == "in_ship")
+        lines.append(f"energy            {sum(r.energy_used_j for r in energy):,.0f} J used; lowest left "
+                     f"{low.energy_left_j:,.0f} J (robot {low.id}); {aboard} robots aboard")
+    return lines
+
+
+def _span_of(values: list[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
 
 
 def _darker(rgb: tuple[int, int, int], amount: float = 0.4) -> tuple[float, float, float]:
@@ -855,7 +953,7 @@ def _summary(ax, deployment: Deployment, scene: Scene, curve: CoverageCurve, ver
     box = ax.get_position()
     width_pt = box.width * fig.get_figwidth() * 72
     height_pt = box.height * fig.get_figheight() * 72
-    left = _run_lines(deployment, curve)
+    left = _run_lines(deployment, curve) + physics_lines(deployment, scene)
     checks = check_lines(verdict)
     split = 0.36 if checks else 1.0
 

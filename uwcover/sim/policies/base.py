@@ -31,7 +31,7 @@ class Policy(Protocol):
     planned: ClassVar[bool]
 
     def choose(self, view: NetworkView, ship: Ship, r_new: float) -> Choice | None:
-        """Where ``ship``'s next robot (range ``r_new`` [m]) goes, or ``None`` when the
+        """Where ``ship``'s next robot (sensing range ``r_new`` [m]) goes, or ``None`` when the
         policy finds no target. Draws, if any, come from ``view.rng``."""
         ...
 
@@ -39,7 +39,8 @@ class Policy(Protocol):
 class HostFrontier:
     """The paper's shape of choice (lines 8-10): the directed search from n_1^s finds the
     nearest robot m with an open, unclaimed frontierPoint, and :meth:`pick` picks one of
-    m's; the target lies ``margin`` inside m's Boundary^dc along its ray."""
+    m's; the target lies ``margin`` inside m's reach (:attr:`~uwcover.sim.state.Robot.reach`,
+    r_dc in the paper's mode) along its ray."""
 
     planned: ClassVar[bool] = False
 
@@ -54,9 +55,12 @@ class HostFrontier:
             ks, _ = view.open_frontier(m)
             if len(ks) == 0:
                 continue
-            targets = m.est + (m.r_dc - view.margin) * m.dirs[ks]
+            # The target: ``margin`` inside m's reach (r_dc in the paper; with two ranges
+            # min(r_d, r_c), so m's link to the new robot closes when r_c < r_d) along the ray
+            # of its frontierPoint, which lies on Boundary^d (r_d).
+            targets = m.est + (m.reach - view.margin) * m.dirs[ks]
             k = int(ks[self.pick(view, ship, r_new, m, targets)])
-            return Choice(node, path, (m.r_dc - view.margin) * m.dirs[k], m.pos + m.r_dc * m.dirs[k])
+            return Choice(node, path, (m.reach - view.margin) * m.dirs[k], m.pos + m.r_d * m.dirs[k])
         return None
 
     def pick(self, view: NetworkView, ship: Ship, r_new: float, m: Robot, targets: np.ndarray) -> int:

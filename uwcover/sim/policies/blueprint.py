@@ -20,7 +20,7 @@ from uwcover.tol import TOL, nearest
 
 class Blueprint:
     """The ship's next robot goes to its site in the plan, hosted by the first robot the
-    directed search from n_1^s reaches that has the site within its reach (r_dc - margin, in
+    directed search from n_1^s reaches that has the site within its reach (min(r_d, r_c) - margin, in
     localized coordinates), sees it along a clear sonar ray, and the site still has water
     the network does not cover within the new robot's range. ``volume_greedy`` decides when
     the plan has no site for this robot or none of that holds: an obstacle the plan knew
@@ -51,7 +51,7 @@ class Blueprint:
         for node, _, path in view.graph.iter_search(ship.root):
             m = view.robots[node]
             offset = site - m.est
-            if np.linalg.norm(offset) > m.r_dc - view.margin:
+            if np.linalg.norm(offset) > m.reach - view.margin:
                 continue
             if not view.line_of_sight(m.pos[None], (m.pos + offset)[None])[0]:
                 continue

@@ -16,7 +16,7 @@ from uwcover.sim.state import Robot
 class NetworkView:
     """The network's known state at one decision. Policies read it and change nothing.
 
-    ``robots``: every robot by id (placed ones carry ``est``, ``r_dc``, ``dirs``, ``free``,
+    ``robots``: every robot by id (placed ones carry ``est``, ``r_d``, ``r_c``, ``dirs``, ``free``,
     ``frontier``); ``graph``: the traversable graph I, robots with an open frontierPoint
     marked; ``claims``: the spheres of moving robots (:mod:`uwcover.sim.claims`); ``lo, hi``:
     the workspace box ``(3,)`` [m]; ``margin`` [m]: targets lie this far inside the host's
@@ -43,8 +43,8 @@ class NetworkView:
         """``m``'s open frontierPoints no moving robot claims: their direction indices and
         where the network knows them to be, ``(k,) int`` and ``(k, 3) float`` [m]."""
         ks = np.flatnonzero(m.frontier)
-        fp_est = m.est + m.r_dc * m.dirs[ks]
-        keep = unclaimed(fp_est, claims_near(self.claims, m.est, m.r_dc))
+        fp_est = m.est + m.r_d * m.dirs[ks]
+        keep = unclaimed(fp_est, claims_near(self.claims, m.est, m.r_d))
         return ks[keep], fp_est[keep]
 
     def any_open(self, root: int) -> bool:

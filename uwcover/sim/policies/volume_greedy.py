@@ -28,7 +28,7 @@ TAIL_SHARE = 0.05
 
 class VolumeGreedy:
     """Over every robot the directed search from n_1^s reaches that still has an open
-    frontierPoint, candidate targets lie anywhere inside its reach (r_dc - margin) along its
+    frontierPoint, candidate targets lie anywhere inside its reach (min(r_d, r_c) - margin) along its
     clear sonar rays (:func:`~uwcover.algorithm.frontier.interior_targets`), and the paper's
     own targets too. A candidate must hold an open frontierPoint of the network (so the run
     moves on). The winner covers the most of what the network does not yet cover: uncovered
@@ -45,7 +45,7 @@ class VolumeGreedy:
     planned: ClassVar[bool] = False
 
     def __init__(self, scene: Scene):
-        radii = [spec.r_dc for ship in scene.ships for spec in ship.robots]
+        radii = [spec.sensing_range for ship in scene.ships for spec in ship.robots]
         self.typical = float(np.median(radii)) if radii else 1.0  # [m], sets the wall band
         self._hardness: np.ndarray | None = None
 
@@ -71,7 +71,7 @@ class VolumeGreedy:
         weights = self.hardness(view)
         best, best_key = None, None
         for m, path, ks in hosts:
-            reach = m.r_dc - view.margin
+            reach = m.reach - view.margin
             inner = interior_targets(m.est, reach, m.dirs, m.free)
             inner = inner[np.all((inner >= view.lo + inset) & (inner <= view.hi - inset), axis=1)]
             targets = np.vstack([inner, m.est + reach * m.dirs[ks]])
