@@ -2,6 +2,7 @@
 big generated site.
 
     python bench/verify.py [--runs N] [--resolution H] [--no-site | --site-only]
+    python bench/verify.py --workers 1 2 [--resolution H] [--block-voxels N]
 
 Paper scene: medians over N runs of each stage of geometric plus line-of-sight coverage, and
 two baselines run in the same process:
@@ -26,6 +27,15 @@ at 2 m (36 M voxels; target under 30 s) and at 1 m (288 M voxels) in slabs (targ
 memory under 4 GB). Each resolution runs in a child process of its own, which reports its
 own peak resident memory (``VmHWM``; ``ru_maxrss`` would count the parent's size at the fork)
 and the peak before the check (imports, Open3D, the scene).
+
+``--workers 1 2``: the big site at ``--resolution`` (default 1 m) on a local Dask cluster of
+each count of single-threaded workers (``verify.check(..., client=...)``; the cluster's start
+is not timed; slabs of ``--block-voxels``, default the verifier's), the time of each, the ratio to the first, and whether the verdict JSON is the
+same bytes. Where the time goes: the slabs' wall time and their work summed over the
+workers, the joins on the client (within the slabs' wall) and the client's own work before
+and after them (setup, components, connectivity: what no worker count shortens); the bytes
+one slab's result and the shared inputs take pickled (what crosses the network per slab and
+once per worker).
 """
 from __future__ import annotations
 
@@ -42,6 +52,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+# This folder on the path for its memory helper, also when this file is imported as the main
+# module of a Dask worker process spawned from it (whose path lacks the folder).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from memory import peak_rss_mb  # noqa: E402  (this folder, before it leaves the path)
 
 # This script is called verify.py: keep its folder off the path so ``import verify`` finds the
@@ -154,6 +167,58 @@ def site_child(resolution: float, runs: int) -> int:
     return 0
 
 
+def on_workers(counts: list[int], resolution: float, block_voxels: int | None = None) -> int:
+    """The big site on a local cluster of each worker count; see the module docstring."""
+    import pickle
+
+    import uwcover_verify as verify
+    from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, scan_slab, slab_inputs, slabs
+    from uwcover_verify.distributed import cluster
+    from uwcover_verify.geometry import Obstacles
+    from uwcover_verify.grid import make_grid
+
+    scene, dep = site()
+    block_voxels = block_voxels or DEFAULT_BLOCK_VOXELS
+    print(f"big site at {resolution:g} m on local clusters of {', '.join(map(str, counts))} workers "
+          f"(one thread each; slabs of at most {block_voxels:,} voxels; this machine has "
+          f"{len(__import__('os').sched_getaffinity(0))} cores)")
+    first = base = None
+    for n in counts:
+        with cluster(n) as client:
+            client.wait_for_workers(n)
+            t0 = time.perf_counter()
+            v = verify.check(dep, scene, resolution=resolution, client=client, block_voxels=block_voxels)
+            wall = time.perf_counter() - t0
+        text = json.dumps(v.to_json(), indent=1, allow_nan=False)
+        first = first or text
+        base = base or wall
+        t = v.timings
+        client_s = wall - t["slabs_wall_s"] + t["joins_s"]
+        print(f"  {n} worker{'s' * (n > 1)}: verify.check {wall:.1f} s ({v.blocks} slabs; "
+              f"{base / wall:.2f}x as fast as the first); slabs' wall {t['slabs_wall_s']:.1f} s, their work "
+              f"{t['slab_work_s']:.1f} s summed; on the client {client_s:.1f} s (joins "
+              f"{t['joins_s']:.1f} s, before and after the slabs {wall - t['slabs_wall_s']:.1f} s); "
+              f"verdict {'PASS' if v.passed else 'FAIL'}, "
+              f"{'the same bytes as the first' if text == first else 'DIFFERENT from the first'}")
+    # What crosses the network: the shared inputs once per worker, one result per slab.
+    grid = make_grid(scene.workspace.min, scene.workspace.max, resolution)
+    placed = dep.placed()
+    inputs = slab_inputs(grid, Obstacles.from_scene(scene), np.array([r.position for r in placed]),
+                         np.array([r.r_dc for r in placed]),
+                         np.array([s.position for s in scene.ships], dtype=float),
+                         body_radius=float(scene.sensing.body_radius))
+    parts = slabs(grid, block_voxels)
+    x0, x1 = parts[len(parts) // 2]
+    t0 = time.perf_counter()
+    one = scan_slab(inputs, x0, x1)
+    slab_s = time.perf_counter() - t0
+    print(f"  one slab ({x1 - x0} x layers of {grid.shape[1]} x {grid.shape[2]}): {slab_s:.1f} s in this "
+          f"process; its result {len(pickle.dumps(one)) / 2 ** 20:.1f} MB pickled (of which robot "
+          f"positions {one.body_bits.nbytes / 2 ** 20:.1f} MB); shared inputs "
+          f"{len(pickle.dumps(inputs)) / 2 ** 20:.2f} MB once per worker")
+    return 0
+
+
 def run_site(resolution: float, runs: int) -> dict:
     proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--site-child", str(resolution),
                            "--runs", str(runs)], capture_output=True, text=True, check=True)
@@ -168,9 +233,15 @@ def main() -> int:
     part.add_argument("--no-site", action="store_true", help="the paper scene only")
     part.add_argument("--site-only", action="store_true", help="the big site only")
     ap.add_argument("--site-child", type=float, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--workers", type=int, nargs="+", default=None, metavar="N",
+                    help="the big site on local clusters of these worker counts")
+    ap.add_argument("--block-voxels", type=int, default=None, metavar="N",
+                    help="with --workers: slabs of at most N voxels (default the verifier's)")
     args = ap.parse_args()
     if args.site_child is not None:
         return site_child(args.site_child, args.runs)
+    if args.workers:
+        return on_workers(args.workers, args.resolution, args.block_voxels)
     if not args.site_only:
         paper(args)
     if not args.no_site:

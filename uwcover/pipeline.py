@@ -112,7 +112,8 @@ class RunResult:
 def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
            repair_rounds: int = DEFAULT_REPAIR_ROUNDS, resolution: float = 1.0,
            record: str | Path | Recorder | None = None, literal: bool = False,
-           log: Log | None = None, progress: Progress | None = None, coarse: bool = False) -> RunResult:
+           log: Log | None = None, progress: Progress | None = None, coarse: bool = False,
+           client: Any = None) -> RunResult:
     """Run the engine on ``scene``; verify the result at ``resolution`` [m] voxels; with
     ``repair`` (the default), send robots to the reachable holes (geometric first, then line
     of sight) and verify again, until the verdict passes, the fleet is spent, no robot can be
@@ -123,7 +124,9 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
 
     ``record``: a ``.rrd`` path, or a :class:`~uwcover.sinks.recording.Recorder` (live
     viewers), or ``None``. ``log(line)`` receives the run's progress as text lines;
-    ``progress(stage, fraction)`` the verifier's, during each verification.
+    ``progress(stage, fraction)`` the verifier's, during each verification. ``client``: a
+    ``distributed.Client``: each verification's slabs run on its cluster (the ``client`` of
+    :func:`verify.check`), with the same verdict.
     """
     say = log or (lambda line: None)
     if verify:  # before the engine runs: voxels too coarse for the fleet judge nothing
@@ -148,7 +151,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
-            result.verdict = _verify(result, say, resolution, progress, coarse)
+            result.verdict = _verify(result, say, resolution, progress, coarse, client)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
             water_cache: dict[str | int, Any] = {}  # the reachable water's blocks, the same for every round
@@ -185,7 +188,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                         continue
                     result.stopped = "no robot can reach the holes left"
                     break
-                result.verdict = _verify(result, say, resolution, progress, coarse)
+                result.verdict = _verify(result, say, resolution, progress, coarse, client)
                 result.stopped = "verified" if result.verdict.passed else result.stopped
                 if result.verdict.passed:
                     continue
@@ -233,12 +236,12 @@ def _dropped(dep: Deployment) -> int:
 
 
 def _verify(result: RunResult, say: Log, resolution: float, progress: Progress | None = None,
-            coarse: bool = False) -> Verdict:
+            coarse: bool = False, client: Any = None) -> Verdict:
     import uwcover_verify as verify
 
     t0 = time.perf_counter()
     verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress,
-                           coarse=coarse)
+                           coarse=coarse, client=client)
     wall = time.perf_counter() - t0
     result.verify_s += wall
     say(f"verified in {wall:.2f} s: {'pass' if verdict.passed else 'FAIL'}"

@@ -26,6 +26,12 @@ few numbers per piece. Nothing else crosses a slab face:
   and joined across faces the same way, and kept one bit a voxel
   (:class:`verify.reach.ReachMap`, relabelled slab by slab once the joins are known).
 
+Each slab is one call of :func:`scan_slab`, a pure function of the inputs all slabs share
+(:class:`SlabInputs`) and its x range, returning its pieces (:class:`Pieces`: the first and
+last layer of labels, the figures per piece, the hole voxels) and its robot positions one
+bit a voxel; :func:`scan` joins them in slab order. So the slabs can run anywhere, in any
+order: on a Dask cluster (:mod:`verify.distributed`) the verdict is the same.
+
 Peak memory is about 20 bytes per slab voxel plus the hole voxels listed (16 bytes each)
 plus Open3D's scene; the default slab, :data:`DEFAULT_BLOCK_VOXELS`, keeps the paper scene
 at 1 m (8 M voxels) in one slab and a 1.2 km x 1.2 km x 200 m site at 1 m (288 M voxels)
@@ -92,6 +98,61 @@ class Scan:
     refined_checked: int = 0
 
 
+@dataclass
+class Pieces:
+    """One mask's 26-connected pieces on one slab: all the joins across its faces need,
+    with the slab's own piece ids (piece ``p`` is label ``p + 1``); made where the slab is
+    worked (:func:`pieces`), joined in slab order (:class:`_Pieces`)."""
+
+    n: int
+    head: np.ndarray                  # (ny, nz) labels of the slab's first layer (uint8 .. uint32)
+    tail: np.ndarray                  # (ny, nz) labels of its last layer
+    counts: np.ndarray | None = None  # (n,) int64 voxels a piece
+    # Holes only: index sums (n, 3) float64, boxes (n, 3) int64 [lo, hi), the first voxel's
+    # grid-flat index (n,) int64, the free piece (slab id) holding it, and every voxel's
+    # grid indices (m, 3) int32 in C order with its piece (m,) int64.
+    sums: np.ndarray | None = None
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    first: np.ndarray | None = None
+    link: np.ndarray | None = None
+    cells: np.ndarray | None = None
+    piece: np.ndarray | None = None
+
+
+def pieces(labels: np.ndarray, n: int, x0: int, free_labels: np.ndarray | None = None) -> Pieces:
+    """The summary of one slab's labels (``(sx, ny, nz) int32``, ``n`` pieces) starting at
+    layer ``x0``; with ``free_labels`` (the same slab's free-space labels) a hole mask's,
+    with each piece's voxels and the free piece holding it."""
+    # The faces in the smallest unsigned type that holds the labels: what crosses the network
+    # per slab on a cluster (a face of open water is one piece: a byte a cell, not four).
+    face = np.min_scalar_type(n)
+    out = Pieces(n, labels[0].astype(face), labels[-1].astype(face))
+    if not n:
+        return out
+    if free_labels is None:
+        out.counts = np.bincount(labels.reshape(-1), minlength=n + 1)[1:]
+        return out
+    _, ny, nz = labels.shape
+    flat = np.flatnonzero(labels)                 # C order within the slab
+    lab = labels.reshape(-1)[flat].astype(np.int64) - 1
+    cells = np.empty((len(flat), 3), dtype=np.int32)
+    for a, col in enumerate(np.unravel_index(flat, labels.shape)):
+        cells[:, a] = col
+    cells[:, 0] += x0
+    out.counts = np.bincount(lab, minlength=n)
+    out.sums = np.stack([np.bincount(lab, weights=cells[:, a], minlength=n) for a in range(3)], axis=1)
+    boxes = ndimage.find_objects(labels)
+    out.lo = np.array([[b[0].start + x0, b[1].start, b[2].start] for b in boxes], dtype=np.int64)
+    out.hi = np.array([[b[0].stop + x0, b[1].stop, b[2].stop] for b in boxes], dtype=np.int64)
+    _, first_at = np.unique(lab, return_index=True)
+    # The slab starts at layer x0: its flat index plus x0 whole layers is the grid's.
+    out.first = flat[first_at] + x0 * ny * nz
+    out.link = free_labels.reshape(-1)[flat[first_at]].astype(np.int64) - 1
+    out.cells, out.piece = cells, lab
+    return out
+
+
 class _Pieces:
     """26-connected pieces of one mask, slab by slab, and the joins across slab faces."""
 
@@ -107,40 +168,27 @@ class _Pieces:
             self.cells: list[np.ndarray] = []
             self.piece: list[np.ndarray] = []
 
-    def add(self, labels: np.ndarray, n: int, x0: int, free_labels: np.ndarray | None = None,
-            free_base: int = 0) -> int:
-        """Take one slab's labels (``(sx, ny, nz) int32``, ``n`` pieces) starting at layer
-        ``x0``; for holes, ``free_labels`` of the same slab and their global base. Returns the
-        global id of the slab's piece 1 (piece ``p`` is ``base + p - 1``)."""
+    def add(self, p: Pieces, x0: int, x1: int, free_base: int = 0) -> int:
+        """Take one slab's pieces (layers ``[x0, x1)``, the slabs in order); for holes, the
+        global id of the slab's first free piece. Returns the global id of the slab's piece
+        1 (piece ``p`` is ``base + p - 1``)."""
         base = self.n
-        if self.last is not None and self.last[2] == x0 and n:
-            self.joins.append(_face_joins(self.last[0], self.last[1], labels[0], base))
-        self.last = (labels[-1].copy(), base, x0 + labels.shape[0])
-        self.n += n
-        if not n:
+        if self.last is not None and self.last[2] == x0 and p.n:
+            self.joins.append(_face_joins(self.last[0], self.last[1], p.head, base))
+        self.last = (p.tail, base, x1)
+        self.n += p.n
+        if not p.n:
             return base
+        self.counts.append(p.counts)
         if not self.holes:
-            self.counts.append(np.bincount(labels.reshape(-1), minlength=n + 1)[1:])
             return base
-        _, ny, nz = labels.shape
-        flat = np.flatnonzero(labels)                 # C order within the slab
-        lab = labels.reshape(-1)[flat].astype(np.int64) - 1
-        cells = np.empty((len(flat), 3), dtype=np.int32)
-        for a, col in enumerate(np.unravel_index(flat, labels.shape)):
-            cells[:, a] = col
-        cells[:, 0] += x0
-        self.counts.append(np.bincount(lab, minlength=n))
-        self.sums.append(np.stack([np.bincount(lab, weights=cells[:, a], minlength=n)
-                                   for a in range(3)], axis=1))
-        boxes = ndimage.find_objects(labels)
-        self.lo.append(np.array([[b[0].start + x0, b[1].start, b[2].start] for b in boxes], dtype=np.int64))
-        self.hi.append(np.array([[b[0].stop + x0, b[1].stop, b[2].stop] for b in boxes], dtype=np.int64))
-        _, first_at = np.unique(lab, return_index=True)
-        # The slab starts at layer x0: its flat index plus x0 whole layers is the grid's.
-        self.first.append(flat[first_at] + x0 * ny * nz)
-        self.link.append(free_base + free_labels.reshape(-1)[flat[first_at]].astype(np.int64) - 1)
-        self.cells.append(cells)
-        self.piece.append(lab + base)
+        self.sums.append(p.sums)
+        self.lo.append(p.lo)
+        self.hi.append(p.hi)
+        self.first.append(p.first)
+        self.link.append(free_base + p.link)
+        self.cells.append(p.cells)
+        self.piece.append(p.piece + base)
         return base
 
     def components(self) -> tuple[np.ndarray, int]:
@@ -185,7 +233,7 @@ class _Pieces:
 def _face_joins(a: np.ndarray, base_a: int, b: np.ndarray, base_b: int) -> np.ndarray:
     """Pairs of global piece ids that touch across a slab face under 26-connectivity:
     ``a``: the last layer's labels of one slab, ``b``: the first layer's of the next (both
-    ``(ny, nz) int32``, 0 background). ``(k, 2) int64``, each pair once."""
+    ``(ny, nz)`` integer labels, 0 background). ``(k, 2) int64``, each pair once."""
     ny, nz = a.shape
     pa, pb = [], []
     for dj in (-1, 0, 1):
@@ -208,23 +256,60 @@ def _face_joins(a: np.ndarray, base_a: int, b: np.ndarray, base_b: int) -> np.nd
     return np.stack([key // width + base_a - 1, key % width + base_b - 1], axis=1)
 
 
-def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray,
-         ships: np.ndarray, *, los: bool = True, block_voxels: int = DEFAULT_BLOCK_VOXELS,
-         cull: bool = True, body_radius: float = 0.0,
-         progress: Callable[[str, float], None] | None = None) -> Scan:
-    """Free space, coverage, line of sight, reachability and holes over ``grid``, slab by
-    slab (see the module docstring).
+@dataclass
+class SlabInputs:
+    """What every slab's work reads, the same for all slabs: sent once to each worker of a
+    cluster (:mod:`verify.distributed`), never with each slab.
 
-    ``centers (n, 3)`` [m], ``radii (n,)`` [m]: the placed robots; ``ships (m, 3)`` [m]: the
-    drop points. ``block_voxels``: cells per slab at most (at least one x layer is taken).
-    ``cull``: line-of-sight culling (:mod:`verify.sight`), same answer either way.
-    ``body_radius`` [m]: the robot's, for the reachable positions (:mod:`verify.reach`): a
-    free component is reachable water when it holds a drop point's seed among the robot
-    positions, and those the seed reaches are kept in ``reach``.
+    ``centers (n, 3)`` [m], ``radii (n,)`` [m]: the placed robots; ``xr (n, 2) int64``: the x
+    layers each sphere may reach; ``touches``: :func:`verify.sight.robots_touching`, or
+    ``None`` without line of sight; ``erosion`` [m]: :func:`verify.reach.erosion_radius`;
+    ``seeds``: the seed voxels ``(m, 3) int64`` whose pieces are looked up, as (name, cells,
+    mask) with mask ``"free"`` or ``"body"``.
     """
+
+    grid: Grid
+    obstacles: Obstacles
+    centers: np.ndarray
+    radii: np.ndarray
+    xr: np.ndarray
+    touches: np.ndarray | None
+    erosion: float
+    los: bool
+    cull: bool
+    seeds: tuple[tuple[str, np.ndarray, str], ...]
+
+
+@dataclass
+class SlabResult:
+    """One slab's answers (:func:`scan_slab`): its pieces per mask, its robot positions one
+    bit a voxel, its seeds' pieces and its counts; nothing the size of the slab but the bits."""
+
+    x0: int
+    x1: int
+    free: Pieces
+    body: Pieces | None               # None: no erosion, the robot positions are the free space
+    holes: Pieces
+    los_holes: Pieces | None
+    body_bits: np.ndarray             # (sx, ny, ceil(nz / 8)) uint8, numpy.packbits along z
+    seeds: dict                       # name -> (indices into its cells (k,), slab labels (k,) int64)
+    free_voxels: int = 0
+    los_only: int = 0
+    rays: int = 0
+    quiet: set = field(default_factory=set)
+    refined_cells: np.ndarray | None = None
+    refined_witness: np.ndarray | None = None
+    refined_checked: int = 0
+    timings: dict = field(default_factory=dict)
+
+
+def scan_slab(s: SlabInputs, x0: int, x1: int,
+              progress: Callable[[str, float], None] | None = None) -> SlabResult:
+    """Free space, coverage, robot positions, line of sight and their pieces on the slab of
+    x layers ``[x0, x1)``; a pure function of ``s`` and the range, so a slab gives the same
+    answer in any process. ``progress(stage, fraction of this slab)``."""
     say = progress or (lambda stage, fraction: None)
-    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
-    radii = np.asarray(radii, dtype=float).reshape(-1)
+    grid, obstacles, centers, radii = s.grid, s.obstacles, s.centers, s.radii
     timings = {k: 0.0 for k in ("free_space_s", "coverage_s", "line_of_sight_s", "labels_s",
                                 "reachability_s")}
     clock = [time.perf_counter()]
@@ -234,95 +319,170 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         timings[name] += now - clock[0]
         clock[0] = now
 
-    say("reachability", 0.0)
+    win = grid.window(x0, x1)
+    say("obstacles", 0.0)
+    free = ~obstacles.solid_grid(win)
+    free_voxels = int(np.count_nonzero(free))
+    lap("free_space_s")
+    say("coverage", 0.0)
+    mine = np.flatnonzero((s.xr[:, 0] < x1) & (s.xr[:, 1] >= x0))
+    # Each sphere's columns on this slab, shared by coverage and line of sight while they
+    # fit about 2 bytes a slab voxel (past that each works them out again, one at a time).
+    columns, kept = {}, 0
+    for i in mine:
+        if kept > win.size // 8:
+            break
+        cols = sphere_columns(win, centers[i], radii[i])
+        columns[int(i)] = cols
+        kept += 0 if cols is None else cols.klo.size
+    covered = covered_mask(win, centers[mine], radii[mine],
+                           {k: columns[int(i)] for k, i in enumerate(mine) if int(i) in columns})
+    lap("coverage_s")
+    free_lab, nf = label(free)
+    free_p = pieces(free_lab, nf, x0)
+    body_p = None
+    if s.erosion > 0:
+        lap("labels_s")
+        body = robot_positions(win, obstacles, free, s.erosion)
+        lap("reachability_s")
+        body_lab, nb = label(body)
+        body_p = pieces(body_lab, nb, x0)
+    else:
+        body, body_lab = free, free_lab
+    bits = np.packbits(body, axis=2)
+    seeds = {}
+    for name, cells, mask in s.seeds:
+        lab = free_lab if mask == "free" else body_lab
+        inside = np.flatnonzero((cells[:, 0] >= x0) & (cells[:, 0] < x1))
+        c = cells[inside]
+        seeds[name] = (inside, lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64))
+    del body, body_lab
+    hole_lab, nh = label(free & ~covered)
+    hole_p = pieces(hole_lab, nh, x0, free_lab)
+    del hole_lab
+    lap("labels_s")
+    out = SlabResult(x0, x1, free_p, body_p, hole_p, None, bits, seeds, free_voxels=free_voxels)
+    if s.los:
+        seen, st = seen_mask(win, free, covered, centers, radii, obstacles, cull=s.cull, robots=mine,
+                             touches=s.touches, columns=columns,
+                             progress=lambda f: say("line of sight", f))
+        seen, ref = refine_seen(win, free, seen, centers, radii, obstacles, covered=covered)
+        out.rays, out.quiet, out.refined_checked = st.rays + ref.rays, st.quiet, ref.checked
+        out.refined_cells, out.refined_witness = ref.cells + win.offset, ref.witness
+        out.los_only = int(np.count_nonzero(covered & free & ~seen))
+        lap("line_of_sight_s")
+        los_lab, nl = label(free & ~seen)
+        del seen
+        out.los_holes = pieces(los_lab, nl, x0, free_lab)
+        del los_lab
+        lap("labels_s")
+    out.timings = timings
+    return out
+
+
+def slab_inputs(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray,
+                ships: np.ndarray, *, los: bool = True, cull: bool = True,
+                body_radius: float = 0.0) -> SlabInputs:
+    """What every slab of :func:`scan` reads (its arguments, those of :func:`scan`)."""
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
     erosion = erosion_radius(body_radius, grid.spacing)
     ship_cells = seed_cells_near(grid, obstacles, ships, erosion)
     robot_cells = seed_cells_near(grid, obstacles, centers, erosion)
-    lap("reachability_s")
-    parts = slabs(grid, block_voxels)
     # Robots whose sphere may hold a cell of slab [x0, x1): the grid's own (widened) range.
     xr = np.array([grid.index_range(0, c[0] - r, c[0] + r) for c, r in zip(centers, radii)],
                   dtype=np.int64).reshape(-1, 2)
     touches = robots_touching(obstacles, centers, radii) if los else None
+    return SlabInputs(grid, obstacles, centers, radii, xr, touches, erosion, los, cull,
+                      (("ship_free", ship_cells, "free"), ("robot_body", robot_cells, "body"),
+                       ("ship_body", ship_cells, "body")))
+
+
+def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray,
+         ships: np.ndarray, *, los: bool = True, block_voxels: int = DEFAULT_BLOCK_VOXELS,
+         cull: bool = True, body_radius: float = 0.0,
+         progress: Callable[[str, float], None] | None = None, client=None) -> Scan:
+    """Free space, coverage, line of sight, reachability and holes over ``grid``, slab by
+    slab (see the module docstring).
+
+    ``centers (n, 3)`` [m], ``radii (n,)`` [m]: the placed robots; ``ships (m, 3)`` [m]: the
+    drop points. ``block_voxels``: cells per slab at most (at least one x layer is taken).
+    ``cull``: line-of-sight culling (:mod:`verify.sight`), same answer either way.
+    ``body_radius`` [m]: the robot's, for the reachable positions (:mod:`verify.reach`): a
+    free component is reachable water when it holds a drop point's seed among the robot
+    positions, and those the seed reaches are kept in ``reach``.
+    ``client``: a ``distributed.Client``: the slabs run as its tasks
+    (:mod:`verify.distributed`), the joins here; the same answer.
+    """
+    say = progress or (lambda stage, fraction: None)
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    timings = {k: 0.0 for k in ("free_space_s", "coverage_s", "line_of_sight_s", "labels_s",
+                                "reachability_s", "joins_s", "slab_work_s")}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        timings[name] += now - clock[0]
+        clock[0] = now
+
+    say("reachability", 0.0)
+    inputs = slab_inputs(grid, obstacles, centers, radii, ships, los=los, cull=cull,
+                         body_radius=body_radius)
+    erosion = inputs.erosion
+    ship_cells, robot_cells = inputs.seeds[0][1], inputs.seeds[1][1]
+    parts = slabs(grid, block_voxels)
     free_p = _Pieces(grid, holes=False)
     # Robot positions: their own pieces when the body erodes the free space, else the free ones.
     body_p = _Pieces(grid, holes=False) if erosion > 0 else free_p
     reach_map = ReachMap(grid, body_radius, erosion)
-    ship_body = np.full(len(ship_cells), -1, dtype=np.int64)
+    found = {"ship_free": np.full(len(ship_cells), -1, dtype=np.int64),
+             "robot_body": np.full(len(robot_cells), -1, dtype=np.int64),  # robot positions' pieces
+             "ship_body": np.full(len(ship_cells), -1, dtype=np.int64)}
     hole_p = _Pieces(grid, holes=True)
     los_p = _Pieces(grid, holes=True) if los else None
-    ship_free = np.full(len(ship_cells), -1, dtype=np.int64)
-    robot_free = np.full(len(robot_cells), -1, dtype=np.int64)  # robot positions' pieces
     free_voxels = los_only = 0
     refined_cells: list[np.ndarray] = []
     refined_witness: list[np.ndarray] = []
     refined_checked = 0
     sight = SightStats() if los else None
     quiet: set[int] = set()
-    for b, (x0, x1) in enumerate(parts):
-        win = grid.window(x0, x1)
-        frac = b / len(parts)
-        say("obstacles", frac)
-        free = ~obstacles.solid_grid(win)
-        free_voxels += int(np.count_nonzero(free))
-        lap("free_space_s")
-        say("coverage", frac)
-        mine = np.flatnonzero((xr[:, 0] < x1) & (xr[:, 1] >= x0))
-        # Each sphere's columns on this slab, shared by coverage and line of sight while they
-        # fit about 2 bytes a slab voxel (past that each works them out again, one at a time).
-        columns, kept = {}, 0
-        for i in mine:
-            if kept > win.size // 8:
-                break
-            cols = sphere_columns(win, centers[i], radii[i])
-            columns[int(i)] = cols
-            kept += 0 if cols is None else cols.klo.size
-        covered = covered_mask(win, centers[mine], radii[mine],
-                               {k: columns[int(i)] for k, i in enumerate(mine) if int(i) in columns})
-        lap("coverage_s")
-        free_lab, nf = label(free)
-        fbase = free_p.add(free_lab, nf, x0)
-        if erosion > 0:
-            lap("labels_s")
-            body = robot_positions(win, obstacles, free, erosion)
-            lap("reachability_s")
-            body_lab, nb = label(body)
-            bbase = body_p.add(body_lab, nb, x0)
-        else:
-            body, body_lab, bbase = free, free_lab, fbase
-        reach_map.add(x0, body, bbase)
-        for cells, out, lab, base in ((ship_cells, ship_free, free_lab, fbase),
-                                      (robot_cells, robot_free, body_lab, bbase),
-                                      (ship_cells, ship_body, body_lab, bbase)):
-            inside = np.flatnonzero((cells[:, 0] >= x0) & (cells[:, 0] < x1))
-            if len(inside):
-                c = cells[inside]
-                out[inside] = base + lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64) - 1
-        del body, body_lab
-        hole_lab, nh = label(free & ~covered)
-        hole_p.add(hole_lab, nh, x0, free_lab, fbase)
-        del hole_lab
-        lap("labels_s")
+    lap("reachability_s")
+    if client is None:
+        done = (scan_slab(inputs, x0, x1, lambda stage, f, b=b: say(stage, (b + f) / len(parts)))
+                for b, (x0, x1) in enumerate(parts))
+    else:
+        from uwcover_verify.distributed import map_slabs
+
+        done = map_slabs(client, inputs, parts, say)
+    start = time.perf_counter()
+    for r in done:  # in slab order, whichever process worked them
+        clock[0] = time.perf_counter()
+        for name, t in r.timings.items():
+            timings[name] += t
+        timings["slab_work_s"] += sum(r.timings.values())
+        free_voxels += r.free_voxels
+        fbase = free_p.add(r.free, r.x0, r.x1)
+        bbase = body_p.add(r.body, r.x0, r.x1) if r.body is not None else fbase
+        reach_map.add_bits(r.x0, r.body_bits, bbase)
+        for name, (inside, labels) in r.seeds.items():
+            found[name][inside] = (fbase if name == "ship_free" else bbase) + labels - 1
+        hole_p.add(r.holes, r.x0, r.x1, fbase)
         if los:
-            seen, st = seen_mask(win, free, covered, centers, radii, obstacles, cull=cull, robots=mine,
-                                 touches=touches, columns=columns,
-                                 progress=lambda f: say("line of sight", (b + f) / len(parts)))
-            sight.rays += st.rays
-            quiet |= st.quiet
-            seen, ref = refine_seen(win, free, seen, centers, radii, obstacles, covered=covered)
-            sight.rays += ref.rays
-            refined_checked += ref.checked
-            if len(ref.cells):
-                refined_cells.append(ref.cells + win.offset)
-                refined_witness.append(ref.witness)
-            los_only += int(np.count_nonzero(covered & free & ~seen))
-            lap("line_of_sight_s")
-            los_lab, nl = label(free & ~seen)
-            del seen
-            los_p.add(los_lab, nl, x0, free_lab, fbase)
-            del los_lab
-            lap("labels_s")
-        del free, covered, free_lab, columns
+            sight.rays += r.rays
+            quiet |= r.quiet
+            refined_checked += r.refined_checked
+            if len(r.refined_cells):
+                refined_cells.append(r.refined_cells)
+                refined_witness.append(r.refined_witness)
+            los_only += r.los_only
+            los_p.add(r.los_holes, r.x0, r.x1, fbase)
+        lap("joins_s")
+        del r
+    # The slabs' wall time, their work summed (in whichever processes) and the joins here
+    # (within that wall): what a cluster spreads and what it cannot.
+    timings["slabs_wall_s"] = time.perf_counter() - start
+    ship_free, robot_free, ship_body = found["ship_free"], found["robot_body"], found["ship_body"]
     if los:
         say("line of sight", 1.0)
         sight.quiet = quiet

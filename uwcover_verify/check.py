@@ -55,6 +55,7 @@ segment: robots the ship can talk to directly.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -64,11 +65,12 @@ import numpy as np
 from uwcover_verify.blocks import DEFAULT_BLOCK_VOXELS, Scan, scan
 from uwcover_verify.consistency import at_drop_point as _at_drop_point
 from uwcover_verify.consistency import consistency_check
+from uwcover_verify.energy import energy_check
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import make_grid
 from uwcover_verify.holes import split
-from uwcover_verify.links import find_links, hops_from
-from uwcover_verify.localization import localization_check
+from uwcover_verify.links import find_links, hops_from, link_budget_check, record_pairs
+from uwcover_verify.localization import fixes_beyond_range, localization_check
 from uwcover_verify.paths import path_failures
 from uwcover_verify.sight import unobservable_cells
 from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
@@ -86,7 +88,8 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
           certify_eps: float | None = None, hole_tolerance: float = 0.0,
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
-          cull: bool = True, body_radius: float | None = None, coarse: bool = False) -> Verdict:
+          cull: bool = True, body_radius: float | None = None, coarse: bool = False,
+          client: Any = None, workers: int | None = None) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -103,6 +106,10 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
     ``coarse``: accept voxels coarser than a quarter of the smallest placed r_dc (an
     inconclusive verdict); else they are refused, as ``verify`` refuses them
     (:mod:`verify.resolution`).
+    ``client``: a ``distributed.Client``; ``workers``: else a local cluster of that many
+    single-threaded worker processes, started and closed here (0 or ``None``: this process).
+    The slabs then run as the cluster's tasks, the joins here: the same verdict
+    (:mod:`verify.distributed`).
     Raises ``ValueError`` on a bad parameter (``CoarseResolution``, a ``ValueError``, for
     coarse voxels).
     """
@@ -116,6 +123,17 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
         raise ValueError(f"max_loc_error must be >= 0 m, got {max_loc_error!r}")
     if not (isinstance(block_voxels, (int, np.integer)) and block_voxels >= 1):
         raise ValueError(f"block_voxels must be a whole number >= 1, got {block_voxels!r}")
+    if workers is not None and not (isinstance(workers, (int, np.integer)) and workers >= 0):
+        raise ValueError(f"workers must be a whole number >= 0, got {workers!r}")
+    if client is None and workers:
+        from uwcover_verify.distributed import cluster
+
+        with cluster(int(workers)) as local:
+            return check(deployment, scene, resolution=resolution, los=los, certify_eps=certify_eps,
+                         hole_tolerance=hole_tolerance, max_loc_error=max_loc_error,
+                         progress=progress, require_uplink=require_uplink,
+                         block_voxels=block_voxels, cull=cull, body_radius=body_radius,
+                         coarse=coarse, client=local)
     if body_radius is None:
         body_radius = float(getattr(getattr(scene, "sensing", None), "body_radius", 0.0))
     if not body_radius >= 0:
@@ -134,12 +152,17 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
     placed = deployment.placed()
     ids = np.array([r.id for r in placed], dtype=np.int64)
     positions = np.array([r.position for r in placed], dtype=float).reshape(-1, 3)
-    radii = np.array([r.r_dc for r in placed], dtype=float)
+    # Coverage, line of sight and the certificate judge each robot's r_d; links, roots and
+    # fixes its r_c. A record of one range (the paper's eq. 1) has r_dc for both.
+    radii = np.array([r.sensing_range for r in placed], dtype=float)
+    link_r = np.array([r.link_range for r in placed], dtype=float)
+    separate = any(r.r_d is not None or r.r_c is not None for r in placed)
+    acoustics = getattr(scene, "acoustics", None)
 
     obstacles = Obstacles.from_scene(scene)
     ships = np.array([s.position for s in scene.ships], dtype=float).reshape(-1, 3)
     found = scan(grid, obstacles, positions, radii, ships, los=los, block_voxels=block_voxels,
-                 cull=cull, body_radius=body_radius, progress=say)
+                 cull=cull, body_radius=body_radius, progress=say, client=client)
     timings.update(found.timings)
     clock[0] = time.perf_counter()
 
@@ -147,7 +170,8 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
     # no reachable position sees within the fleet's largest range (verify.sight). Set apart
     # from the holes: reported, never failed.
     say("observability", 0.0)
-    r_max = max((float(r.r_dc) for r in deployment.robots if r.r_dc is not None), default=0.0)
+    r_max = max((float(r.sensing_range) for r in deployment.robots if r.r_dc is not None),
+                default=0.0)
     holes, los_holes = found.holes, found.los_holes
     unseen = [hs for hs in (holes, los_holes) if hs is not None]
     observe = _observability(found, unseen, r_max, obstacles)
@@ -185,9 +209,9 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
     checks["reachability"] = _reach_check(found, scene, ids, positions, vv, body_radius)
 
     say("connectivity", 0.0)
-    links = find_links(positions, radii, obstacles)
+    links = find_links(positions, link_r, obstacles, acoustics)
     tol = drop_tolerance(scene)
-    roots, rule = _roots(placed, positions, radii, ships, obstacles, tol)
+    roots, rule = _roots(placed, positions, link_r, ships, obstacles, tol)
     down = hops_from(len(ids), links.edges, roots)
     up = hops_from(len(ids), links.edges, roots, reverse=True)
     sym_edges = links.symmetric()
@@ -196,6 +220,8 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
            "links": int(len(links.edges)), "two_way_pairs": int(len(sym_edges) // 2),
            "one_way_links": int(len(links.edges) - len(sym_edges)),
            "blocked_pairs": int(len(links.blocked))}
+    if acoustics is not None:
+        net["faint_pairs"] = int(len(links.faint))
     checks["downlink"] = _reach_robots("downlink", "reached from a first robot", down, ids,
                                        positions, net, enforced=True)
     checks["uplink"] = _reach_robots("uplink", "with a route back to a first robot", up, ids,
@@ -209,8 +235,19 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
         for a, b in one_way[:MAX_WHERE]]
     lap("connectivity_s")
 
-    checks["consistency"] = consistency_check(deployment, scene, obstacles, tol)
+    checks["consistency"] = consistency_check(deployment, scene, obstacles, tol, links)
     checks["localization"] = localization_check(placed, ids, down, max_loc_error)
+    if separate:
+        checks["localization"].figures["fixes_beyond_range"] = fixes_beyond_range(
+            placed, positions, link_r)
+    if acoustics is not None:
+        pairs, _ = record_pairs(deployment.edges, ids)
+        checks["link_budget"] = link_budget_check(
+            acoustics, pairs if deployment.edges else links.edges, ids, positions,
+            "record" if deployment.edges else "verifier")
+    energy = energy_check(deployment.robots, scene)
+    if energy.status != "not_applicable":
+        checks["energy"] = energy
     failures = _safe_paths(deployment, obstacles, ws)
     checks["safe_paths"] = failures[0]
     lap("paths_s")
@@ -224,6 +261,7 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
         lap("certified_s")
     say("done", 1.0)
 
+    inputs: dict[str, Any]
     inputs = {"scene": scene.name, "scene_sha256": scene.sha256,
               "deployment_scene_sha256": deployment.scene_sha256,
               "workspace_min": list(ws.min), "workspace_max": list(ws.max),
@@ -234,6 +272,10 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
               "max_loc_error_m": float(max_loc_error), "require_uplink": bool(require_uplink),
               "certify_eps_m": None if certify_eps is None else float(certify_eps)}
     inputs["body_radius_m"] = float(body_radius)
+    if separate:
+        inputs["ranges"] = "separate"
+    if acoustics is not None:
+        inputs["acoustics"] = dataclasses.asdict(acoustics)
     unobservable = dict(observe, body_radius_m=float(body_radius), erosion_m=float(found.erosion_m),
                         voxels=int(len(unobs.cells)), volume_m3=float(len(unobs.cells) * vv),
                         components=len(unobs.holes))

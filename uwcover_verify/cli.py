@@ -55,6 +55,16 @@ def _block_voxels(text: str) -> int:
     return value
 
 
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
 def _max_memory(text: str) -> int:
     """``2G``, ``512M``, ``1.5G`` or plain bytes -> bytes."""
     t = text.strip().upper().removesuffix("B")
@@ -76,6 +86,18 @@ def _number(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text}")
     return value
+
+
+def add_cluster_flags(p: argparse.ArgumentParser) -> None:
+    """``--workers N`` | ``--scheduler ADDR``: where the verifier's slabs run (read by
+    :func:`on_cluster`)."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_workers, default=None, metavar="N",
+                       help="verify the slabs on a local Dask cluster of N single-threaded worker "
+                       "processes (0: this process, the default); same verdict; needs the study extra")
+    where.add_argument("--scheduler", metavar="ADDR",
+                       help="verify the slabs on the workers of a running Dask scheduler, "
+                       "tcp://HOST:PORT; same verdict")
 
 
 def parser(prog: str = "verify", *, add_help: bool = True) -> argparse.ArgumentParser:
@@ -116,6 +138,7 @@ def parser(prog: str = "verify", *, add_help: bool = True) -> argparse.ArgumentP
     p.add_argument("--body-radius", type=_nonnegative, default=None, metavar="M",
                    help="the robot's radius [m] for the reachable positions (default: the scene's "
                         "sensing.body_radius)")
+    add_cluster_flags(p)
     p.add_argument("--require-uplink", action="store_true",
                    help="fail when a robot has no directed route back to a first robot")
     p.add_argument("--json", type=path_arg, metavar="FILE", help="write the verdict as JSON")
@@ -164,6 +187,25 @@ def load_inputs(args: argparse.Namespace):
                              + "; --force verifies anyway")
         mismatch = mismatch or bool(changed)
     return dep, scene, mismatch
+
+
+def on_cluster(args: argparse.Namespace):
+    """A context giving the Dask client of ``--scheduler`` or of a local cluster of
+    ``--workers`` (closed on the way out), or ``None`` (this process)."""
+    import contextlib
+
+    if not (args.scheduler or args.workers):
+        return contextlib.nullcontext()
+    from uwcover_verify.distributed import cluster
+
+    log.info("slabs on %s", f"the Dask scheduler {args.scheduler}" if args.scheduler
+             else f"a local cluster of {args.workers} workers")
+    return cluster(args.workers, args.scheduler)
+
+
+def workers(client) -> int:
+    """The workers of a Dask client's cluster."""
+    return len(client.scheduler_info(n_workers=-1).get("workers", {}))
 
 
 def named_scene_file(deployment: Path, scene_path: Path) -> None:
@@ -266,11 +308,13 @@ def _main(argv: list[str] | None, prog: str) -> int:
     log.info("voxels of %g m, slabs of at most %s voxels", args.resolution, f"{block_voxels:,}")
     t0 = time.perf_counter()
     try:
-        with progress_bar("verify") as bar:
+        with on_cluster(args) as client, progress_bar("verify") as bar:
             verdict = check(dep, scene, resolution=args.resolution, los=args.los, certify_eps=args.certify,
                             hole_tolerance=args.hole_tolerance, max_loc_error=args.max_loc_error,
                             progress=bar.stage if bar.on else None, require_uplink=args.require_uplink,
-                            block_voxels=block_voxels, body_radius=args.body_radius, coarse=coarse)
+                            block_voxels=block_voxels, body_radius=args.body_radius, coarse=coarse,
+                            client=client)
+            on = "" if client is None else f" on {workers(client)} Dask workers"
     except ValueError as err:
         if not str(err).startswith("certify:"):
             raise
@@ -286,7 +330,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
     if coarse:
         echo(f"{prog}: --coarse: voxels above a quarter of the smallest r_dc; the verdict is "
              "inconclusive", file=say)
-    echo(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else ""),
+    echo(f"verified in {elapsed:.2f} s" + (f" in {verdict.blocks} slabs" if verdict.blocks > 1 else "") + on,
          file=say)
     from uwcover.files import write_text
 

@@ -17,6 +17,7 @@ One :class:`Obstacles` must not be queried from several Python threads at once (
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -57,6 +58,11 @@ def _scene(vertices: np.ndarray, faces: np.ndarray):
     return rs
 
 
+class _Mesh(NamedTuple):
+    vertices: np.ndarray  # (v, 3) float64 [m]
+    faces: np.ndarray     # (f, 3) int64
+
+
 class Obstacles:
     """Closed obstacle solids and the queries the checks need.
 
@@ -84,6 +90,11 @@ class Obstacles:
         self._cull: dict = {}
         # The largest local coordinate Open3D sees from the obstacles [m]: scales float32 slack.
         self.local_extent = float(np.abs(self.boxes - self.origin).max()) if len(self.boxes) else 0.0
+
+    def __reduce__(self):
+        # Open3D's scenes do not pickle: a copy (a cluster's worker) rebuilds them from the
+        # meshes, the same solids in the same local frame.
+        return Obstacles, ([_Mesh(v, f) for v, f in zip(self.vertices, self.faces)], self.origin)
 
     @classmethod
     def from_scene(cls, scene) -> "Obstacles":

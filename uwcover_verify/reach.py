@@ -273,8 +273,9 @@ class ReachMap:
         self._comp = self._reach = None
         self._packed: np.ndarray | None = None
 
-    def add(self, x0: int, positions: np.ndarray, base: int) -> None:
-        self._slabs.append((x0, np.packbits(positions, axis=2), base))
+    def add_bits(self, x0: int, bits: np.ndarray, base: int) -> None:
+        """A slab's robot positions from layer ``x0``, packed (``numpy.packbits`` along z)."""
+        self._slabs.append((x0, bits, base))
 
     def finish(self, comp: np.ndarray, reach: np.ndarray) -> None:
         """``comp (pieces,)``: each piece's component; ``reach (components,) bool``."""

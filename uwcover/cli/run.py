@@ -48,6 +48,15 @@ def add_parser(sub) -> None:
     run.add_argument("--repair", action="store_true", help=argparse.SUPPRESS)  # the default since 0.2
     run.add_argument("--repair-rounds", type=int, default=None, metavar="N",
                      help="at most N verify-and-repair rounds (default 10)")
+    # The verifier's slabs on a Dask cluster, as `uwcover verify`'s flags (not imported from
+    # it: building the parser must not load the verifier, `uwcover --help` stays light).
+    where = run.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="verify the slabs on a local Dask cluster of N single-threaded worker "
+                       "processes (0: this process, the default); same verdict; needs the study extra")
+    where.add_argument("--scheduler", metavar="ADDR",
+                       help="verify the slabs on the workers of a running Dask scheduler, "
+                       "tcp://HOST:PORT; same verdict")
     run.set_defaults(func=_run)
 
 
@@ -133,12 +142,17 @@ def _run(args: argparse.Namespace) -> int:
                 recorder = _recording(lambda: Recorder(
                     scene, rrd=drain.fifo if drain else None, spawn=args.spawn, connect=args.connect,
                     sonar_rays=args.sonar_rays), rrd)
-            with progress_bar("verify") as bar:
+            from uwcover_verify.cli import on_cluster
+
+            if args.workers is not None and args.workers < 0:
+                raise InputError("--workers", "", f"must be >= 0, got {args.workers}")
+
+            with on_cluster(args) as client, progress_bar("verify") as bar:
                 result = _recording(lambda: pipeline.deploy(
                     scene, verify=not args.no_verify, repair=not (args.no_verify or args.no_repair),
                     literal=args.literal, repair_rounds=args.repair_rounds or pipeline.DEFAULT_REPAIR_ROUNDS,
                     resolution=args.resolution, coarse=args.coarse, record=recorder, log=bar.echo,
-                    progress=bar.stage if bar.on else None), rrd)
+                    progress=bar.stage if bar.on else None, client=client), rrd)
             ended = True
         finally:
             if drain is not None:
