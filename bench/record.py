@@ -19,6 +19,22 @@ and CPU time of each, their ratios, and the size of the .rrd, against the target
     python bench/record.py [SCENE.toml] [--runs N]
     python bench/record.py --robots 2000
     python bench/record.py --scale 2000 [--runs 3]
+    python bench/record.py --replay 2000 [--runs 3]
+    python bench/record.py --memory 2000
+    python bench/record.py --fixed [--runs 3]
+
+``--replay N`` runs the engine once on that scene in this process, keeps its events, then
+feeds them to a Recorder ``--runs`` times and prints the medians of what recording them
+costs: main-thread CPU (``time.thread_time``: the engine's thread, what the run waits for),
+all threads' CPU (``time.process_time``: with Rerun's encoder threads, which can use another
+core) and wall time, including closing the file; and the chunks in the file.
+
+``--memory N`` (Linux) records those events once and prints how far the resident set rose
+above where it stood before the Recorder opened: at its highest during the run, and at its
+highest including close (Rerun writes the file's footer, its chunk index, at close).
+``--fixed`` prints, for child processes that import the engine and the command line alone or
+also open and close a Recorder on a two-robot scene, the peak resident set and CPU time
+(medians of --runs), and whether pandas got imported.
 """
 from __future__ import annotations
 
@@ -225,6 +241,119 @@ def command_line(robots: int, runs: int) -> int:
     return 0
 
 
+def replay(robots: int, runs: int) -> int:
+    """Record the events of one engine run on the scale scene ``runs`` times."""
+    import rerun as rr
+
+    from uwcover.scene import load_scene
+    from uwcover.sim import engine
+    from uwcover.sinks.recording import Recorder
+
+    med = statistics.median
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"scale-{robots}.toml"
+        write_scale_scene(robots, path)
+        scene = load_scene(path)
+        events: list = []
+        engine.run(scene, on_event=events.append)
+        main_cpu, all_cpu, wall = [], [], []
+        for k in range(runs):
+            out = Path(tmp) / f"replay{k}.rrd"
+            c0, p0, w0 = time.thread_time(), time.process_time(), time.perf_counter()
+            with Recorder(scene, rrd=out, recording_id=f"replay-{k}") as rec:
+                for e in events:
+                    rec(e)
+            main_cpu.append(time.thread_time() - c0)
+            all_cpu.append(time.process_time() - p0)
+            wall.append(time.perf_counter() - w0)
+        chunks = sum(1 for _ in rr.chunk.RrdReader(out).stream())
+        size = out.stat().st_size / 1e6
+    print(f"replay                 scale-{robots}: {len(events)} events, {runs} recordings, medians")
+    print(f"main-thread CPU        {med(main_cpu):8.2f} s")
+    print(f"all threads' CPU       {med(all_cpu):8.2f} s")
+    print(f"wall                   {med(wall):8.2f} s")
+    print(f"chunks                 {chunks:8d}   rrd {size:.1f} MB")
+    return 0
+
+
+def _status_mb(key: str) -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(key):
+                return int(line.split()[1]) / 1024
+    raise KeyError(key)
+
+
+def memory(robots: int) -> int:
+    """The resident set the Recorder adds on one engine run's events (Linux's VmHWM, reset
+    before it opens)."""
+    from uwcover.scene import load_scene
+    from uwcover.sim import engine
+    from uwcover.sinks.recording import Recorder
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"scale-{robots}.toml"
+        write_scale_scene(robots, path)
+        scene = load_scene(path)
+        events: list = []
+        engine.run(scene, on_event=events.append)
+        out = Path(tmp) / "memory.rrd"
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")  # resets the peak (VmHWM) to the current resident set
+        before = _status_mb("VmRSS:")
+        with Recorder(scene, rrd=out, recording_id="memory") as rec:
+            for e in events:
+                rec(e)
+            run_peak = _status_mb("VmHWM:")
+        close_peak = _status_mb("VmHWM:")
+        size = out.stat().st_size / 1e6
+    print(f"memory                 scale-{robots}: resident {before:.0f} MB before the Recorder opened")
+    print(f"  highest in the run   +{run_peak - before:6.0f} MB")
+    print(f"  highest with close   +{close_peak - before:6.0f} MB   (rrd {size:.1f} MB)")
+    return 0
+
+
+FIXED_CHILD = """
+import sys, resource, time
+from pathlib import Path
+import uwcover.sim.engine, uwcover.cli
+from uwcover.scene import parse_scene
+scene = parse_scene({"name": "fixed", "seed": 0, "workspace": {"min": [0, 0, 0], "max": [100, 100, 100]},
+                     "ships": [{"name": "p1", "position": [50, 50, 0], "robots": 2}]})
+if sys.argv[1] == "recorder":
+    from uwcover.sinks.recording import Recorder
+    with Recorder(scene, rrd=Path(sys.argv[2]), recording_id="fixed"):
+        pass
+print("pandas" in sys.modules)
+"""
+
+
+def fixed(runs: int) -> int:
+    """What importing Rerun and opening a recording cost, whatever the run."""
+    med = statistics.median
+    with tempfile.TemporaryDirectory() as tmp:
+        out = {}
+        for kind in ("engine", "recorder"):
+            got = []
+            for _ in range(runs):
+                cmd = [sys.executable, "-c", FIXED_CHILD, kind, str(Path(tmp) / "fixed.rrd")]
+                t0 = time.perf_counter()
+                proc = subprocess.Popen(cmd, stdout=subprocess.PIPE)
+                _, status, usage = os.wait4(proc.pid, 0)
+                pandas = proc.stdout.read().decode().strip()
+                proc.stdout.close()
+                if os.waitstatus_to_exitcode(status):
+                    raise SystemExit(f"{kind} child failed")
+                got.append((usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime, time.perf_counter() - t0))
+            out[kind] = got
+            print(f"{kind:22s} {med(g[0] for g in got):8.0f} MB peak {med(g[1] for g in got):6.2f} s CPU "
+                  f"{med(g[2] for g in got):6.2f} s wall; pandas imported: {pandas}")
+    mb = med(g[0] for g in out["recorder"]) - med(g[0] for g in out["engine"])
+    cpu = med(g[1] for g in out["recorder"]) - med(g[1] for g in out["engine"])
+    print(f"fixed cost             {mb:8.0f} MB      {cpu:6.2f} s CPU")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene", nargs="?", default=str(ROOT / "scenes" / "paper.toml"))
@@ -233,11 +362,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", type=int, help="a synthetic run of this many robots instead")
     ap.add_argument("--scale", type=int, metavar="N",
                     help="the command line on bench/scale.py's open scene of N robots instead")
+    ap.add_argument("--replay", type=int, metavar="N",
+                    help="record one engine run's events on the scale scene of N robots, --runs times")
+    ap.add_argument("--memory", type=int, metavar="N",
+                    help="the resident set a Recorder adds on the scale scene of N robots (Linux)")
+    ap.add_argument("--fixed", action="store_true", help="what importing Rerun and opening a recording cost")
     ap.add_argument("--write-scale", nargs=2, metavar=("N", "FILE"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.write_scale:
         write_scale_scene(int(args.write_scale[0]), Path(args.write_scale[1]))
         return 0
+    if args.memory:
+        return memory(args.memory)
+    if args.fixed:
+        return fixed(args.runs if args.runs != RUNS else SCALE_RUNS)
+    if args.replay:
+        return replay(args.replay, args.runs if args.runs != RUNS else SCALE_RUNS)
     if args.scale:
         return command_line(args.scale, args.runs if args.runs != RUNS else SCALE_RUNS)
     if args.robots:

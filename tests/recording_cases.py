@@ -217,9 +217,11 @@ def lattice_run(n: int, steps: int = 4):
 def shown_robots(ent, times) -> dict[float, dict[int, tuple]]:
     """At each of ``times``, each robot the viewer draws -> its position: from the latest
     ``world/robots`` row, and from each robot's own entity (``world/moving/<id>``) unless
-    cleared. A robot drawn twice fails."""
+    cleared (by its own Clear or a recursive one of ``world/moving``). A robot drawn twice
+    fails."""
     network = [timeline(ent.get("world/robots", []), c) for c in ("Points3D:positions", "Points3D:labels")]
-    own = {int(name.rsplit("/", 1)[1]): timeline(chunks, "Points3D:positions")
+    parent = ent.get("world/moving", [])  # its recursive Clears clear every robot's entity
+    own = {int(name.rsplit("/", 1)[1]): timeline(chunks, "Points3D:positions", ancestors=parent)
            for name, chunks in ent.items() if name.startswith("world/moving/")}
     out = {}
     for t in times:

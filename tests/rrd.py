@@ -85,24 +85,29 @@ def blueprint_rows(path) -> dict[str, dict[str, list]]:
     return out
 
 
-def timeline(chunks, component: str, timeline_name: str = "sim_time") -> list[tuple]:
-    """``[(time, order, value)]`` of every row of ``chunks`` holding ``component``, or a Clear
-    (value None), sorted as the viewer resolves them: by time, then by logging order (the
-    file holds one stream's chunks in the order they were sent)."""
+ROW_ID = "rerun.controls.RowId"
+
+
+def timeline(chunks, component: str, timeline_name: str = "sim_time", ancestors=()) -> list[tuple]:
+    """``[(time, row id, value)]`` of every row of ``chunks`` holding ``component``, or a
+    Clear (value None), sorted as the viewer resolves them: by time, then by row id (Rerun's
+    row ids grow in the order rows are sent, and a latest-at query takes the greatest).
+    ``ancestors``: chunks of an ancestor entity, whose recursive Clears clear this one too."""
     out = []
-    for k, c in enumerate(chunks):
+    for c, own in [(c, True) for c in chunks] + [(c, False) for c in ancestors]:
         b = c.to_record_batch()
         names = b.schema.names
         if timeline_name not in names:
             continue
         times = seconds(b.column(timeline_name))
-        values = b.column(component).to_pylist() if component in names else [None] * len(times)
+        ids = b.column(ROW_ID).to_pylist()
+        values = b.column(component).to_pylist() if own and component in names else [None] * len(times)
         clears = b.column("Clear:is_recursive").to_pylist() if "Clear:is_recursive" in names else [None] * len(times)
-        for i, (t, v, cl) in enumerate(zip(times, values, clears)):
-            if cl is not None:
-                out.append((t, (k, i), None))
+        for t, row, v, cl in zip(times, ids, values, clears):
+            if cl is not None and (own or cl == [True]):
+                out.append((t, row, None))
             elif v is not None:
-                out.append((t, (k, i), v))
+                out.append((t, row, v))
     return sorted(out, key=lambda r: (r[0], r[1]))
 
 

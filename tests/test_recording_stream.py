@@ -322,3 +322,68 @@ def test_a_long_move_is_sent_while_it_goes(tmp_path):
     assert rec.peak_buffered == 16 + 2
     rec.close()
     assert len(rows(chunks_by_entity(path)[moving_path(0)], "Points3D:positions")) == 300
+
+
+def test_one_clear_per_network_row_keeps_moving_robots_drawn(tmp_path):
+    """state_rows=1, growth=1 (rows at 1, 2, 4 placed): robot 2 settles between rows, so the
+    row at 4 placed clears world/moving recursively, once, while robot 3 is still on its way
+    (its steps at 1.5 and 2.5 not sent yet). At every half second each robot is drawn once,
+    at its latest step or arrival, and robot 3 is drawn again at the Clear's instant."""
+    scene, _ = hand_made_run()
+    p = [np.array([5.0 + 3 * r, 5.0, 2.0]) for r in range(5)]
+    ship = np.array([5.0, 5.0, 0.0])
+    E = [ev.Dropped(0.0, 0, 0, 1, 10.0, 2.0, ship), ev.Arrived(0.0, 0, p[0], p[0], 0, 0, 1, 0.1),
+         ev.Dropped(0.0, 1, 0, 2, 10.0, 2.0, ship), ev.Dropped(0.0, 3, 1, 1, 12.0, 3.0, ship),
+         ev.Step(0.5, 1, ship + [0, 0, 1.0]), ev.Arrived(1.0, 1, p[1], p[1], 1, 1, 2, 0.2),
+         ev.Step(1.5, 3, ship + [1.0, 0, 0]), ev.Dropped(1.5, 2, 0, 3, 10.0, 2.0, ship),
+         ev.Arrived(2.0, 2, p[2], p[2], 1, 2, 3, 0.3), ev.Step(2.5, 3, ship + [2.0, 0, 0]),
+         ev.Dropped(2.5, 4, 0, 4, 10.0, 2.0, ship), ev.Arrived(3.0, 4, p[4], p[4], 1, 3, 4, 0.4),
+         ev.Step(3.5, 3, ship + [3.0, 0, 0]), ev.Arrived(4.5, 3, p[3], p[3], 1, 4, 5, 0.5),
+         ev.Finished(5.0, "complete", 0)]
+    path = tmp_path / "clear.rrd"
+    with Recorder(scene, rrd=path, state_rows=1, growth=1) as rec:
+        for e in E:
+            rec(e)
+    ent = chunks_by_entity(path)
+    assert [len(v) for _, v in rows(ent["world/robots"], "Points3D:positions")] == [1, 2, 4, 5]
+    # ... and the final state at close clears robot 3, settled at 4.5 between rows.
+    assert [t for t, _ in rows(ent["world/moving"], "Clear:is_recursive")] == pytest.approx([3.0, 5.0])
+    assert [t for t, _ in rows(ent[moving_path(3)], "Points3D:positions")] == pytest.approx([1.5, 2.5, 3.0, 3.5, 4.5])
+    instants = [0.5 * k for k in range(11)]
+    drawn = shown_robots(ent, instants)
+    for t in instants:
+        latest = {}
+        for e in E:
+            if e.t <= t and isinstance(e, (ev.Step, ev.Arrived)):
+                latest[e.robot] = e.position
+        assert sorted(drawn[t]) == sorted(latest), t
+        np.testing.assert_allclose([drawn[t][r] for r in sorted(latest)], [latest[r] for r in sorted(latest)],
+                                   atol=F32)
+
+
+def test_a_whole_file_is_told_from_a_truncated_one(tmp_path):
+    """rrd_whole reads 16 bytes: a closed recording is whole; cut anywhere (as a full disk
+    would), it is not, and Rerun's reader warns on the same cut files."""
+    import warnings
+
+    from uwcover.sinks.recording import rrd_whole
+
+    scene, events = hand_made_run()
+    path = record(tmp_path, events, scene)
+    assert rrd_whole(path)
+    data = path.read_bytes()
+    for keep in (len(data) - 1, len(data) - 12, len(data) // 2, 3):
+        cut = tmp_path / f"cut{keep}.rrd"
+        cut.write_bytes(data[:keep])
+        assert not rrd_whole(cut), keep
+        if keep > 100:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    rr.chunk.RrdReader(str(cut))
+                except Exception:  # noqa: BLE001 - refused outright counts too
+                    caught.append(None)
+            assert caught, keep
+    other = tmp_path / "other.rrd"
+    other.write_bytes(b"not a recording, but long enough to have a tail RRF2FOOT....")
+    assert not rrd_whole(other)

@@ -282,16 +282,13 @@ def _recording(work, rrd):
 def check_recording(staged: Path, rrd: Path) -> None:
     """The recording at ``staged`` must be a whole ``.rrd`` (Rerun writes its footer last; a
     full disk truncates it without an error). Raises :class:`~uwcover.files.OutputError`."""
-    import warnings
-
     from uwcover.files import OutputError
-
-    import rerun as rr
+    from uwcover.sinks.recording import rrd_whole
 
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            rr.chunk.RrdReader(str(staged))
-    except Exception as err:  # noqa: BLE001 - a warning (no footer) or a decode error alike
-        raise OutputError(rrd, "", f"the recording was not written whole (disk full?): "
-                          f"{str(err).splitlines()[0][:200]}") from None
+        whole = rrd_whole(staged)
+    except OSError:
+        whole = False
+    if not whole:
+        raise OutputError(rrd, "", "the recording was not written whole (disk full?): "
+                          "it does not end with Rerun's footer")

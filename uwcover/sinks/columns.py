@@ -12,6 +12,7 @@ None). Values: ``vec3`` ``(m, 3)`` float, ``strips`` ``(m, 2, 3)`` float (segmen
 """
 from __future__ import annotations
 
+import sys
 from functools import lru_cache
 
 import numpy as np
@@ -30,10 +31,47 @@ _TEMPLATES = (
     lambda: rr.Clear.columns(is_recursive=np.zeros(1, dtype=bool)),
     lambda: rr.Scalars.columns(scalars=np.zeros(1)),
     lambda: rr.TextLog.columns(text=["a"], level=["INFO"]),
+    # The links' margins [dB] (world/margins): a value of the recorder's own, one per link.
+    lambda: rr.AnyValues.columns(margin_db=np.zeros(1)),
+    lambda: rr.LineStrips3D.columns(strips=np.zeros((1, 2, 3), np.float32), labels=["a"]),
 )
 
 #: ``Ellipsoids3D:fill_mode`` as Rerun stores it (the enum's value).
 MAJOR_WIREFRAME = 1
+
+
+def skip_pandas_probe() -> bool:
+    """Keep pyarrow from importing pandas to ask whether an input is a pandas object.
+
+    pyarrow's first ``pa.array`` (Rerun calls it for every archetype) imports pandas, when it
+    is installed, only to tell Series and DataFrames apart: about 40 MB and 0.25 s of CPU in
+    a process that never uses pandas. This answers that probe with "no pandas" once, while
+    pandas is not imported yet; explicit pandas calls (``to_pandas``, ``from_pandas``)
+    import it as usual later, since pyarrow retries the import whenever one needs it. Until
+    then, ``pa.array(a_series)`` converts the Series as a sequence. Returns whether the
+    probe was answered here (False if pandas or the probe came first)."""
+    if "pandas" in sys.modules:
+        return False
+    finder = _NoPandas()
+    sys.meta_path.insert(0, finder)
+    try:
+        pa.lib._pandas_api.have_pandas  # noqa: B018 - the probe, answered without pandas
+    finally:
+        sys.meta_path.remove(finder)
+    return finder.refused
+
+
+class _NoPandas:
+    """An import hook that refuses pandas (and only while the probe runs)."""
+
+    def __init__(self) -> None:
+        self.refused = False
+
+    def find_spec(self, name: str, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            self.refused = True
+            raise ModuleNotFoundError(f"{name} skipped by uwcover's recorder", name=name)
+        return None
 
 
 class Column:

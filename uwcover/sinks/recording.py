@@ -21,12 +21,13 @@ viewer shows (see Thinning for when rows come).
                                             it: a row per recorded Step (see Decimation),
                                             then, if it settles between network rows, a row
                                             where it settled with its Sphere^dc
-                                            (Ellipsoids3D); cleared (``rr.Clear``) at the
-                                            first ``world/robots`` row that holds it
+                                            (Ellipsoids3D); cleared at the first
+                                            ``world/robots`` row that holds it (see Thinning)
     ``world/robots``                        Points3D, every robot placed so far at its true
                                             position (label = id, colour = ship, grey once
                                             broken), and Ellipsoids3D, the Sphere^dc of every
-                                            working robot; a network entity
+                                            working robot (the sensing sphere, at r_d, with
+                                            ``sensing.ranges = "separate"``); a network entity
     ``world/estimates``                     Points3D, the localized positions, and
                                             LineStrips3D, true position -> estimate
     ``world/frontier``                      Points3D, every open frontierPoint of every robot
@@ -46,6 +47,14 @@ viewer shows (see Thinning for when rows come).
                                             first FrontierChanged reported (the engine emits
                                             no sonar event: rays ending on an obstacle, and
                                             free ones already covered, are not known here)
+    ``world/margins``                       LineStrips3D, with ``[acoustics]`` only: every link
+                                            (either way) coloured by its margin
+                                            (:func:`margin_colors`), labelled in dB, with the
+                                            margin [dB] as a ``margin_db`` value per link
+                                            (:func:`link_margins`); a network entity
+    ``world/current``                       Arrows3D, static, with ``[current]`` only: the
+                                            water's velocity at the centres of a coarse grid
+                                            over the workspace box (:func:`current_arrows`)
     ``metrics/coverage_estimate``           Scalars, the lattice coverage estimate of the
                                             workspace box (from Arrived); the verified
                                             figure is the verdict's
@@ -82,8 +91,13 @@ n: the file grows linearly); at every instant a robot breaks; and the final stat
 Changes that are not due wait for the next row. In between, each robot placed since the
 last row is drawn from its own entity (``world/moving/<id>``, its last row), so at every
 instant the viewer shows every robot once, where it is; the estimates, frontier, graph and
-routes show the state of the last row. ``state_rows=None`` gives a row at every change. Scalars, the log
-and the verdict are whole.
+routes show the state of the last row. A network row clears the own entities of the robots
+it now shows: when some of them settled before its instant, with one recursive ``rr.Clear``
+of ``world/moving`` (one chunk, not one a robot), after which each robot still on its way is
+drawn again at that instant at its latest recorded step (a row beyond Decimation's K); else
+with a ``rr.Clear`` of each robot's entity. At one instant, the viewer orders a Clear and
+the rows it hides by row id, the order they were sent. ``state_rows=None`` gives a row at
+every change. Scalars, the log and the verdict are whole.
 
 Live viewers. ``connect`` first checks that something accepts a TCP connection at the
 address's host and port within ``timeout`` seconds, and ``spawn`` that the viewer it started
@@ -99,8 +113,11 @@ the run: a moving robot's steps until it arrives or ``flush_steps`` of them, and
 and the log's rows in batches of ``series_rows`` (:attr:`Recorder.buffered_rows`); the
 network rows are sent when made. The columns are built from numpy arrays in
 :mod:`uwcover.sinks.columns` (an archetype's ``.columns`` costs far more per call, and a big
-run sends a few thousand chunks, one or two per robot). When a viewer watches live (``spawn``
-/ ``connect``), every robot's buffered steps and the series go out at every arrival too.
+run sends about one chunk per robot). Whatever the run, ``import rerun`` and opening the
+stream cost about 0.6 s of CPU and 72 MB (``bench/record.py --fixed``); pyarrow would import pandas
+on its first array (40 MB more), which :func:`~uwcover.sinks.columns.skip_pandas_probe`
+avoids. When a viewer watches live (``spawn`` / ``connect``), every robot's buffered steps
+and the series go out at every arrival too.
 """
 from __future__ import annotations
 
@@ -120,10 +137,12 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from uwcover import events as ev
+from uwcover.algorithm.acoustics import margin_db
+from uwcover.algorithm.current import field_of
 from uwcover.errors import InputError
 from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
-from uwcover.sinks.columns import MAJOR_WIREFRAME, column, times
+from uwcover.sinks.columns import MAJOR_WIREFRAME, column, skip_pandas_probe, times
 from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
                                    SHIP_COLORS, WORKSPACE_COLOR, ship_color)
 
@@ -140,6 +159,8 @@ ERROR_RADIUS = 0.2
 EDGE_RADIUS = 0.15
 SPHERE_LINE_RADIUS = 0.1
 SONAR_RADIUS = 0.1
+MARGIN_RADIUS = 0.25     # drawn over the graph's edges (EDGE_RADIUS)
+CURRENT_RADIUS = 0.3
 
 MAX_STEPS = 64           # Step rows per move, at most (see Decimation)
 STATE_ROWS = 32          # network rows at every change up to this many placed robots
@@ -151,6 +172,11 @@ FLUSH_TIMEOUT = 10.0     # [s] for a viewer to take the data on close
 SPAWN_PORT = 9876
 SPAWN_SETTLE = 1.5       # [s] a spawned viewer must still answer after this
 URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
+CURRENT_GRID = 5         # current arrows per axis of the workspace box
+CURRENT_FILL = 0.8       # the fastest arrow spans this share of a grid cell
+MARGIN_SPAN_DB = 20.0    # [dB] link margins from 0 (red) to this and above (green)
+MARGIN_MIN_M = 1.0       # [m] shorter links take this distance (TL's reference distance)
+CURRENT_COLOR = (0, 190, 255)
 
 MOVING = "world/moving"
 ROBOTS = "world/robots"
@@ -159,6 +185,8 @@ FRONTIER = "world/frontier"
 GRAPH = "world/graph"
 ROUTES = "world/routes"
 SONAR = "world/sonar"
+MARGINS = "world/margins"
+CURRENT = "world/current"
 BLUEPRINT = "world/blueprint"
 LOG = "log"
 VERDICT = "world/verify/summary"
@@ -300,6 +328,48 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return (out / np.where(norm > 0, norm, 1.0)).astype(np.float32)
 
 
+def current_grid(lo, hi, n: int = CURRENT_GRID) -> np.ndarray:
+    """The centres of an ``n`` x ``n`` x ``n`` grid of equal cells over the box ``lo``..``hi``
+    ``(3,)`` [m]: ``(n**3, 3) float`` [m], x slowest, z fastest."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    axes = [lo[a] + (np.arange(n) + 0.5) * (hi[a] - lo[a]) / n for a in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def current_arrows(scene: Scene, n: int = CURRENT_GRID, field=None) -> tuple[np.ndarray, np.ndarray, float]:
+    """The current's arrows: origins ``(n**3, 3)`` [m] (:func:`current_grid` over the
+    workspace box), vectors ``(n**3, 3)`` [m] = velocity [m/s] x scale, and the scale [s]:
+    the fastest arrow spans :data:`CURRENT_FILL` of the smallest cell side (scale 0 in still
+    water). ``field``: the scene's (``uwcover.algorithm.current.field_of``) when None."""
+    ws = scene.workspace
+    origins = current_grid(ws.min, ws.max, n)
+    if field is None:
+        field = field_of(scene.current, scene.path or "<scene>")
+    velocity = np.asarray(field.velocity(origins), dtype=float).reshape(-1, 3)
+    fastest = float(np.max(np.linalg.norm(velocity, axis=1), initial=0.0))
+    cell = float(np.min((np.asarray(ws.max, dtype=float) - np.asarray(ws.min, dtype=float)) / n))
+    scale = CURRENT_FILL * cell / fastest if fastest > 0 else 0.0
+    return origins, velocity * scale, scale
+
+
+def link_margins(model, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The acoustic margin [dB] (``uwcover.algorithm.acoustics.margin_db``) of links between
+    ``a`` and ``b`` ``(k, 3)`` [m]: over their distance (at least :data:`MARGIN_MIN_M`) at
+    their mean depth (z). ``(k,) float``."""
+    a, b = np.asarray(a, dtype=float).reshape(-1, 3), np.asarray(b, dtype=float).reshape(-1, 3)
+    d = np.maximum(np.linalg.norm(b - a, axis=1), MARGIN_MIN_M)
+    return np.asarray(margin_db(model, d, 0.5 * (a[:, 2] + b[:, 2])), dtype=float).reshape(-1)
+
+
+def margin_colors(margins: np.ndarray) -> np.ndarray:
+    """Packed colours of link margins [dB]: red at 0 dB and below, yellow at half
+    :data:`MARGIN_SPAN_DB`, green at it and above (linear in between). ``(k,) uint32``."""
+    u = np.clip(np.asarray(margins, dtype=float) / MARGIN_SPAN_DB, 0.0, 1.0)
+    r = np.round(255 * np.clip(2.0 - 2.0 * u, 0.0, 1.0)).astype(np.uint32)
+    g = np.round(255 * np.clip(2.0 * u, 0.0, 1.0)).astype(np.uint32)
+    return (r << 24) | (g << 16) | np.uint32(255)
+
+
 def _f32(values, shape: tuple[int, ...] = (-1, 3)) -> np.ndarray:
     # A fresh float32 array: Rerun keeps a reference to float32 input, so never hand it the
     # caller's array.
@@ -378,6 +448,25 @@ def grpc_address(addr: str, flag: str = "--connect") -> tuple[str, str, int]:
     return f"{parts.scheme}://{netloc}/proxy", host, port
 
 
+#: How a whole ``.rrd`` file starts, and ends (Rerun writes its footer's magic and a 4-byte
+#: version last; a full disk truncates the file without an error).
+RRD_HEAD, RRD_TAIL = b"RRF2", b"RRF2FOOT"
+
+
+def rrd_whole(path: Path | str) -> bool:
+    """Whether the ``.rrd`` file at ``path`` was written whole: it starts with
+    :data:`RRD_HEAD` and its last 12 bytes are :data:`RRD_TAIL` and the footer's version.
+    Reads 16 bytes, whatever the file's size (decoding it, ``rr.chunk.RrdReader``, reads
+    the whole index)."""
+    with open(path, "rb") as f:
+        head = f.read(len(RRD_HEAD))
+        f.seek(0, os.SEEK_END)
+        if f.tell() < len(RRD_HEAD) + len(RRD_TAIL) + 4:
+            return False
+        f.seek(-(len(RRD_TAIL) + 4), os.SEEK_END)
+        return head == RRD_HEAD and f.read(len(RRD_TAIL)) == RRD_TAIL
+
+
 def answers(host: str, port: int, timeout: float) -> bool:
     """Whether something accepts a TCP connection at ``host:port`` within ``timeout`` [s]
     (retried until then: a viewer may still be starting)."""
@@ -443,6 +532,13 @@ def _layer_columns(entity: str, p: list) -> list:
         return [column("LineStrips3D:strips", _cat(p, (2, 3)), [len(x) for x in p]),
                 column("LineStrips3D:colors", _each(_rgba(FRONTIER_COLOR), n)),
                 column("LineStrips3D:radii", _each(SONAR_RADIUS, n))]
+    if entity == MARGINS:
+        lengths = [len(x[0]) for x in p]
+        return [column("LineStrips3D:strips", _cat([x[0] for x in p], (2, 3)), lengths),
+                column("LineStrips3D:colors", _cat([x[1] for x in p], (), np.uint32), lengths),
+                column("LineStrips3D:labels", [s for x in p for s in x[2]], lengths),
+                column("LineStrips3D:radii", _each(MARGIN_RADIUS, n)),
+                column("margin_db", _cat([x[3] for x in p], (), np.float64), lengths)]
     if entity == FRONTIER:
         return [column("Points3D:positions", _cat(p, (3,)), [len(x) for x in p]),
                 column("Points3D:colors", _each(_rgba(FRONTIER_COLOR), n)),
@@ -516,6 +612,7 @@ class Recorder:
             raise ValueError(f"max_steps must be >= 2 (the first and the last step), got {max_steps}")
         if growth is not None and growth < 1:
             raise ValueError(f"growth must be >= 1, got {growth}")
+        skip_pandas_probe()  # pandas is 40 MB that no recording needs (see the function)
         self.scene = scene
         self.flush_steps = flush_steps
         self.series_rows = series_rows
@@ -567,7 +664,7 @@ class Recorder:
         self._stream_drops = -1
         self._t = 0.0
         self._ship: dict[int, int] = {}
-        self._r_dc: dict[int, float] = {}
+        self._sphere: dict[int, float] = {}             # its sphere's radius: r_dc, or r_d [m]
         self._where: dict[int, np.ndarray] = {}          # last position sent [m]
         self._steps: dict[int, list[tuple[float, int, np.ndarray]]] = {}  # step rows not sent yet
         self._placed: dict[int, np.ndarray] = {}         # true position on arrival [m]
@@ -582,6 +679,7 @@ class Recorder:
         self._broke = False                              # ... among them a break
         self._arrived_now: list[int] = []                # robots arrived at the current instant
         self._moved: set[int] = set()                    # robots shown in their own entity
+        self._settled: set[int] = set()                  # ... of which with a settled row
         self._last_row = 0                               # robots placed at the last network row
         self._series: dict[str, _Series] = {}
         self._max_error = 0.0
@@ -608,6 +706,8 @@ class Recorder:
             GRAPH: self._graph_row, FRONTIER: self._frontier_row, ROBOTS: self._robots_row,
             ESTIMATES: self._estimates_row, SONAR: self._sonar_row, ROUTES: self._routes_row,
         }
+        if scene.acoustics is not None:  # a row whenever the graph's (margins follow the links)
+            self._layers[MARGINS] = self._margins_row
         self._log_scene()
 
     # -- the sink -------------------------------------------------------------------------
@@ -767,13 +867,19 @@ class Recorder:
     def _network_rows(self) -> None:
         """One row, at the current instant, of every network entity that changed since its
         last row; robots shown in their own entity only until now are cleared there."""
+        if GRAPH in self._dirty:
+            self._dirty.add(MARGINS)
         for entity, build in self._layers.items():
             if entity in self._dirty:
                 _send_row(self.stream, entity, self._t, self._drops, build())
         if ROBOTS in self._dirty:
             self._last_row = len(self._placed)
-            for robot in [r for r in self._moved if r in self._placed]:
-                self._clear_moving(robot)
+            shown = [r for r in self._moved if r in self._placed]
+            if self._settled:  # robots settled between rows: one Clear for them all
+                self._clear_all_moving()
+            else:
+                for robot in shown:
+                    self._clear_moving(robot)
         self._dirty.clear()
 
     def _graph_row(self):
@@ -782,18 +888,38 @@ class Recorder:
         return (np.array([[where[a], where[b]] for a, b in pairs], dtype=np.float32).reshape(-1, 2, 3),
                 _u32([self._color(a) for a, _ in pairs]))
 
+    def _margins_row(self):
+        """Every link once (either way), from where its robots are: segments, colours,
+        labels and margins [dB]."""
+        where = {r: self._position(r) for pair in self._edges for r in pair}
+        pairs = sorted({(min(a, b), max(a, b)) for a, b in self._edges
+                        if where[a] is not None and where[b] is not None})
+        a = np.array([where[p[0]] for p in pairs], dtype=float).reshape(-1, 3)
+        b = np.array([where[p[1]] for p in pairs], dtype=float).reshape(-1, 3)
+        margins = link_margins(self.scene.acoustics, a, b)
+        return (np.stack([a, b], axis=1).astype(np.float32), margin_colors(margins),
+                [f"{m:.1f} dB" for m in margins], margins)
+
+    def _sensing_range(self, e: ev.Dropped) -> float:
+        """The radius of robot ``e.robot``'s sphere [m]: r_dc, or its r_d with
+        ``sensing.ranges = "separate"`` (from its ship's manifest)."""
+        if self.scene.sensing.ranges != "separate":
+            return float(e.r_dc)
+        specs = self.scene.ships[e.ship].robots
+        return float(specs[e.index - 1].sensing_range) if 0 < e.index <= len(specs) else float(e.r_dc)
+
     def _frontier_row(self):
         return _cat([self._frontier[r] for r in sorted(self._frontier) if r not in self._broken], (3,))
 
     def _robots_row(self):
         ids = sorted(self._placed)
-        working = [r for r in ids if r not in self._broken and r in self._r_dc]
+        working = [r for r in ids if r not in self._broken and r in self._sphere]
         broken = _rgba(BROKEN_COLOR)
         return (_cat([self._placed[r] for r in ids], (3,)),
                 _u32([broken if r in self._broken else self._color(r) for r in ids]),
                 [str(r) for r in ids],
                 _cat([self._placed[r] for r in working], (3,)),
-                np.repeat(np.array([self._r_dc[r] for r in working], dtype=np.float32).reshape(-1, 1), 3, axis=1),
+                np.repeat(np.array([self._sphere[r] for r in working], dtype=np.float32).reshape(-1, 1), 3, axis=1),
                 _u32([self._color(r, SPHERE_ALPHA) for r in working]))
 
     def _color(self, robot: int, alpha: int = 255) -> int:
@@ -868,12 +994,34 @@ class Recorder:
             # (every component is about half a kilobyte of schema in each chunk)
             last = [0] * (n - 1) + [1]
             columns += [column("Ellipsoids3D:centers", self._placed[robot], last),
-                        column("Ellipsoids3D:half_sizes", [self._r_dc.get(robot, 0.0)] * 3, last),
+                        column("Ellipsoids3D:half_sizes", [self._sphere.get(robot, 0.0)] * 3, last),
                         column("Ellipsoids3D:colors", [self._color(robot, SPHERE_ALPHA)], last)]
         self.stream.send_columns(moving_path(robot), indexes=times(seconds, drops), columns=columns)
         self._moved.add(robot)
+        if settled:
+            self._settled.add(robot)
         if buf:
             self._where[robot] = buf[-1][2]
+
+    def _clear_all_moving(self) -> None:
+        """From this instant on ``world/robots`` shows every placed robot: one recursive
+        Clear of ``world/moving``, then each robot still on its way drawn again at this
+        instant where the viewer showed it (its latest recorded step), since the Clear hides
+        its earlier rows too."""
+        self.stream.send_columns(MOVING, indexes=times([self._t], [self._drops]),
+                                 columns=[column("Clear:is_recursive", [True])])
+        for robot in sorted((self._moved | set(self._steps)) - set(self._placed)):
+            shown = [row[2] for row in self._steps.get(robot, ()) if row[0] <= self._t]
+            where = shown[-1] if shown else self._where.get(robot) if robot in self._moved else None
+            if where is None:
+                continue
+            self.stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
+                                     columns=[column("Points3D:positions", where),
+                                              column("Points3D:colors", [self._color(robot)]),
+                                              column("Points3D:radii", [STEP_RADIUS])])
+            self._moved.add(robot)
+        self._moved -= set(self._placed)
+        self._settled.clear()
 
     def _clear_moving(self, robot: int) -> None:
         """From this instant on ``world/robots`` shows ``robot``: clear its own entity."""
@@ -905,6 +1053,12 @@ class Recorder:
                 triangle_indices=np.array(faces, dtype=np.uint32, copy=True),
                 vertex_normals=normals,
                 albedo_factor=_rgba(OBSTACLE_COLOR)), static=True)
+        if self.scene.current is not None:
+            origins, vectors, scale = current_arrows(self.scene)
+            s.log(CURRENT, rr.Arrows3D(origins=_f32(origins), vectors=_f32(vectors), radii=CURRENT_RADIUS,
+                                       colors=_u32([_rgba(CURRENT_COLOR)])), static=True)
+            self._text(f"current ({self.scene.current.kind}): {len(origins)} arrows at the centres of a "
+                       f"{CURRENT_GRID}^3 grid over the box, length = velocity x {scale:.3g} s")
         ships = self.scene.ships
         s.log("world/ships", rr.Points3D(
             _f32([sh.position for sh in ships]), radii=SHIP_RADIUS,
@@ -925,7 +1079,7 @@ class Recorder:
         self.stream.set_time("deployment", sequence=self._drops)
         self._stream_drops = self._drops
         self._ship[e.robot] = e.ship
-        self._r_dc[e.robot] = float(e.r_dc)
+        self._sphere[e.robot] = self._sensing_range(e)
         self._speed[e.robot] = float(e.speed)
         self._where[e.robot] = np.array(e.position, dtype=float)
         self._new_move(e.robot)
