@@ -3,9 +3,11 @@ the greedy plus the continuous fit (``uwcover.analysis.fitted``), on one scene's
 fleet with its obstacles removed (as the estimate plans it), each judged by the verifier.
 
 The two are run in turn in one process, ``--repeats`` times; the script prints each run and
-the medians, and the ratio of the fitted plan's time to the greedy's.
+the medians, and the ratio of the fitted plan's time to the greedy's. Each plan is judged at
+its resolution and at ``--judge`` (1 m by default, the verifier's own default and the grid
+the policies are judged on), with the volume of the holes the verifier finds there.
 
-    python bench/planned.py [--scene scenes/paper-open.toml] [--resolution 2] [--repeats 3]
+    python bench/planned.py [--scene scenes/paper-open.toml] [--resolution 2] [--judge 1] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -24,10 +26,18 @@ from uwcover.analysis.planned import plan  # noqa: E402
 from uwcover.pipeline import load  # noqa: E402
 
 
+def _verdict(v) -> str:
+    if v.passed:
+        return "PASS"
+    holes = v.checks["coverage"].figures.get("hole_volume_m3") if "coverage" in v.checks else None
+    return "FAIL " + ",".join(v.failed_checks) + (f" ({holes:g} m^3 of holes)" if holes is not None else "")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", type=Path, default=ROOT / "scenes" / "paper-open.toml")
     ap.add_argument("--resolution", type=float, default=2.0, help="check grid [m] (default 2)")
+    ap.add_argument("--judge", type=float, default=1.0, help="a second verifier grid [m] (default 1)")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     scene = open_scene(load(args.scene))
@@ -41,9 +51,11 @@ def main() -> int:
             v = verify.check(p.deployment, scene, resolution=args.resolution)
             times[name].append(dt)
             robots[name] = p.robots
-            print(f"run {k + 1}  {name:<13} {p.robots:>3} robots  {dt:7.1f} s  verifier "
-                  f"{'PASS' if v.passed else 'FAIL ' + ','.join(v.failed_checks)} at {args.resolution:g} m",
-                  flush=True)
+            line = (f"run {k + 1}  {name:<13} {p.robots:>3} robots  {dt:7.1f} s  verifier "
+                    f"{_verdict(v)} at {args.resolution:g} m")
+            if args.judge != args.resolution:
+                line += f", {_verdict(verify.check(p.deployment, scene, resolution=args.judge))} at {args.judge:g} m"
+            print(line, flush=True)
     base = statistics.median(times["greedy"])
     for name in times:
         med = statistics.median(times[name])

@@ -130,3 +130,103 @@ def test_no_plan_when_no_robot_can_reach_another():
     from uwcover.algorithm.blueprint import blueprint
 
     assert blueprint([0, 0, 0], [50, 50, 50], [[25, 25, 0]], [[4.0] * 10], 3.0) is None
+
+
+# ---- plans in tiles (uwcover/algorithm/tiles.py), on a box scaled down: 10 m robots ----
+
+SMALL_R, SMALL_MARGIN = 10.0, 0.5
+
+
+@pytest.fixture
+def small_tiles(monkeypatch):
+    """The tiled path on a box scaled down: a 40 x 20 x 20 m box, two ships of 60 robots of
+    r_dc 10 m; with the single fit's cap lowered to 4 robots and tiles of 5 robots, the box
+    is planned in 2 x 1 x 1 tiles (a tile's samples and candidate sites scaled down with it,
+    so the test stays cheap; its check grid is the real one)."""
+    from uwcover.algorithm import blueprint as bp, tiles
+
+    monkeypatch.setattr(bp, "MAX_ROBOTS", 4)
+    monkeypatch.setattr(bp, "TILED", True)
+    monkeypatch.setattr(tiles, "ROBOTS_PER_TILE", 5)
+    monkeypatch.setattr(tiles, "TILE_SAMPLES", 700)
+    monkeypatch.setattr(tiles, "TILE_SPOTS", 800)
+    monkeypatch.setattr(tiles, "TILE_TRIES", 2)
+    lo, hi = np.zeros(3), np.array([40.0, 20.0, 20.0])
+    roots = [[5.0, 5.0, 0.0], [35.0, 15.0, 0.0]]
+    radii = [[SMALL_R] * 60, [SMALL_R] * 60]
+    assert tiles.tile_count(lo, hi, radii, SMALL_MARGIN) == 2
+
+    def make(say=lambda text: None):
+        return bp.fit_blueprint(lo, hi, roots, radii, SMALL_MARGIN, say=say)
+
+    return lo, hi, roots, make
+
+
+def test_a_tiled_plan_covers_its_box_with_every_site_reachable_in_order(small_tiles):
+    from scipy.spatial import cKDTree
+
+    from uwcover.algorithm.blueprint import in_reach
+
+    told = []
+    lo, hi, roots, make = small_tiles
+    plan = make(told.append)
+    assert any("planned in tiles" in t for t in told) and sum("blueprint tile" in t for t in told) == 2
+    # Measured: 18 robots. The ball-volume bound is 16,000 / 3,591 m^3: at least 5.
+    assert plan is not None and 5 <= plan.robots <= 24
+    np.testing.assert_array_equal(plan.sites[:2], roots)
+    # Brute force, on a 0.5 m grid (finer than the tiles' own check grid of 0.8 m) over the
+    # whole box, seams included: every point within some site's r_dc, and all but a few
+    # within r_dc less the share of the margin the plan keeps for placement error.
+    g = [np.linspace(lo[a], hi[a], int((hi[a] - lo[a]) / 0.5) + 1) for a in range(3)]
+    points = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
+    d, _ = cKDTree(plan.sites).query(points)      # all radii are 10 m
+    assert d.max() <= SMALL_R, f"a point {d.max() - SMALL_R:.2f} m outside every ball"
+    assert (d <= SMALL_R - (1 - COVER_SLACK) * SMALL_MARGIN).mean() > 0.99
+    # Reachable in the plan's order: each robot within min(r_i, r_j) - 2 margin of an earlier
+    # robot of its ship, each ship's robots in drop order.
+    assert in_reach(plan.sites, plan.radius, plan.ship, SMALL_MARGIN, lo, hi)
+    for i in range(2, plan.robots):
+        mine = [j for j in range(i) if plan.ship[j] == plan.ship[i]]
+        gap = min(np.linalg.norm(plan.sites[i] - plan.sites[j]) for j in mine)
+        assert gap <= SMALL_R - 2 * SMALL_MARGIN + 1e-9, f"robot {i} out of reach"
+    for s in (0, 1):
+        assert plan.index[plan.ship == s].tolist() == list(range(int((plan.ship == s).sum())))
+
+
+def test_a_tiled_plan_is_deterministic(small_tiles):
+    make = small_tiles[-1]
+    a, b = make(), make()
+    assert np.array_equal(a.sites, b.sites) and np.array_equal(a.ship, b.ship)
+    assert np.array_equal(a.index, b.index) and np.array_equal(a.radius, b.radius)
+
+
+def test_a_box_past_the_single_fit_gets_no_plan_untiled_and_says_why(monkeypatch):
+    from uwcover.algorithm import blueprint as bp
+
+    monkeypatch.setattr(bp, "MAX_ROBOTS", 4)
+    told = []
+    lo, hi = np.zeros(3), np.array([40.0, 20.0, 20.0])
+    radii = [[SMALL_R] * 60, [SMALL_R] * 60]
+    assert bp.fit_blueprint(lo, hi, [[5.0, 5.0, 0.0], [35.0, 15.0, 0.0]], radii, SMALL_MARGIN,
+                            say=told.append) is None
+    assert told == ["no blueprint: the box needs more than 4 robots for one fit; "
+                    "volume_greedy places every robot"]
+
+
+def test_a_box_just_past_the_tile_cap_gets_no_plan_and_says_why(monkeypatch):
+    from uwcover.algorithm import blueprint as bp, tiles
+
+    monkeypatch.setattr(bp, "TILED", True)
+    from uwcover.algorithm.blueprint import fit_blueprint
+
+    radii = [[SMALL_R] * 2000]
+    lo = np.zeros(3)
+    side = tiles.tile_side(radii, SMALL_MARGIN)
+    hi = np.array([side * 13, side * 5, 20.0])
+    assert tiles.tile_count(lo, hi, radii, SMALL_MARGIN) == 65 == tiles.MAX_TILES + 1
+    told = []
+    assert fit_blueprint(lo, hi, [[5.0, 5.0, 0.0]], radii, SMALL_MARGIN, say=told.append) is None
+    assert told[-1] == ("no blueprint: the box needs 65 tiles, more than 64; "
+                        "volume_greedy places every robot")
+    # one tile fewer along x is under the cap
+    assert tiles.tile_count(lo, [side * 12.4, side * 5, 20.0], radii, SMALL_MARGIN) == 60

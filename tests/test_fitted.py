@@ -31,6 +31,9 @@ def test_the_fit_needs_fewer_robots_than_the_greedy_and_passes_the_verifier(tmp_
     assert fit.robots <= 7 and fit.uncovered == 0
     v = verify.check(fit.deployment, scene, resolution=3.0)
     assert v.passed, v.summary()
+    # Held to 1 m cells as well (planned.FINE_RESOLUTION): the verifier's default passes too.
+    v = verify.check(fit.deployment, scene, resolution=1.0)
+    assert v.passed, v.summary()
     # The ship drops a prefix of its manifest, the first robot at the ship.
     robots = fit.deployment.robots
     assert [r.index for r in robots] == list(range(1, fit.robots + 1))
@@ -89,3 +92,20 @@ def test_the_estimate_reports_the_fitted_plan_and_how_it_was_made(tmp_path, caps
     assert planned["method"] == "greedy + fit" and planned["robots"] <= 7 and planned["verdict"] == "pass"
     line = [x for x in capsys.readouterr().out.splitlines() if "planned placement" in x][0]
     assert line.split()[4] == str(planned["robots"]) and line.endswith("greedy + fit")
+
+
+def test_missed_fine_finds_the_cells_no_ball_holds():
+    # Brute force on a 10 x 8 x 6 m box at 1 m (480 cell centres) against two balls, one of
+    # them centred on a cell centre with a radius just short of its neighbours (1 m away).
+    from uwcover.analysis.planned import cell_centres
+
+    lo, hi = np.zeros(3), np.array([10.0, 8.0, 6.0])
+    sites = np.array([[2.5, 2.5, 2.5], [8.0, 6.0, 3.0]])
+    radius = np.array([0.999, 4.0])
+    got = fitted.missed_fine(sites, radius, lo, hi, 1.0)
+    cells = cell_centres(lo, hi, 1.0)
+    inside = (np.linalg.norm(cells[:, None] - sites[None], axis=2) <= radius).any(axis=1)
+    assert len(cells) == 480 and len(got) == int((~inside).sum())
+    assert {tuple(p) for p in got.tolist()} == {tuple(p) for p in cells[~inside].tolist()}
+    assert not any(np.allclose(p, [2.5, 2.5, 2.5]) for p in got)     # its own centre is held
+    assert any(np.allclose(p, [3.5, 2.5, 2.5]) for p in got)         # 1 m off is not

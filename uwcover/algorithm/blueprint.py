@@ -22,6 +22,10 @@ ships' robots in turn, each its own ship's next one):
    reach of every earlier robot of its ship), and keep the result if a finer check grid is
    covered and every robot is in reach. Stop at the first N that fails.
 
+A box whose greedy start needs more than :data:`MAX_ROBOTS` robots gets no plan (the run is
+``volume_greedy``'s), unless :data:`TILED` is set: then, with a fleet larger than that, it is
+planned in tiles (:mod:`.tiles`). Every other box gets the plan above.
+
 "In reach" is the engine's rule for a link both ways with room for the placement error:
 ||c_i - c_j|| <= min(r_i, r_j) - 2 margin.
 A site covers with r - margin, so a robot the placement error moves by up to ``margin``
@@ -32,11 +36,16 @@ box corner moved by 1e-9 relative gives other sites), so that is what must hold.
 """
 from __future__ import annotations
 
+import logging
+import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from uwcover.algorithm import portable
+
+log = logging.getLogger(__name__)
 
 #: Sample spacing as a fraction of the smallest radius, and the check grid's (finer).
 SAMPLE_FRACTION = 0.16
@@ -44,6 +53,10 @@ CHECK_FRACTION = 0.08
 MAX_SAMPLES = 20_000     # the spacing grows in a large box to keep to this
 MAX_CHECKS = 150_000
 MAX_ROBOTS = 48          # a box that needs more is left to volume_greedy
+#: Plan a box past :data:`MAX_ROBOTS` in tiles (:mod:`.tiles`). Off: on a 400 x 400 x 200 m
+#: box with two ships of 100 paper robots the tiled plan took 74 robots and 71 s, and the run
+#: 72 robots against volume_greedy's 64 (``python bench/tiles.py``, docs/placement.md).
+TILED = False
 #: The smoothing stages of the fit: soft-minimum sharpness [1/m] and reach-penalty weight.
 STAGES = ((0.2, 1.0), (1.0, 10.0), (5.0, 100.0), (20.0, 1000.0))
 MAX_ITERATIONS = 150     # L-BFGS iterations per stage
@@ -232,49 +245,92 @@ def in_reach(sites: np.ndarray, radius: np.ndarray, ship: np.ndarray, margin: fl
     return bool(np.all(((dd <= limit) & earlier).any(axis=1) | ~earlier.any(axis=1)))
 
 
-def blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Blueprint | None:
+def blueprint(lo, hi, roots, radii: list[list[float]], margin: float,
+              say: Callable[[str], None] | None = None) -> Blueprint | None:
     """:func:`fit_blueprint`, kept on disk (:mod:`uwcover.cache`): the same box, ships,
-    fleet and margin give the entry a first call made, on any later run."""
+    fleet and margin give the entry a first call made, on any later run. Where there is no
+    plan, why is told to ``say`` (and logged), from the entry too."""
     from uwcover import cache
 
     key = ([float(v) for v in lo], [float(v) for v in hi],
            [[float(v) for v in r] for r in np.asarray(roots, dtype=float).reshape(-1, 3)],
-           [[float(r) for r in rs] for rs in radii], float(margin))
-    return cache.remember("blueprint", key, lambda: fit_blueprint(lo, hi, roots, radii, margin),
-                          _dump, _load, ".npz")
+           [[float(r) for r in rs] for rs in radii], float(margin), bool(TILED))
+
+    def make() -> tuple[Blueprint | None, str]:
+        notes: list[str] = []
+        plan = fit_blueprint(lo, hi, roots, radii, margin, say=notes.append)
+        return plan, next((n for n in notes if n.startswith("no blueprint")), "")
+
+    plan, note = cache.remember("blueprint", key, make, _dump, _load, ".npz")
+    if plan is None and note:
+        log.info("%s", note)
+        if say:
+            say(note)
+    return plan
 
 
-def _dump(plan: Blueprint | None, path) -> None:
+def _dump(entry: tuple[Blueprint | None, str], path) -> None:
+    plan, note = entry
     with open(path, "wb") as f:
         if plan is None:
-            np.savez(f, none=np.ones(1, dtype=bool))
+            np.savez(f, none=np.ones(1, dtype=bool), note=np.array(note))
         else:
             np.savez(f, sites=plan.sites, ship=plan.ship, index=plan.index, radius=plan.radius)
 
 
-def _load(path) -> Blueprint | None:
+def _load(path) -> tuple[Blueprint | None, str]:
     with np.load(path, allow_pickle=False) as z:
         if "none" in z.files:
-            return None
-        return Blueprint(z["sites"], z["ship"], z["index"], z["radius"])
+            return None, str(z["note"]) if "note" in z.files else ""
+        return Blueprint(z["sites"], z["ship"], z["index"], z["radius"]), ""
 
 
-def fit_blueprint(lo, hi, roots, radii: list[list[float]], margin: float) -> Blueprint | None:
+def _too_few(samples: np.ndarray, radius: np.ndarray, margin: float) -> bool:
+    """Whether balls of radius r - margin (``radius: (n,)`` [m]) cannot hold every node of the
+    grid ``samples`` between them, so that the greedy start would surely return None: a ball
+    of radius rho holds at most vol(rho + d / 2) / (sx sy sz) nodes of a grid of spacings
+    s and cell diagonal d. False where the grid is flat (no bound is made)."""
+    axes = [np.unique(samples[:, a]) for a in range(3)]
+    if min(len(ax) for ax in axes) < 2:
+        return False
+    s = np.array([ax[1] - ax[0] for ax in axes])
+    half = 0.5 * float(np.sqrt((s * s).sum()))
+    held = sum(4.0 / 3.0 * math.pi * (max(float(r) - margin, 0.0) + half) ** 3 for r in radius) / float(np.prod(s))
+    return held < len(samples)
+
+
+def fit_blueprint(lo, hi, roots, radii: list[list[float]], margin: float, *,
+                  say: Callable[[str], None] = lambda text: None) -> Blueprint | None:
     """The plan for ships at ``roots: (s, 3)`` [m] carrying robots of r_dc ``radii[s]`` [m] in
     drop order, over the box ``lo, hi``: the fewest robots this planner finds (steps 1 and 2
-    of the module's docstring), or None when the greedy start needs more robots than the
-    fleet has or than :data:`MAX_ROBOTS`."""
+    of the module's docstring). Where the greedy start needs more robots than
+    :data:`MAX_ROBOTS` and the fleet has more, the box is planned in tiles
+    (:func:`uwcover.algorithm.tiles.fit_tiled`, up to its :data:`~uwcover.algorithm.tiles.MAX_TILES`).
+    None when there is no plan, and why is told to ``say``."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     roots = np.asarray(roots, dtype=float).reshape(-1, 3)
     smallest = min(min(rs) for rs in radii if rs)
-    samples = grid(lo, hi, SAMPLE_FRACTION * smallest, MAX_SAMPLES)
-    checks = grid(lo, hi, CHECK_FRACTION * smallest, MAX_CHECKS)
-    total = min(sum(len(rs) for rs in radii), MAX_ROBOTS)
+    fleet = sum(len(rs) for rs in radii)
+    total = min(fleet, MAX_ROBOTS)
     ship, index, radius = plan_order(radii, total)
     n_roots = int((index == 0).sum())
-    start = greedy(roots, ship, radius, margin, samples)
+    samples = grid(lo, hi, SAMPLE_FRACTION * smallest, MAX_SAMPLES)
+    start = None if _too_few(samples, radius, margin) else greedy(roots, ship, radius, margin, samples)
     if start is None:
+        if fleet > MAX_ROBOTS and TILED:
+            from uwcover.algorithm.tiles import fit_tiled
+
+            say(f"the box needs more than {MAX_ROBOTS} robots for one fit: planned in tiles")
+            return fit_tiled(lo, hi, roots, radii, margin, say=say)
+        if fleet > MAX_ROBOTS:
+            say(f"no blueprint: the box needs more than {MAX_ROBOTS} robots for one fit; "
+                f"volume_greedy places every robot")
+        else:
+            say(f"no blueprint: the fleet's {fleet} robots do not cover the box from the ships; "
+                f"volume_greedy places every robot")
         return None
+    checks = grid(lo, hi, CHECK_FRACTION * smallest, MAX_CHECKS)
+
     def attempt(n: int, init: np.ndarray) -> np.ndarray | None:
         trial, points = init[:n], samples
         for _ in range(REFINE_ROUNDS):  # the check points the fit left out join its samples

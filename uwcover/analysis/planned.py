@@ -84,6 +84,9 @@ class PlannedPlacement:
 #: The planner's check grid holds at most this many cells: the paper's 200 m box at 1 m is
 #: 8,000,000 (about 200 MB of cell centres).
 MAX_CHECK_CELLS = 16_000_000
+#: The fit's placement is also hole-free on the cell centres at this resolution [m] (the
+#: verifier's default), where the one asked is coarser.
+FINE_RESOLUTION = 1.0
 
 def bcc_sites(lo, hi, spacing: float) -> np.ndarray:
     """Body-centred cubic lattice sites in the box ``lo``..``hi`` [m], cubic spacing
@@ -304,7 +307,7 @@ def place(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
     module docstring), hole-free at ``resolution`` [m] where the fleet can reach: the best
     of the greedy runs with :data:`SETTINGS` (fewest check points left uncovered, then fewest
     robots), then, with ``fit`` and no obstacles, with fewer robots where the continuous fit
-    of :mod:`uwcover.analysis.fitted` finds them.
+    of :mod:`uwcover.analysis.fitted` finds them, hole-free at :data:`FINE_RESOLUTION` too.
 
     Raises ``ValueError`` on a resolution that is not a positive number."""
     if not (resolution > 0 and math.isfinite(resolution)):
@@ -327,7 +330,10 @@ def place(scene: Scene, *, resolution: float = 2.0, fit: bool = True,
     from uwcover.analysis.fitted import refine
 
     checks = cell_centres(world.lo, world.hi, resolution)
-    fitted = refine(scene, best.deployment, checks, lambda text: say(f"fewer robots: {text}"))
+    # The policies are judged at 1 m: the fit's placement is held to that too, so that its
+    # count compares with theirs (at 2 m alone the paper box's fit left 16 m^3 of 1 m holes).
+    fine = FINE_RESOLUTION if resolution > FINE_RESOLUTION else None
+    fitted = refine(scene, best.deployment, checks, lambda text: say(f"fewer robots: {text}"), fine=fine)
     if fitted is None:
         return best
     return PlannedPlacement(fitted, tuple(s.dropped for s in fitted.ships), 0, float(resolution), "greedy + fit")
