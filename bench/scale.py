@@ -5,9 +5,15 @@ Each size is an open workspace 200 m deep whose square surface grows with the ro
 300 m grid at the surface carrying the paper's ``i mod 3`` robots; scenes are built here with
 ``uwcover.scene.parse_scene`` and seeded. For each size it prints the engine's wall time and
 peak memory, then the exponent of a least-squares fit of time against robots dropped over the
-sizes from 500 on. The baseline is the same engine on the graph and neighbour search it had
+sizes from 500 on, of both the wall time and the process's CPU time (on a shared machine the
+CPU time is the steadier of the two). The baseline is the same engine on the graph and neighbour search it had
 before (``bench/old_engine.py``), run for the smaller sizes in the same process; the script
 checks that both give the same deployment before it prints the speed-up.
+
+The scene loader bounds a run's steps by every robot crossing the whole workspace diagonal
+(``MAX_RUN_STEPS``), which rejects these scenes from 10,000 robots on at dt = 1 s although
+each robot here travels a few hundred metres; the bench raises that bound for its own scenes
+so that every size keeps dt = 1 s and the sizes stay comparable.
 
     python bench/scale.py [--max-robots N] [--old-max N] [--seed S]
 """
@@ -27,10 +33,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from memory import peak_rss_mb  # noqa: E402
 from old_engine import old_engine  # noqa: E402
 
+import uwcover.scene.load as scene_load  # noqa: E402
 from uwcover.scene import parse_scene  # noqa: E402
 from uwcover.sim import engine  # noqa: E402
 
-SIZES = (100, 250, 500, 1000, 2000, 5000, 10000)
+SIZES = (100, 250, 500, 1000, 2000, 5000, 10000, 30000, 100000)
 SURFACE_PER_ROBOT = 1900.0  # m^2 of sea surface per robot, 200 m deep
 SHIP_SPACING = 300.0        # m between ships on the surface grid
 FIT_FROM = 500
@@ -44,6 +51,10 @@ def scale_scene(robots: int, seed: int = 0):
     ships = [{"name": f"s{i * k + j}", "position": [(i + 0.5) * side / k, (j + 0.5) * side / k, 0.0],
               "robots": per + (1 if i * k + j < extra else 0), "manifest": "paper"}
              for i in range(k) for j in range(k)]
+    # Every robot crossing the diagonal at 2 m/s in steps of 1 s: the loader's bound, raised
+    # for this scene (its robots travel far less; see the module's docstring).
+    crossing = math.sqrt(2 * side * side + 200.0 ** 2) / 2.0
+    scene_load.MAX_RUN_STEPS = max(scene_load.MAX_RUN_STEPS, math.ceil(crossing * robots) + 1)
     return parse_scene({
         "name": f"scale-{robots}", "seed": seed, "dt": 1.0,
         "workspace": {"min": [0.0, 0.0, 0.0], "max": [side, side, 200.0]},
@@ -65,10 +76,11 @@ def _reset_peak() -> bool:
 
 
 def timed_run(scene):
+    """``(wall [s], CPU [s] of this process, deployment)`` of one engine run."""
     gc.collect()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     dep = engine.run(scene)
-    return time.perf_counter() - t0, dep
+    return time.perf_counter() - t0, time.process_time() - c0, dep
 
 
 def main() -> None:
@@ -80,32 +92,33 @@ def main() -> None:
     sizes = [n for n in SIZES if n <= args.max_robots]
     engine.run(scale_scene(20, args.seed))  # imports and caches
     resettable = _reset_peak()
-    print(f"{'robots':>7} {'ships':>5} {'dropped':>7} {'status':>13} {'engine_s':>9} {'old_s':>8} "
-          f"{'speedup':>7} {'peak_MB':>8}")
+    print(f"{'robots':>7} {'ships':>5} {'dropped':>7} {'status':>13} {'engine_s':>9} {'cpu_s':>8} "
+          f"{'old_s':>8} {'speedup':>7} {'peak_MB':>8}")
     fit = []
     for n in sizes:
         scene = scale_scene(n, args.seed)
         _reset_peak()
-        new_s, dep = timed_run(scene)
+        new_s, cpu_s, dep = timed_run(scene)
         peak = peak_rss_mb()
         dropped = sum(s.dropped for s in dep.ships)
         old = ""
         if n <= args.old_max:
             with old_engine():
-                old_s, ref = timed_run(scene)
+                old_s, _, ref = timed_run(scene)
             assert ref.to_json() == dep.to_json(), f"{n} robots: old and new engine disagree"
             old = f"{old_s:>8.2f} {old_s / new_s:>6.1f}x"
         else:
             old = f"{'':>8} {'':>7}"
         if n >= FIT_FROM:
-            fit.append((dropped, new_s))
-        print(f"{n:>7} {len(scene.ships):>5} {dropped:>7} {dep.status:>13} {new_s:>9.2f} {old} {peak:>8.0f}",
-              flush=True)
+            fit.append((dropped, new_s, cpu_s))
+        print(f"{n:>7} {len(scene.ships):>5} {dropped:>7} {dep.status:>13} {new_s:>9.2f} {cpu_s:>8.2f} {old} "
+              f"{peak:>8.0f}", flush=True)
     if len(fit) >= 2:
-        x, y = np.log([f[0] for f in fit]), np.log([f[1] for f in fit])
-        slope = np.polyfit(x, y, 1)[0]
-        print(f"time ~ robots^{slope:.2f} (least squares over {len(fit)} sizes, "
-              f"{fit[0][0]}..{fit[-1][0]} robots dropped)")
+        x = np.log([f[0] for f in fit])
+        for k, what in ((1, "time"), (2, "CPU time")):
+            slope = np.polyfit(x, np.log([f[k] for f in fit]), 1)[0]
+            print(f"{what} ~ robots^{slope:.2f} (least squares over {len(fit)} sizes, "
+                  f"{fit[0][0]}..{fit[-1][0]} robots dropped)")
     print("peak_MB: peak resident memory of this process during the size's run"
           + ("" if resettable else " (since the start: this system cannot reset it)"))
 

@@ -62,3 +62,44 @@ def test_frontier_held_counts_points_strictly_within_reach():
     points = np.array([[3.0, 0, 0], [0, 4.0, 0], [0, 0, 5.0], [12.0, 0, 0]])
     np.testing.assert_array_equal(frontier_held(targets, 5.0, points), [2, 1])  # 5.0 is not < 5.0
     assert frontier_held(targets, 5.0, np.zeros((0, 3))).tolist() == [0, 0]
+
+
+def _outside_one_at_a_time(points, centers, radii):
+    """The definition, one sphere at a time."""
+    out = np.ones(len(points), dtype=bool)
+    for c, r in zip(centers, radii):
+        out &= np.einsum("ij,ij->i", points - c, points - c) >= r * r
+    return out
+
+
+def test_outside_spheres_is_the_one_sphere_loop_bit_for_bit(monkeypatch):
+    # Points on the spheres (exactly, and one rounding either side) make the test sharp: a
+    # squared distance computed in another order would flip some of them.
+    import uwcover.algorithm.frontier as frontier
+
+    rng = np.random.default_rng(7)
+    flips = 0
+    for block in (1 << 16, 5):  # blocks of the spheres too
+        monkeypatch.setattr(frontier, "OUTSIDE_BLOCK", block)
+        for _ in range(200):
+            k = int(rng.integers(0, 12))
+            centers = rng.uniform(-100, 100, size=(k, 3))
+            radii = rng.uniform(1, 80, size=k)
+            pts = rng.uniform(-150, 150, size=(int(rng.integers(1, 80)), 3))
+            if k:
+                j = rng.integers(0, k, size=len(pts))
+                u = rng.normal(size=(len(pts), 3))
+                u /= np.linalg.norm(u, axis=1, keepdims=True)
+                on = centers[j] + radii[j, None] * u
+                pts = np.vstack([pts, on, np.nextafter(on, 0.0)])
+            want = _outside_one_at_a_time(pts, centers, radii)
+            got = outside_spheres(pts, centers, radii)
+            assert got.dtype == bool and got.shape == (len(pts),)
+            assert (got == want).all()
+            flips += int((~want).sum())
+    assert flips > 1000  # the cases do have points inside spheres
+
+
+def test_outside_spheres_no_spheres_or_no_points():
+    assert outside_spheres(np.ones((4, 3)), np.zeros((0, 3)), np.zeros(0)).tolist() == [True] * 4
+    assert outside_spheres(np.zeros((0, 3)), np.zeros((2, 3)), np.ones(2)).shape == (0,)

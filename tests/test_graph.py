@@ -86,3 +86,31 @@ def test_lazy_search_yields_the_full_search_in_order():
         g.add_edge(s, d, w)
     for root in range(0, 30, 4):
         assert list(g.iter_search(root)) == g.search(root)
+
+
+def test_reach_masks_name_exactly_the_roots_that_reach_a_node():
+    # what the engine wakes a waiting ship by: bit r of reach_mask(n) == reaches(root r, n),
+    # as edges arrive after the bits were given, and no bit (None) after a removal
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    g, edges = _random_graph(rng)
+    roots = [0, 5, 9, 17]
+    for k, (s, d, w) in enumerate(edges):
+        if s not in g.succ or d not in g.succ:
+            continue
+        g.add_edge(s, d, w)
+        if k == 60:
+            g.remove_node(23)
+            assert all(g.root_bit(root) is None for root in roots)
+        if k % 4:
+            continue
+        for root in roots:
+            if root in g.succ:
+                g.marked_reachable(root)  # gives the root its bit
+        bits = {root: g.root_bit(root) for root in roots if root in g.succ}
+        assert len(set(bits.values())) == len(bits) and None not in bits.values()
+        for root, bit in bits.items():
+            reach = _brute_reach(g, root)
+            for node in g.succ:
+                assert bool(g.reach_mask(node) >> bit & 1) == (node in reach), (root, node)

@@ -202,3 +202,23 @@ def test_the_paper_usbl_draws_what_it_always_drew():
         assert np.array_equal(rel, rel_f) and slant == slant_f and np.isnan(elevation)
     exact = Sensors(None, Noise(elevation_sigma_deg=0.0), np.random.default_rng(5))
     assert exact.usbl_fix(n, m)[2] == pytest.approx(np.arctan2(70.0, np.hypot(20.0, 25.0)), abs=1e-15)
+
+
+def test_solve_normal_solves_a_sparse_positive_definite_system():
+    # J^T J + lambda diag of a random sparse J, as Levenberg-Marquardt builds it: the solve
+    # agrees with a dense one to rounding, and the residual is tiny
+    from scipy.sparse import diags, random as sparse_random
+
+    from uwcover.algorithm.localize import solve_normal
+
+    rng = np.random.default_rng(5)
+    for p in (3, 30, 300):
+        jac = sparse_random(3 * p, p, density=min(1.0, 6.0 / p), random_state=rng, format="csr")
+        jac = jac + diags(np.full(p, 1e-3), shape=(3 * p, p))  # every column touched
+        normal = (jac.T @ jac).tocsc()
+        a = (normal + diags(1e-3 * normal.diagonal())).tocsc()
+        b = rng.normal(size=p)
+        x = solve_normal(a, b)
+        want = np.linalg.solve(a.toarray(), b)
+        assert np.allclose(x, want, rtol=1e-8, atol=1e-10 * np.abs(want).max())
+        assert np.linalg.norm(a @ x - b) <= 1e-9 * np.linalg.norm(b)

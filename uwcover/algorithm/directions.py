@@ -38,8 +38,14 @@ def unique_directions(v: np.ndarray) -> np.ndarray:
     """Drop repeated rows of unit vectors ``v: (n, 3)`` (equal to ``TOL.direction_decimals``
     decimals), keeping the first occurrence and the input order."""
     keys = np.round(v, TOL.direction_decimals) + 0.0  # + 0.0 folds -0.0 into 0.0
-    _, first = np.unique(keys, axis=0, return_index=True)
-    return v[np.sort(first)]
+    if len(keys) < 2:
+        return v.copy()
+    # A stable sort by rows (np.unique(axis=0) sorts rows as opaque records, ten times slower
+    # here): equal rows end up adjacent, the earliest first.
+    order = np.lexsort(keys.T[::-1])
+    k = keys[order]
+    starts = np.concatenate([[True], np.any(k[1:] != k[:-1], axis=1)])
+    return v[np.sort(order[starts])]
 
 
 def directions(sensing: Sensing) -> np.ndarray:

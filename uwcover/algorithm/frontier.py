@@ -12,6 +12,9 @@ from uwcover.scene.model import POLICIES
 from uwcover.tol import nearest
 
 
+#: Point-sphere distances :func:`outside_spheres` computes in one numpy call, at most.
+OUTSIDE_BLOCK = 1 << 16
+
 
 def outside_spheres(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """Whether each point lies outside (or on) every sphere.
@@ -19,10 +22,18 @@ def outside_spheres(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) 
     ``points: (q, 3)``, ``centers: (k, 3)``, ``radii: (k,)`` [m] -> ``(q,) bool``. A point is
     inside a sphere when strictly closer than its radius, so a point on two boundaries stays.
     """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
     out = np.ones(len(points), dtype=bool)
-    for c, r in zip(centers, radii):
-        d2 = np.einsum("ij,ij->i", points - c, points - c)
-        out &= d2 >= r * r
+    # All spheres at once, in blocks of about OUTSIDE_BLOCK distances: one numpy call per
+    # block instead of one per sphere. The squared distance is the same einsum over the
+    # three coordinates as one sphere at a time gives (tests/test_frontier.py checks the bits).
+    step = max(1, OUTSIDE_BLOCK // max(1, len(points)))
+    for a in range(0, len(centers), step):
+        d = points[:, None, :] - centers[None, a:a + step, :]
+        r = radii[a:a + step]
+        out &= np.all(np.einsum("qki,qki->qk", d, d) >= r * r, axis=1)
     return out
 
 

@@ -209,6 +209,16 @@ class TraversableGraph:
         self.marked_reachable(root)
         return bool(self._reach.get(node, 0) >> self._bit[root] & 1)
 
+    def root_bit(self, root: int) -> int | None:
+        """The bit :meth:`marked_reachable` gave ``root``, or ``None`` while it has none (never
+        asked since the graph was built or a node was removed)."""
+        return self._bit.get(root)
+
+    def reach_mask(self, node: int) -> int:
+        """The bits (:meth:`root_bit`) of the roots with a bit that reach ``node`` by directed
+        edges: ``reach_mask(n) >> root_bit(r) & 1 == reaches(r, n)`` for every such root."""
+        return self._reach.get(node, 0)
+
     def _spread(self, node: int, bits: int) -> None:
         """The roots of ``bits`` now reach ``node``: mark what they reach through it."""
         reach, succ, marked, hit = self._reach, self.succ, self.marked, self._hit

@@ -208,8 +208,9 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
 def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int) -> np.ndarray:
     """Minimise |residuals(x)|^2 from ``x: (p,)`` with a sparse ``jacobian(x): (q, p)``.
 
-    Each step solves the damped normal equations (J^T J + lambda diag(J^T J)) dx = -J^T r with
-    a sparse direct solver (SuperLU): a few tens of milliseconds for thousands of robots, where
+    Each step solves the damped normal equations (J^T J + lambda diag(J^T J)) dx = -J^T r
+    with a sparse direct solver (:func:`solve_normal`): a few tens of milliseconds for
+    thousands of robots, where
     an iterative solver (lsmr in ``scipy.optimize.least_squares``) needed minutes at 2,000 robots
     to reach the tight tolerance a noise-free fit must meet. A step is taken only if it lowers
     the cost; the loop ends when a step moves no coordinate by more than
@@ -220,7 +221,6 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
     8,490 robots where the cost stopped moving after 31. Deterministic: same input, same bits.
     """
     from scipy.sparse import diags
-    from scipy.sparse.linalg import spsolve
 
     r = residuals(x)
     cost = float(r @ r)
@@ -234,7 +234,7 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
         d = normal.diagonal()
         d = np.maximum(d, 1e-12 * max(float(d.max()), 1.0))  # a coordinate no row touches
         while True:
-            step = spsolve((normal + diags(lam * d)).tocsc(), -g)
+            step = solve_normal((normal + diags(lam * d)).tocsc(), -g)
             r_new = residuals(x + step)
             cost_new = float(r_new @ r_new)
             if np.isfinite(cost_new) and cost_new <= cost:
@@ -248,3 +248,16 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
         if lowered < COST_TOLERANCE * cost or np.max(np.abs(step)) <= max(STEP_TOLERANCE, 1e-12 * float(np.max(np.abs(x)))):
             break
     return x
+
+
+
+def solve_normal(a, b: np.ndarray) -> np.ndarray:
+    """x with ``a x = b`` for a symmetric positive definite ``a: (p, p)`` (sparse CSC) and
+    ``b: (p,)``: SuperLU with the minimum-degree ordering of A^T + A and no pivoting (the
+    diagonal of a positive definite matrix needs none). COLAMD, SuperLU's default, orders
+    for an unsymmetric matrix: on these systems its factors hold 2.4 times the entries
+    (8.2 M against 3.4 M at 25,000 robots, bench/scale.py's site)."""
+    from scipy.sparse.linalg import splu
+
+    lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return lu.solve(b)
