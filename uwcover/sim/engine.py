@@ -120,6 +120,11 @@ class Engine:
         #: Targets refused: ``(t [s], robot id, "current" | "energy", reason)``, in order.
         self.refused: list[tuple[float, int, str, str]] = []
         self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
+        # Ships whose last search found no open unclaimed frontierPoint in their reach (no
+        # repair pending, no target held for a refusal): only an arrival that changes that can
+        # give them a target, so only such an arrival wakes them (see _woken_by).
+        self._blocked: set[int] = set()
+        self._skipped: dict[int, tuple[float, int]] = {}  # ship -> (t, place) of a wake-up left out
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
         self.repairs = RepairQueue()  # holes to cover, from outside the engine
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
@@ -246,6 +251,8 @@ class Engine:
                 return
             # Line 19, with several ships: a robot still moving or a ship still deciding may
             # open new frontierPoints, so wait for the next arrival before giving up.
+            if self.repairs or len(self.refused) > before:
+                self._blocked.discard(ship.idx)  # waits for another reason: every arrival wakes it
             ship.waiting = True
             return
         ship.passed = 0
@@ -387,7 +394,10 @@ class Engine:
         view = NetworkView(self.robots, self.graph, claim_arrays(self.claims), self.lo, self.hi, self.margin,
                            self.coverage, self._samples, self.rng, self.placed.near, self.sensors.line_of_sight)
         if not view.any_open(ship.root):
+            if not any(key < 0 for key in self.claims):  # no target held for a refusal
+                self._blocked.add(ship.idx)
             return None
+        self._blocked.discard(ship.idx)
         return self.policy.choose(view, ship, self.robots[ship.robots[ship.dropped]].r_d)
 
     def _find_repair(self, ship: Ship) -> tuple[int, list[int], np.ndarray, np.ndarray] | None:
@@ -449,7 +459,7 @@ class Engine:
         rel, slant, elevation = self.sensors.usbl_fix(robot.pos, host.pos)
         self.fixes.add(host.id, robot.id, rel, slant, elevation)
         robot.est = chain(host.est, rel)
-        del self.claims[robot.id]
+        claim = self.claims.pop(robot.id)
         self.repairs.served_by(robot.est, robot.pos, robot.r_d, self.sensors.line_of_sight)
         if robot.spec is not None and robot.spec.energy_j is not None:
             robot.used_j += transit_j(robot.water_m, robot.spec)
@@ -457,9 +467,40 @@ class Engine:
         ship = self.ships[robot.ship]
         ship.moving = None
         self.schedule.push(self.t + delay, READY, ship.idx)
-        for other in self.ships:  # an arrival may open frontierPoints for a waiting ship
-            if other.waiting:
-                self.schedule.push(self.t, READY, other.idx)
+        waiting = [other for other in self.ships if other.waiting]
+        if waiting:  # an arrival may open frontierPoints for a waiting ship
+            woken = self._woken_by(robot, claim)
+            for other in waiting:
+                place = self.schedule.reserve()
+                if woken(other):
+                    # Woken later in an instant, a ship decides where its first wake-up of the
+                    # instant would have put it among the ships deciding then.
+                    first = self._skipped.pop(other.idx, None)
+                    if first is not None and first[0] == self.t:
+                        place = first[1]
+                    self.schedule.push_at(self.t, READY, place, other.idx)
+                elif self._skipped.get(other.idx, (None,))[0] != self.t:
+                    self._skipped[other.idx] = (self.t, place)
+
+    def _woken_by(self, robot: Robot, claim: tuple[np.ndarray, float]) -> Callable[[Ship], bool]:
+        """Whether ``robot``'s arrival may give a waiting ship a target: a blocked ship (no
+        open unclaimed frontierPoint in its reach) stays blocked unless its root now reaches
+        ``robot`` (new edges reach new nodes only through it) or reaches a marked robot whose
+        boundary the arrived robot's claim, now lifted, may have held. Marks only turn off
+        meanwhile, and other claims only reserve more. Without this every arrival woke every
+        waiting ship, whose search found nothing: ship decisions grew with robots squared."""
+        centre, r = claim
+        bits = self.graph.reach_mask(robot.id)
+        for m in self.placed.near(centre, r, estimate=True):
+            if m.id in self.graph.marked:
+                bits |= self.graph.reach_mask(m.id)
+
+        def woken(ship: Ship) -> bool:
+            if ship.idx not in self._blocked or ship.root is None:
+                return True
+            bit = self.graph.root_bit(ship.root)
+            return bit is None or bool(bits >> bit & 1)
+        return woken
 
     def _settle(self, robot: Robot) -> float:
         """Sense, link, update frontiers, count pings; return the report delay [s]."""

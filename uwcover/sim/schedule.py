@@ -23,6 +23,14 @@ class Schedule:
     def push(self, t: float, kind: int, who: int) -> None:
         heapq.heappush(self._heap, (t, kind, next(self._seq), who))
 
+    def reserve(self) -> int:
+        """The place in line the next push would get, taken now (see :meth:`push_at`)."""
+        return next(self._seq)
+
+    def push_at(self, t: float, kind: int, place: int, who: int) -> None:
+        """Push with a place in line taken earlier by :meth:`reserve`."""
+        heapq.heappush(self._heap, (t, kind, place, who))
+
     def pop(self) -> tuple[float, int, int]:
         t, kind, _, who = heapq.heappop(self._heap)
         return t, kind, who
