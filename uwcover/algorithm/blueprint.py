@@ -177,7 +177,17 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
     value = portable.dot(out, out)
     coef = (2.0 * out)[:, None] * (w / z) / dist
     grad = -(coef[:, :, None] * diff).sum(axis=0)
-    # reach: robot i beyond every earlier robot of its ship
+    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
+
+
+def reach_and_box(c: np.ndarray, n_fixed: int, earlier: np.ndarray, limit: np.ndarray,
+                  lo: np.ndarray, hi: np.ndarray, beta: float, lam: float, value: float,
+                  grad: np.ndarray) -> tuple[float, np.ndarray]:
+    """The penalty's reach and box terms, added to the coverage term's ``value`` and
+    ``grad (n, 3)`` (changed in place) at the sites ``c (n, 3)`` [m], the first ``n_fixed``
+    of them fixed: each robot beyond every earlier robot of its ship (``earlier (n, n)
+    bool``, ``limit (n, n)`` [m]) pays, and each free site outside the box ``lo, hi``.
+    Returns the value and the gradient in the free sites, flattened."""
     dv = c[:, None, :] - c[None]
     dd = np.sqrt((dv * dv).sum(axis=2)) + 1e-9
     e = np.where(earlier, dd - limit, np.inf)
@@ -192,10 +202,10 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
         pull = ((2.0 * lam * over)[:, None] * (we / ze[:, None]) / dd)[:, :, None] * dv
         grad += pull.sum(axis=1)
         grad -= pull.sum(axis=0)
-    free = c[len(fixed):]
+    free = c[n_fixed:]
     below, above = np.minimum(free - lo, 0.0), np.maximum(free - hi, 0.0)
     value += 10.0 * (portable.dot(below.ravel(), below.ravel()) + portable.dot(above.ravel(), above.ravel()))
-    grad_free = grad[len(fixed):] + 20.0 * (below + above)
+    grad_free = grad[n_fixed:] + 20.0 * (below + above)
     return value, grad_free.reshape(-1)
 
 

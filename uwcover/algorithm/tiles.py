@@ -323,25 +323,7 @@ def _sparse_penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin
     flat = nb.reshape(-1)
     for a in range(3):  # bincount adds in index order: the same sum on every machine
         grad[:, a] = -np.bincount(flat, weights=contrib[:, :, a].reshape(-1), minlength=n)
-    dv = c[:, None, :] - c[None]
-    dd = np.sqrt((dv * dv).sum(axis=2)) + 1e-9
-    e = np.where(earlier, dd - limit, np.inf)
-    has = earlier.any(axis=1)
-    if has.any():
-        em = np.where(has, e.min(axis=1), 0.0)
-        we = np.where(earlier, portable.exp(-beta * np.where(earlier, e - em[:, None], 0.0)), 0.0)
-        ze = np.where(has, we.sum(axis=1), 1.0)
-        se = np.where(has, em - portable.log(ze) / beta, 0.0)
-        over = np.maximum(se, 0.0)
-        value += lam * portable.dot(over, over)
-        pull = ((2.0 * lam * over)[:, None] * (we / ze[:, None]) / dd)[:, :, None] * dv
-        grad += pull.sum(axis=1)
-        grad -= pull.sum(axis=0)
-    free = c[len(fixed):]
-    below, above = np.minimum(free - lo, 0.0), np.maximum(free - hi, 0.0)
-    value += 10.0 * (portable.dot(below.ravel(), below.ravel()) + portable.dot(above.ravel(), above.ravel()))
-    grad_free = grad[len(fixed):] + 20.0 * (below + above)
-    return value, grad_free.reshape(-1)
+    return bp.reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
 
 
 def _fit(fixed: np.ndarray, start: np.ndarray, radius: np.ndarray, margin: float, samples: np.ndarray,
