@@ -213,7 +213,7 @@ def read_netcdf(path: Path | str, scene_path: Path | str = "<scene>") -> Gridded
     try:
         ds = xr.open_dataset(path, decode_times=False, decode_timedelta=False)
     except Exception as err:  # netCDF4 and HDF5 raise OSError, RuntimeError, ValueError, ...
-        raise fail(f"cannot read as netCDF: {err}") from None
+        raise fail(f"cannot read as netCDF: {str(err).splitlines()[0].split('. ')[0]}") from None
     with ds:
         for name in ("u", "v"):
             if name not in ds.data_vars:
