@@ -28,6 +28,14 @@ memory under 4 GB). Each resolution runs in a child process of its own, which re
 own peak resident memory (``VmHWM``; ``ru_maxrss`` would count the parent's size at the fork)
 and the peak before the check (imports, Open3D, the scene).
 
+The big site's verdict is FAIL, and honestly so: ``los_coverage`` finds one hole of 7 voxels
+(56 m^3 at 2 m) in the sheet of water under rock 12 (centre (1033.2, 185.8, 183.1), radius
+15.4 m), whose bottom floats 1.54 m above the seabed. The voxel centres there (z = 199) are
+seen by low robots far off; the refined points just under the rock (:mod:`verify.refine`)
+are not: every robot within its 100 m range sees them through the rock, deep inside the
+sphere itself, not a question of its mesh. The lattice fleet is no engine deployment; the
+output names each failing check and its largest holes.
+
 ``--workers 1 2``: the big site at ``--resolution`` (default 1 m) on a local Dask cluster of
 each count of single-threaded workers (``verify.check(..., client=...)``; the cluster's start
 is not timed; slabs of ``--block-voxels``, default the verifier's), the time of each, the ratio to the first, and whether the verdict JSON is the
@@ -163,7 +171,7 @@ def site_child(resolution: float, runs: int) -> int:
     print(json.dumps({"robots": len(dep.robots), "grid": v.inputs["grid_shape"], "blocks": v.blocks,
                       "seconds": times, "rss_before_mb": rss0, "rss_peak_mb": rss,
                       "rays": los["rays_cast"], "timings": v.timings,
-                      "verdict": v.summary().splitlines()[:3]}))
+                      "verdict": v.summary().splitlines(), "failed": list(v.failed_checks)}))
     return 0
 
 
@@ -263,6 +271,10 @@ def big_site(args) -> None:
         print(f"    peak memory {r['rss_peak_mb']:,.0f} MB (peak resident memory of the child process; "
               f"{r['rss_before_mb']:,.0f} MB before the check)")
         print(f"    {r['verdict'][0].strip()}")
+        # What fails, and where (the summary's lines of each failing check and of its holes).
+        for line in r["verdict"][1:]:
+            if " FAIL " in line or line.strip().startswith("largest") or line.startswith(" " * 12):
+                print(f"    {line.strip()}")
         met = med < 30 if resolution == 2.0 else r["rss_peak_mb"] < 4096
         print(f"    target ({target}): {'met' if met else 'NOT met'}")
 

@@ -156,6 +156,28 @@ def body_fits(obstacles, centres: np.ndarray, spacing, t: float) -> np.ndarray:
     return out
 
 
+def near_boxes(grid, obstacles, cap: float) -> np.ndarray:
+    """Which voxels of ``grid`` (a Grid or a Window) may have their centre within ``cap`` [m]
+    of some obstacle's bounding box, per axis: ``grid.shape`` bool, a superset (one voxel
+    wider on each side) of the centres the box test of :func:`clearance` (and of
+    :func:`verify.refine.surface_distance`) lets through with that ``cap``. Built box by box
+    from index ranges, never from the voxels' centres, so it costs a few slices."""
+    out = np.zeros(grid.shape, dtype=bool)
+    if not len(obstacles):
+        return out
+    for lo, hi in obstacles.boxes:
+        span = []
+        for a in range(3):
+            ax = grid.axis(a)
+            # Centres inside [lo - cap, hi + cap] along this axis, widened by a voxel each side
+            # so that float rounding never leaves one out.
+            first = int(np.searchsorted(ax, lo[a] - cap, side="left")) - 1
+            last = int(np.searchsorted(ax, hi[a] + cap, side="right")) + 1
+            span.append(slice(max(0, first), max(0, min(len(ax), last))))
+        out[tuple(span)] = True
+    return out
+
+
 def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
     """The robot positions of ``grid`` (a Grid or a Window): free voxels that pass the body
     test (:func:`body_fits`) with erosion radius ``t`` [m], ``grid.shape`` bool. ``free``
@@ -163,8 +185,18 @@ def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
     gets the whole grid's."""
     if t <= 0:
         return free
-    out = np.zeros_like(free)
-    flat = np.flatnonzero(free)
+    spacing = np.asarray(grid.spacing, dtype=np.float64)
+    rho = 0.5 * float(np.linalg.norm(spacing))
+    slack = obstacles.cull_slack if len(obstacles) else 0.0
+    # A voxel whose centre lies farther than t + rho from every obstacle's box has every
+    # sample (all within rho of the centre) past the cap of every query body_fits makes, so
+    # its clearance there is its depth alone: it passes at its centre when that depth is at
+    # least t - slack (body_fits' rule, with the same floats). Only the voxels near a box or
+    # just under the sea surface are tested: open water is most of a site.
+    deep = (grid.axis(2) - SEA_SURFACE_Z) >= t - slack
+    ask = free & (near_boxes(grid, obstacles, t + rho) | ~deep[None, None, :])
+    out = free & ~ask
+    flat = np.flatnonzero(ask)
     if len(flat):
         nx, ny, nz = grid.shape
         c, k = np.divmod(flat, nz)

@@ -60,6 +60,7 @@ from scipy import ndimage
 
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid, Window
+from uwcover_verify.reach import near_boxes
 from uwcover_verify.sight import segments_blocked
 
 #: Near a surface, water is sampled at the centres of boxes of this edge [m] (or of the
@@ -247,6 +248,47 @@ def _rock_beside(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, obstac
     return cells, dist, mine
 
 
+#: Edge [m] of the columns (in x and y) the points are sorted into for the robots' lookups.
+COLUMN = 25.0
+
+
+@dataclass
+class _Columns:
+    """Points sorted by column (``COLUMN`` m squares in x, y): ``order`` the points' indices
+    in column order, ``key (m,)`` their columns' keys in that order, ``lo (2,)`` the points'
+    lowest x and y [m] and ``ny`` columns per x row."""
+
+    order: np.ndarray
+    key: np.ndarray
+    lo: np.ndarray
+    ny: int
+
+    def near(self, c: np.ndarray, r: float) -> np.ndarray:
+        """Indices of the points in the columns the square of half side ``r`` [m] about
+        ``c (3,)`` [m] overlaps (a superset of those within ``r`` of ``c``)."""
+        i0, j0 = np.floor((c[:2] - r - self.lo) / COLUMN).astype(np.int64)
+        i1, j1 = np.floor((c[:2] + r - self.lo) / COLUMN).astype(np.int64)
+        i0, j0 = max(i0, 0), max(j0, 0)
+        j1 = min(j1, self.ny - 1)
+        if i1 < i0 or j1 < j0:
+            return np.zeros(0, dtype=np.int64)
+        rows = np.arange(i0, i1 + 1, dtype=np.int64) * self.ny
+        a = np.searchsorted(self.key, rows + j0, side="left")
+        b = np.searchsorted(self.key, rows + j1, side="right")
+        parts = [self.order[x:y] for x, y in zip(a.tolist(), b.tolist()) if y > x]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+
+def _columns(pts: np.ndarray) -> _Columns:
+    """``pts (m, 3)`` [m] sorted into :class:`_Columns`."""
+    lo = pts[:, :2].min(axis=0) if len(pts) else np.zeros(2)
+    ij = np.floor((pts[:, :2] - lo) / COLUMN).astype(np.int64)
+    ny = int(ij[:, 1].max()) + 1 if len(pts) else 1
+    key = ij[:, 0] * ny + ij[:, 1]
+    order = np.argsort(key, kind="stable")
+    return _Columns(order, key[order], lo, ny)
+
+
 def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers: np.ndarray,
                 radii: np.ndarray, obstacles: Obstacles,
                 covered: np.ndarray | None = None) -> tuple[np.ndarray, Refinement]:
@@ -269,7 +311,10 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     # surface (within float32's reach): those are judged by their points alone. One distance
     # query a voxel for both.
     judged = seen if covered is None else seen | covered
-    cand, dist = _near_surface(grid, np.argwhere(judged & free), obstacles, band)
+    # Only voxels near an obstacle's bounding box can lie within the band of its surface
+    # (surface_distance gives the others inf): the rest of a big site's water is never listed.
+    judged = judged & free & near_boxes(grid, obstacles, band)
+    cand, dist = _near_surface(grid, np.argwhere(judged), obstacles, band)
     if covered is not None:
         was_seen = seen[cand[:, 0], cand[:, 1], cand[:, 2]]
         keep = was_seen | (dist <= 0)
@@ -293,11 +338,21 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     tally = counted[owner]
     rays = 0
     # Robots in the order verify.sight uses (largest spheres first): most points are seen by
-    # the first robot tried; the rest go on to the next, every robot in turn.
+    # the first robot tried; the rest go on to the next, every robot in turn. Each point's
+    # answer is its own, so the order points are handed in changes nothing.
+    # The points in columns of COLUMN m in x and y: each robot looks only at those of the
+    # columns its sphere's square overlaps (widened by a voxel, so rounding drops none), then
+    # applies the sphere test to them.
+    cols = _columns(sub)
+    pad = float(np.max(spacing))
+    left = len(sub)
     for i in sorted(range(len(radii)), key=lambda k: (-radii[k], k)):
-        todo = np.flatnonzero(~ok)
-        if not len(todo):
+        if not left:
             break
+        todo = cols.near(centers[i], radii[i] + pad)
+        todo = todo[~ok[todo]]
+        if not len(todo):
+            continue
         d = sub[todo] - centers[i]
         inside = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2] <= radii[i] * radii[i]
         todo = todo[inside]
@@ -305,6 +360,7 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
             part = todo[s:s + RAYS_PER_BATCH]
             ok[part] = ~segments_blocked(obstacles, np.broadcast_to(centers[i], (len(part), 3)), sub[part])
             rays += int(np.count_nonzero(tally[part]))
+        left -= int(np.count_nonzero(ok[todo]))
     none.rays = rays
     bad = np.flatnonzero(~ok)
     if not len(bad):
