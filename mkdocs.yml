@@ -68,6 +68,7 @@ nav:
   - What it measures:
       - Fidelity to the paper: fidelity.md
       - Placement: placement.md
+      - Shadows: shadows.md
       - Localization: localization.md
       - Speed: speed.md
       - Physics beyond the paper: physics.md

@@ -324,10 +324,10 @@ class Noise:
 
 
 #: Frontier choice policies: the paper's four (:func:`uwcover.algorithm.frontier.choose`
-#: documents each rule), and two beyond the paper: ``volume_greedy`` (the engine's
-#: ``_find_target_greedy``) and ``blueprint`` (:mod:`uwcover.algorithm.blueprint`, the
-#: engine's ``_find_site``); README "Placement beyond the paper".
-POLICIES = ("first", "random", "nearest_ship", "max_new_volume", "volume_greedy", "blueprint")
+#: documents each rule), and three beyond the paper (:mod:`uwcover.sim.policies`, one module
+#: each): ``volume_greedy``, ``blueprint`` (:mod:`uwcover.algorithm.blueprint`) and
+#: ``shadow_greedy`` (docs/shadows.md); README "Placement beyond the paper".
+POLICIES = ("first", "random", "nearest_ship", "max_new_volume", "volume_greedy", "blueprint", "shadow_greedy")
 
 
 @dataclass(frozen=True)

@@ -145,6 +145,9 @@ class Engine:
         self._samples = unit_ball_samples()
         self.coverage = LatticeCoverage(self.lo, self.hi)  # the estimate Arrived reports
         self.blueprint = getattr(self.policy, "plan", None)  # the plan, for the Planned event
+        # Sonar ranges by robot id, kept only for a policy that reads them (``echoes = True``):
+        # the others never pay for the ray casts.
+        self.echoes: dict[int, np.ndarray] | None = {} if getattr(self.policy, "echoes", False) else None
         self._planned_told = False  # the Planned event goes out once, before the first drop
 
     # ---- the loop -------------------------------------------------------------------------
@@ -392,7 +395,8 @@ class Engine:
         """Line 8-10: the policy's target for the ship's next robot, among what the directed
         search from n_1^s reaches (:mod:`uwcover.sim.policies`), or None."""
         view = NetworkView(self.robots, self.graph, claim_arrays(self.claims), self.lo, self.hi, self.margin,
-                           self.coverage, self._samples, self.rng, self.placed.near, self.sensors.line_of_sight)
+                           self.coverage, self._samples, self.rng, self.placed.near, self.sensors.line_of_sight,
+                           self.echoes if self.echoes is not None else {})
         if not view.any_open(ship.root):
             if not any(key < 0 for key in self.claims):  # no target held for a refusal
                 self._blocked.add(ship.idx)
@@ -511,6 +515,9 @@ class Engine:
         robot.dirs = probe_directions(self.dirs, robot.est, robot.r_d, self.lo, self.hi,
                                       self.scene.sensing.wall_probes)
         robot.free = self.sensors.sonar(robot.pos, robot.dirs, robot.r_d)
+        if self.echoes is not None:  # the same pings' ranges; a clear ray reads r_d
+            self.echoes[robot.id] = np.where(robot.free, robot.r_d,
+                                             self.sensors.sonar_ranges(robot.pos, robot.dirs, robot.r_d))
         near, out_ok, in_ok = links(robot, self.placed.near(robot.pos, robot.extent), self.sensors.line_of_sight)
         linked = out_ok | in_ok
         ranges = np.zeros(len(near))

@@ -25,6 +25,14 @@ class Sensors:
         a = np.broadcast_to(position, directions.shape)
         return self.world.segments_clear(a, position + r_d * directions)
 
+    def sonar_ranges(self, position: np.ndarray, directions: np.ndarray, r_d: float) -> np.ndarray:
+        """How far each sonar ray from ``position`` runs before its echo: the range to the
+        first obstacle it meets, ``r_d`` [m] for a ray that comes back clear to its sensing
+        range. A sonar measures this range anyway; the paper keeps only whether the ray is
+        clear (:meth:`sonar`). ``directions: (q, 3)`` unit -> ``(q,) float`` [m] in [0, r_d]."""
+        a = np.broadcast_to(position, directions.shape)
+        return np.asarray(r_d * self.world.segment_free_fraction(a, position + r_d * directions), dtype=float)
+
     def line_of_sight(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether the acoustic path a -> b is clear (an edge of I^s needs it).
         ``a, b: (n, 3)`` -> ``(n,) bool``."""

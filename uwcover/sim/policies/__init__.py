@@ -4,8 +4,9 @@
 :class:`~uwcover.sim.policies.base.Choice` or ``None``; the engine calls it at every drop.
 
 ``first``, ``random``, ``nearest_ship`` and ``max_new_volume`` pick among the frontierPoints of
-the nearest host the directed search finds (Algorithm 1, lines 8-10); ``volume_greedy`` and
-``blueprint`` go beyond the paper (docs/placement.md, docs/fidelity.md).
+the nearest host the directed search finds (Algorithm 1, lines 8-10); ``volume_greedy``,
+``blueprint`` and ``shadow_greedy`` go beyond the paper (docs/placement.md, docs/fidelity.md,
+docs/shadows.md).
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from uwcover.sim.policies.first import First
 from uwcover.sim.policies.max_new_volume import MaxNewVolume
 from uwcover.sim.policies.nearest_ship import NearestShip
 from uwcover.sim.policies.random import Random
+from uwcover.sim.policies.shadow_greedy import ShadowGreedy
 from uwcover.sim.policies.view import NetworkView
 from uwcover.sim.policies.volume_greedy import VolumeGreedy
 
@@ -30,6 +32,7 @@ REGISTRY: dict[str, type] = {
     "max_new_volume": MaxNewVolume,
     "volume_greedy": VolumeGreedy,
     "blueprint": Blueprint,
+    "shadow_greedy": ShadowGreedy,
 }
 
 
@@ -41,4 +44,4 @@ def make_policy(scene: Scene, plan_of: Callable[[Scene], object] = blueprint_of)
 
 
 __all__ = ["REGISTRY", "Blueprint", "Choice", "First", "HostFrontier", "MaxNewVolume", "NearestShip",
-           "NetworkView", "Policy", "Random", "VolumeGreedy", "blueprint_of", "make_policy"]
+           "NetworkView", "Policy", "Random", "ShadowGreedy", "VolumeGreedy", "blueprint_of", "make_policy"]

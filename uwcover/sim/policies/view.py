@@ -1,8 +1,8 @@
 """What a placement policy may read of the network: a read-only view the engine hands it."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -24,7 +24,11 @@ class NetworkView:
     ``samples``: ``(s, 3)`` points in the unit ball, for volume estimates; ``rng``: the run's
     one generator; ``placed_near(point, reach, estimate=...)``: placed robots whose sphere may
     reach within ``reach`` [m] of ``point`` (a superset, in id order); ``line_of_sight(a, b)``:
-    whether the acoustic paths ``(n, 3) -> (n, 3)`` are clear.
+    whether the acoustic paths ``(n, 3) -> (n, 3)`` are clear (the truth: for links, not for
+    a policy's idea of the rock); ``echoes``: for a policy that asks for them (``echoes =
+    True`` on its class), every placed robot's sonar ranges by id, ``(q,) float`` [m] in its
+    ``dirs`` order, ``r_d`` where the ray came back clear (:meth:`~uwcover.sim.sensors.Sensors.sonar_ranges`);
+    else empty. What the network knows of the rock is what these echoes met.
     """
 
     robots: list[Robot]
@@ -38,6 +42,7 @@ class NetworkView:
     rng: np.random.Generator
     placed_near: Callable[..., list[Robot]]
     line_of_sight: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    echoes: Mapping[int, np.ndarray] = field(default_factory=dict)
 
     def open_frontier(self, m: Robot) -> tuple[np.ndarray, np.ndarray]:
         """``m``'s open frontierPoints no moving robot claims: their direction indices and

@@ -12,7 +12,7 @@ from uwcover.algorithm.frontier import frontier_held, interior_targets
 from uwcover.scene import Scene
 from uwcover.sim.policies.base import Choice
 from uwcover.sim.policies.view import NetworkView
-from uwcover.sim.state import Ship
+from uwcover.sim.state import Robot, Ship
 from uwcover.tol import TOL, nearest, score_key
 
 # The three constants were chosen on paper-open, seeds 0-15 (robots placed until no
@@ -55,26 +55,38 @@ class VolumeGreedy:
             self._hardness = wall_hardness(view.coverage.axes, view.lo, view.hi, self.typical) ** HARDNESS_POWER
         return self._hardness
 
-    def choose(self, view: NetworkView, ship: Ship, r_new: float) -> Choice | None:
+    def hosts(self, view: NetworkView, ship: Ship) -> list[tuple[Robot, list[int], np.ndarray]]:
+        """Every robot the directed search from ``ship``'s n_1^s reaches that has an open,
+        unclaimed frontierPoint, in search order: ``(robot, path, direction indices)``."""
         hosts = []
         for node, _, path in view.graph.iter_search(ship.root):
             if node in view.graph.marked:
                 ks, _ = view.open_frontier(view.robots[node])
                 if len(ks):
                     hosts.append((view.robots[node], path, ks))
+        return hosts
+
+    def targets(self, view: NetworkView, m: Robot, ks: np.ndarray) -> np.ndarray:
+        """Host ``m``'s candidate targets ``(k, 3)`` [m]: the inner points along its clear rays
+        (kept off the walls by the margin), then the paper's targets of its open
+        frontierPoints ``ks``."""
+        inset = TOL.wall_inset + view.margin  # inner points keep the margin off the walls
+        reach = m.reach - view.margin
+        inner = interior_targets(m.est, reach, m.dirs, m.free)
+        inner = inner[np.all((inner >= view.lo + inset) & (inner <= view.hi - inset), axis=1)]
+        return np.vstack([inner, m.est + reach * m.dirs[ks]])
+
+    def choose(self, view: NetworkView, ship: Ship, r_new: float) -> Choice | None:
+        hosts = self.hosts(view, ship)
         if not hosts:
             return None
         # Every open frontierPoint, wherever it is: a candidate may hold other robots' too.
         points = np.vstack([view.open_frontier(m)[1] for m, _, _ in hosts])
-        inset = TOL.wall_inset + view.margin  # inner points keep the margin off the walls
         _, centres, radii = view.claims
         weights = self.hardness(view)
         best, best_key = None, None
         for m, path, ks in hosts:
-            reach = m.reach - view.margin
-            inner = interior_targets(m.est, reach, m.dirs, m.free)
-            inner = inner[np.all((inner >= view.lo + inset) & (inner <= view.hi - inset), axis=1)]
-            targets = np.vstack([inner, m.est + reach * m.dirs[ks]])
+            targets = self.targets(view, m, ks)
             held = frontier_held(targets, r_new - view.margin, points)
             if not held.any():
                 continue
@@ -90,7 +102,12 @@ class VolumeGreedy:
                 best, best_key = (m, path, targets[k]), key
         if best is None:
             return None
-        m, path, target = best
-        # The frontierPoint it answers (for Replaced): the nearest one it holds, in truth.
-        fp = points[nearest(np.linalg.norm(points - target, axis=1))]
-        return Choice(m.id, path, target - m.est, fp + (m.pos - m.est))
+        return answer(*best, points)
+
+
+def answer(m: Robot, path: list[int], target: np.ndarray, points: np.ndarray) -> Choice:
+    """The :class:`Choice` that sends the new robot to ``target: (3,)`` [m] (localized) from
+    host ``m`` over ``path``; the frontierPoint it answers (for Replaced) is the nearest of
+    the open ones ``points: (p, 3)`` [m], in truth."""
+    fp = points[nearest(np.linalg.norm(points - target, axis=1))]
+    return Choice(m.id, path, target - m.est, fp + (m.pos - m.est))
