@@ -240,7 +240,32 @@ def seed_cells_near(grid: Grid, obstacles, points: np.ndarray, t: float = 0.0) -
         c = cells - win.offset
         return free[c[:, 0], c[:, 1], c[:, 2]]
 
-    return _seeds(grid, None, points, free_of, reach=k)
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    own = _open_water(grid, obstacles, grid.cell_of(points), t)
+    out = np.empty((len(points), 3), dtype=np.int64)
+    out[own] = grid.cell_of(points[own])
+    out[~own] = _seeds(grid, None, points[~own], free_of, reach=k)
+    return out
+
+
+def _open_water(grid: Grid, obstacles, cells: np.ndarray, t: float) -> np.ndarray:
+    """Which ``cells (m, 3)`` are surely robot positions of their own: centres farther, along
+    some axis, than ``t + rho`` plus two voxels from every obstacle's bounding box (so
+    :func:`near_boxes`, one voxel wider than its cap, leaves them out and no obstacle holds
+    them), and deep enough under the surface. There :func:`robot_positions` passes the voxel
+    on its depth alone and :func:`seed_cells` picks the voxel itself: the answer of the
+    window of columns :func:`seed_cells_near` builds, without building it. ``(m,) bool``."""
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+    spacing = np.asarray(grid.spacing, dtype=np.float64)
+    centres = grid.centres(cells)
+    # A voxel deeper than robot_positions' rule needs (t - slack), by a voxel: no last bit of
+    # the centres' floats decides it.
+    deep = (centres[:, 2] - SEA_SURFACE_Z >= max(t, 0.0) + spacing[2]) if t > 0 else np.ones(len(cells), bool)
+    cap = max(t, 0.0) + 0.5 * float(np.linalg.norm(spacing)) + 2.0 * spacing
+    apart = np.ones(len(cells), dtype=bool)
+    for lo, hi in (obstacles.boxes if len(obstacles) else ()):
+        apart &= ((centres < lo - cap) | (centres > hi + cap)).any(axis=1)
+    return apart & deep
 
 
 def _seeds(grid: Grid, is_free, points: np.ndarray, free_of=None, reach: int = 1) -> np.ndarray:

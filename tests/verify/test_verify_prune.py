@@ -101,3 +101,38 @@ def test_each_robot_is_handed_every_refined_point_within_its_range():
         assert (np.abs(pts[got, :2] - c[:2]) <= r + refine.COLUMN).all()
     assert len(cols.near(np.array([300.0, 50.0, 0.0]), 10.0)) == 0
     assert len(cols.near(np.array([60.0, 60.0, 25.0]), 1000.0)) == len(pts)
+
+
+def test_seed_voxels_in_open_water_are_the_window_rules():
+    # Drop points and robots all over the scene: beside the rocks, inside them, under the
+    # surface and in open water. seed_cells_near answers the points far from every box
+    # without building their window of columns; its answers must be the window rule's for
+    # every point, and the shortcut must have taken the open-water ones (and none near a box).
+    from uwcover_verify import reach
+
+    sc = _scene()
+    obs = Obstacles.from_scene(sc)
+    rng = np.random.default_rng(7)
+    points = np.vstack([rng.uniform((0, 0, 0), (40, 30, 20), size=(300, 3)),
+                        [[12, 15, 13.6], [26.0, 8.0, 6.0], [5, 5, 0.0], [5, 5, 0.3], [35, 25, 19.9]]])
+    for h in (1.0, 0.5):
+        grid = make_grid(sc.workspace.min, sc.workspace.max, h)
+        t = erosion_radius(0.5, grid.spacing)
+        nx, ny, _ = grid.shape
+        k = reach.seed_reach(grid, t)
+
+        def window_rule(cell, cells):
+            i, j = int(cell[0]), int(cell[1])
+            win = grid.window(max(0, i - k), min(nx, i + k + 1), max(0, j - k), min(ny, j + k + 1))
+            free = robot_positions(win, obs, ~obs.solid_grid(win), t)
+            c = cells - win.offset
+            return free[c[:, 0], c[:, 1], c[:, 2]]
+
+        want = reach._seeds(grid, None, points, window_rule, reach=k)
+        np.testing.assert_array_equal(reach.seed_cells_near(grid, obs, points, t), want)
+        fast = reach._open_water(grid, obs, grid.cell_of(points), t)
+        assert 50 < fast.sum() < len(points) - 50          # both paths are taken
+        c = grid.centres(grid.cell_of(points[fast]))
+        for lo, hi in obs.boxes:                            # none within the cap of a box
+            assert not np.all((c >= lo - 1.0) & (c <= hi + 1.0), axis=1).any()
+        assert (c[:, 2] >= t).all()                         # none at the surface
