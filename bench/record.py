@@ -245,17 +245,11 @@ def replay(robots: int, runs: int) -> int:
     """Record the events of one engine run on the scale scene ``runs`` times."""
     import rerun as rr
 
-    from uwcover.scene import load_scene
-    from uwcover.sim import engine
     from uwcover.sinks.recording import Recorder
 
     med = statistics.median
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / f"scale-{robots}.toml"
-        write_scale_scene(robots, path)
-        scene = load_scene(path)
-        events: list = []
-        engine.run(scene, on_event=events.append)
+        scene, events = _scale_events(robots, Path(tmp))
         main_cpu, all_cpu, wall = [], [], []
         for k in range(runs):
             out = Path(tmp) / f"replay{k}.rrd"
@@ -276,6 +270,19 @@ def replay(robots: int, runs: int) -> int:
     return 0
 
 
+def _scale_events(robots: int, folder: Path) -> tuple:
+    """The scale scene of ``robots`` (written to ``folder``) and one engine run's events."""
+    from uwcover.scene import load_scene
+    from uwcover.sim import engine
+
+    path = folder / f"scale-{robots}.toml"
+    write_scale_scene(robots, path)
+    scene = load_scene(path)
+    events: list = []
+    engine.run(scene, on_event=events.append)
+    return scene, events
+
+
 def _status_mb(key: str) -> float:
     with open("/proc/self/status") as f:
         for line in f:
@@ -287,16 +294,10 @@ def _status_mb(key: str) -> float:
 def memory(robots: int) -> int:
     """The resident set the Recorder adds on one engine run's events (Linux's VmHWM, reset
     before it opens)."""
-    from uwcover.scene import load_scene
-    from uwcover.sim import engine
     from uwcover.sinks.recording import Recorder
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / f"scale-{robots}.toml"
-        write_scale_scene(robots, path)
-        scene = load_scene(path)
-        events: list = []
-        engine.run(scene, on_event=events.append)
+        scene, events = _scale_events(robots, Path(tmp))
         out = Path(tmp) / "memory.rrd"
         with open("/proc/self/clear_refs", "w") as f:
             f.write("5")  # resets the peak (VmHWM) to the current resident set

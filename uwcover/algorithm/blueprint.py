@@ -168,16 +168,22 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
     c = np.vstack([fixed, x.reshape(-1, 3)])
     diff = samples[:, None, :] - c[None]
     dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
-    d = dist - (radius - margin)
+    value, coef = soft_cover(dist - (radius - margin), dist, beta)
+    grad = -(coef[:, :, None] * diff).sum(axis=0)
+    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
+
+
+def soft_cover(d: np.ndarray, dist: np.ndarray, beta: float) -> tuple[float, np.ndarray]:
+    """The penalty's coverage term: each sample's soft minimum over its balls of ``d (k, n)``
+    [m] (distance to a ball's centre ``dist (k, n)`` [m] less its covering radius), squared
+    where positive and summed. Returns the value and ``coef (k, n)``, the factor of each
+    sample-to-centre offset in the gradient."""
     m = d.min(axis=1, keepdims=True)
     w = portable.exp(-beta * (d - m))
     z = w.sum(axis=1, keepdims=True)
     soft = m[:, 0] - portable.log(z[:, 0]) / beta
     out = np.maximum(soft, 0.0)
-    value = portable.dot(out, out)
-    coef = (2.0 * out)[:, None] * (w / z) / dist
-    grad = -(coef[:, :, None] * diff).sum(axis=0)
-    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
+    return portable.dot(out, out), (2.0 * out)[:, None] * (w / z) / dist
 
 
 def reach_and_box(c: np.ndarray, n_fixed: int, earlier: np.ndarray, limit: np.ndarray,

@@ -311,13 +311,7 @@ def _sparse_penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin
     rows = np.arange(len(samples))[:, None]
     d, dist = d_all[rows, nb], dist_all[rows, nb]
     diff = full[rows, nb]
-    m = d.min(axis=1, keepdims=True)
-    w = portable.exp(-beta * (d - m))
-    z = w.sum(axis=1, keepdims=True)
-    soft = m[:, 0] - portable.log(z[:, 0]) / beta
-    out = np.maximum(soft, 0.0)
-    value = portable.dot(out, out)
-    coef = (2.0 * out)[:, None] * (w / z) / dist
+    value, coef = bp.soft_cover(d, dist, beta)
     contrib = coef[:, :, None] * diff                       # (k, K, 3): d value / d sample
     grad = np.zeros((n, 3))
     flat = nb.reshape(-1)

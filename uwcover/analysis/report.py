@@ -150,13 +150,7 @@ def write_report(rows: list[dict], out: str | Path, *, name: str = "results",
         if one:
             md += skip("hole volume against placement noise", "placement_sigma", f"{one[0]} m")
         else:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for label, xs, med, lo, hi in lines:
-                ax.plot(xs, med, "o-", label=label)
-                ax.fill_between(xs, lo, hi, alpha=0.2)
-            ax.set_xlabel("placement noise sigma [m]")
-            ax.set_ylabel("hole volume [m^3] (median, quartiles)")
-            ax.legend()
+            fig = _line_figure(lines, "placement noise sigma [m]", "hole volume [m^3] (median, quartiles)")
             md += ["", f"![holes against noise]({save(fig, 'holes_by_noise.png')})"]
     else:
         md.append("No verified rows.")
@@ -181,13 +175,8 @@ def write_report(rows: list[dict], out: str | Path, *, name: str = "results",
         if one:
             md += skip("the verified share against failures", "breaks (K)", one[0])
         else:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for label, xs, ys in lines:
-                ax.plot(xs, ys, "o-", label=label)
-            ax.set_xlabel("robots broken after the build, K")
-            ax.set_ylabel("share hole-free and connected")
-            ax.set_ylim(-0.05, 1.05)
-            ax.legend()
+            fig = _line_figure(lines, "robots broken after the build, K", "share hole-free and connected",
+                               ylim=(-0.05, 1.05))
             md += ["", f"![verified share against failures]({save(fig, 'verified_by_failures.png')})"]
     else:
         md.append("No verified rows.")
@@ -215,12 +204,7 @@ def write_report(rows: list[dict], out: str | Path, *, name: str = "results",
         if len(every) == 1:
             md += skip("localization error against hops", "hops", next(iter(every)))
         else:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for label, hs, ys in lines:
-                ax.plot(hs, ys, "o-", label=label)
-            ax.set_xlabel("hops from a ship's first robot")
-            ax.set_ylabel("mean localization error [m]")
-            ax.legend()
+            fig = _line_figure(lines, "hops from a ship's first robot", "mean localization error [m]")
             md += ["", f"![localization error against hops]({save(fig, 'loc_by_hops.png')})"]
     else:
         md.append("No verified rows with localization figures.")
@@ -232,3 +216,22 @@ def write_report(rows: list[dict], out: str | Path, *, name: str = "results",
                 for r in rows if r.get("error") is not None][:50]), ""]
     (out / "report.md").write_text("\n".join(md))
     return [out / "report.md", *written]
+
+
+def _line_figure(lines: list[tuple], xlabel: str, ylabel: str,
+                 ylim: tuple[float, float] | None = None):
+    """One line a scene: ``lines`` of ``(label, xs, ys)``, or ``(label, xs, median, low,
+    high)`` drawn with the band between low and high."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for label, xs, ys, *band in lines:
+        ax.plot(xs, ys, "o-", label=label)
+        if band:
+            ax.fill_between(xs, band[0], band[1], alpha=0.2)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.legend()
+    return fig
