@@ -140,3 +140,10 @@ def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path):
     assert res.returncode == 0 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     res = _cli("plot", out / "deployment.json", "-o", tmp_path / "g.png", "--verdict", out / "deployment.json")
     assert res.returncode == 2 and "not a verdict file" in res.stderr and not (tmp_path / "g.png").exists()
+
+
+def test_a_negative_worker_count_is_refused_before_any_output_exists(tmp_path, capsys):
+    out = tmp_path / "never"
+    assert main(["run", str(PAPER), "--out", str(out), "--workers", "-1"]) == 2
+    assert capsys.readouterr().err.strip() == "uwcover: --workers: must be >= 0, got -1"
+    assert not out.exists()

@@ -110,6 +110,8 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError("--repair", "", "cannot go with --no-verify, --no-repair or --literal")
     if args.repair_rounds is not None and args.repair_rounds < 1:
         raise InputError("--repair-rounds", "", f"must be >= 1, got {args.repair_rounds}")
+    if args.workers is not None and args.workers < 0:
+        raise InputError("--workers", "", f"must be >= 0, got {args.workers}")
     if not args.no_verify:
         from uwcover_verify.cli import check_resolution
 
@@ -143,9 +145,6 @@ def _run(args: argparse.Namespace) -> int:
                     scene, rrd=drain.fifo if drain else None, spawn=args.spawn, connect=args.connect,
                     sonar_rays=args.sonar_rays), rrd)
             from uwcover_verify.cli import on_cluster
-
-            if args.workers is not None and args.workers < 0:
-                raise InputError("--workers", "", f"must be >= 0, got {args.workers}")
 
             with on_cluster(args) as client, progress_bar("verify") as bar:
                 result = _recording(lambda: pipeline.deploy(
