@@ -22,8 +22,10 @@ few numbers per piece. Nothing else crosses a slab face:
   hole is reachable when its free component is (any of its voxels names it). Seed voxels
   need the 3 x 3 x 3 cells around a point (more with a body wider than a cell), found on a
   small window of their own. With a body the robot positions (:mod:`verify.reach`: free
-  voxels holding a sample (centre or sub-box centre, `verify.reach.BODY_LEVELS` halvings) whose clearance from rock and the sea surface is at least the erosion radius, decided per voxel) are labelled
-  and joined across faces the same way, and kept one bit a voxel
+  voxels holding an open leaf, a sub-box of `verify.reach.BODY_LEVELS` halvings whose centre's
+  clearance from rock and the sea surface is at least the erosion radius) are split into
+  pieces joined leaf by leaf (:mod:`verify.passage`), joined across faces the same way (leaf
+  by leaf where a partial voxel lies on the face), and kept per slab
   (:class:`verify.reach.ReachMap`, relabelled slab by slab once the joins are known).
 
 Each slab is one call of :func:`scan_slab`, a pure function of the inputs all slabs share
@@ -51,7 +53,8 @@ from uwcover_verify.cover import covered_mask, sphere_columns
 from uwcover_verify.geometry import Obstacles
 from uwcover_verify.grid import Grid
 from uwcover_verify.holes import HoleSet, label, make_holes
-from uwcover_verify.reach import ReachMap, erosion_radius, robot_positions, seed_cells_near
+from uwcover_verify.passage import Face, SlabBody, face_joins, piece_radius, slab_body
+from uwcover_verify.reach import ReachMap, erosion_radius, seed_cells_near
 from uwcover_verify.refine import refine_seen
 from uwcover_verify.sight import SightStats, robots_touching, seen_mask
 
@@ -256,6 +259,33 @@ def _face_joins(a: np.ndarray, base_a: int, b: np.ndarray, base_b: int) -> np.nd
     return np.stack([key // width + base_a - 1, key % width + base_b - 1], axis=1)
 
 
+class _BodyPieces:
+    """The robot positions' pieces (:mod:`verify.passage`), slab by slab, and the joins across
+    slab faces: the one-node voxels voxel by voxel (:func:`_face_joins`), the pairs with a
+    partial voxel leaf by leaf (:func:`verify.passage.face_joins`)."""
+
+    def __init__(self, grid: Grid, erosion: float, slack: float):
+        self.grid, self.erosion, self.slack = grid, erosion, slack
+        self.n = 0
+        self.joins: list[np.ndarray] = []
+        self.last: tuple[Face, int, int] | None = None
+
+    def add(self, b: SlabBody, x0: int, x1: int) -> int:
+        """Take one slab's pieces (the slabs in order); the global id of its piece 0."""
+        base = self.n
+        if self.last is not None and self.last[2] == x0 and b.n:
+            tail, tbase = self.last[0], self.last[1]
+            self.joins.append(_face_joins(tail.whole, tbase, b.head.whole, base))
+            self.joins.append(face_joins(tail, tbase, b.head, base, self.grid.axis(2),
+                                         float(self.grid.spacing[2]),
+                                         piece_radius(self.erosion, self.grid.spacing), self.slack))
+        self.last = (b.tail, base, x1)
+        self.n += b.n
+        return base
+
+    components = _Pieces.components
+
+
 @dataclass
 class SlabInputs:
     """What every slab's work reads, the same for all slabs: sent once to each worker of a
@@ -265,7 +295,8 @@ class SlabInputs:
     layers each sphere may reach; ``touches``: :func:`verify.sight.robots_touching`, or
     ``None`` without line of sight; ``erosion`` [m]: :func:`verify.reach.erosion_radius`;
     ``seeds``: the seed voxels ``(m, 3) int64`` whose pieces are looked up, as (name, cells,
-    mask) with mask ``"free"`` or ``"body"``.
+    mask, points) with mask ``"free"`` or ``"body"`` and the points ``(m, 3)`` [m] they stand
+    for (in a partial voxel the piece is the one of the point's leaf, :mod:`verify.passage`).
     """
 
     grid: Grid
@@ -277,7 +308,7 @@ class SlabInputs:
     erosion: float
     los: bool
     cull: bool
-    seeds: tuple[tuple[str, np.ndarray, str], ...]
+    seeds: tuple[tuple[str, np.ndarray, str, np.ndarray], ...]
 
 
 @dataclass
@@ -288,10 +319,10 @@ class SlabResult:
     x0: int
     x1: int
     free: Pieces
-    body: Pieces | None               # None: no erosion, the robot positions are the free space
+    body: SlabBody | None             # None: no erosion, the robot positions are the free space
     holes: Pieces
     los_holes: Pieces | None
-    body_bits: np.ndarray             # (sx, ny, ceil(nz / 8)) uint8, numpy.packbits along z
+    body_bits: np.ndarray | None      # no erosion: the free space, packed (numpy.packbits along z)
     seeds: dict                       # name -> (indices into its cells (k,), slab labels (k,) int64)
     free_voxels: int = 0
     los_only: int = 0
@@ -340,23 +371,25 @@ def scan_slab(s: SlabInputs, x0: int, x1: int,
     lap("coverage_s")
     free_lab, nf = label(free)
     free_p = pieces(free_lab, nf, x0)
-    body_p = None
-    if s.erosion > 0:
-        lap("labels_s")
-        body = robot_positions(win, obstacles, free, s.erosion)
-        lap("reachability_s")
-        body_lab, nb = label(body)
-        body_p = pieces(body_lab, nb, x0)
-    else:
-        body, body_lab = free, free_lab
-    bits = np.packbits(body, axis=2)
-    seeds = {}
-    for name, cells, mask in s.seeds:
-        lab = free_lab if mask == "free" else body_lab
+    # Each seed's piece: its voxel's free piece, or with a body the robot positions' piece
+    # standing for its point (verify.passage); -1 where there is none.
+    seeds, asked = {}, []
+    for name, cells, mask, points in s.seeds:
         inside = np.flatnonzero((cells[:, 0] >= x0) & (cells[:, 0] < x1))
         c = cells[inside]
-        seeds[name] = (inside, lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64))
-    del body, body_lab
+        if mask == "free" or s.erosion <= 0:
+            seeds[name] = (inside, free_lab[c[:, 0] - x0, c[:, 1], c[:, 2]].astype(np.int64) - 1)
+        else:
+            asked.append((name, inside, c - np.array([x0, 0, 0]), points[inside]))
+    body_p, bits = None, None
+    if s.erosion > 0:
+        lap("labels_s")
+        body_p, found = slab_body(win, obstacles, free, s.erosion, [(c, p) for _, _, c, p in asked])
+        for (name, inside, _, _), piece in zip(asked, found):
+            seeds[name] = (inside, piece)
+        lap("reachability_s")
+    else:
+        bits = np.packbits(free, axis=2)
     hole_lab, nh = label(free & ~covered)
     hole_p = pieces(hole_lab, nh, x0, free_lab)
     del hole_lab
@@ -394,8 +427,8 @@ def slab_inputs(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np
                   dtype=np.int64).reshape(-1, 2)
     touches = robots_touching(obstacles, centers, radii) if los else None
     return SlabInputs(grid, obstacles, centers, radii, xr, touches, erosion, los, cull,
-                      (("ship_free", ship_cells, "free"), ("robot_body", robot_cells, "body"),
-                       ("ship_body", ship_cells, "body")))
+                      (("ship_free", ship_cells, "free", ships), ("robot_body", robot_cells, "body", centers),
+                       ("ship_body", ship_cells, "body", ships)))
 
 
 def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarray,
@@ -434,7 +467,8 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     parts = slabs(grid, block_voxels)
     free_p = _Pieces(grid, holes=False)
     # Robot positions: their own pieces when the body erodes the free space, else the free ones.
-    body_p = _Pieces(grid, holes=False) if erosion > 0 else free_p
+    body_p = _BodyPieces(grid, erosion, obstacles.cull_slack if len(obstacles) else 0.0) \
+        if erosion > 0 else free_p
     reach_map = ReachMap(grid, body_radius, erosion)
     found = {"ship_free": np.full(len(ship_cells), -1, dtype=np.int64),
              "robot_body": np.full(len(robot_cells), -1, dtype=np.int64),  # robot positions' pieces
@@ -463,10 +497,14 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
         timings["slab_work_s"] += sum(r.timings.values())
         free_voxels += r.free_voxels
         fbase = free_p.add(r.free, r.x0, r.x1)
-        bbase = body_p.add(r.body, r.x0, r.x1) if r.body is not None else fbase
-        reach_map.add_bits(r.x0, r.body_bits, bbase)
-        for name, (inside, labels) in r.seeds.items():
-            found[name][inside] = (fbase if name == "ship_free" else bbase) + labels - 1
+        if r.body is not None:
+            bbase = body_p.add(r.body, r.x0, r.x1)
+            reach_map.add_body(r.x0, r.body, bbase)
+        else:
+            bbase = fbase
+            reach_map.add_bits(r.x0, r.body_bits, bbase)
+        for name, (inside, piece) in r.seeds.items():
+            found[name][inside] = np.where(piece >= 0, (fbase if name == "ship_free" else bbase) + piece, -1)
         hole_p.add(r.holes, r.x0, r.x1, fbase)
         if los:
             sight.rays += r.rays
@@ -497,13 +535,10 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     reach[free_comp[seeded]] = True
     if erosion > 0:
         body_comp, kb = body_p.components()
-        body_counts = np.zeros(kb, dtype=np.int64)
-        if body_p.n:
-            np.add.at(body_counts, body_comp, np.concatenate(body_p.counts))
         body_reach = np.zeros(kb, dtype=bool)
         body_reach[body_comp[ship_body[ship_body >= 0]]] = True
     else:
-        body_comp, body_counts, body_reach = free_comp, free_counts, reach
+        body_comp, body_reach = free_comp, reach
     reach_map.finish(body_comp, body_reach)
     # A robot is reachable when the robot position standing for it is (its seed, as a ship's).
     robot_reachable = np.zeros(len(robot_cells), dtype=bool)
@@ -517,7 +552,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                 reachable_voxels=int(free_counts[reach].sum()), pockets=int(np.count_nonzero(~reach)),
                 ship_cells=ship_cells, robot_cells=robot_cells, robot_reachable=robot_reachable,
                 holes=holes, los_holes=los_holes, los_only_voxels=los_only, sight=sight,
-                timings=timings, robot_voxels=int(body_counts[body_reach].sum()), erosion_m=erosion,
+                timings=timings, robot_voxels=reach_map.count(), erosion_m=erosion,
                 reach=reach_map,
                 refined_cells=np.concatenate(refined_cells) if refined_cells else np.zeros((0, 3), dtype=np.int64),
                 refined_witness=np.concatenate(refined_witness) if refined_witness else np.zeros((0, 3)),

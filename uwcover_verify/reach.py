@@ -4,24 +4,25 @@ from the drop points.
 A robot is a ball of radius ``b`` (the scene's ``sensing.body_radius``) that stays in the
 water: at least ``b`` from every obstacle surface and below the sea surface (z = 0) by ``b``.
 Call a point's *clearance* the smaller of its distance to the nearest obstacle surface and
-its depth ``z`` [m]. A voxel is a *robot position* when it is free (its centre is) and some
-sample point of it has clearance at least the erosion radius
+its depth ``z`` [m]. A voxel is a *robot position* when it is free (its centre is) and one
+of its *leaves* (its sub-boxes, halved L times: 8^L of them) is open: the leaf's centre has
+clearance at least the erosion radius
 
-    t = max(0, b - rho_L),    rho_L = half the voxel diagonal / 2^L,  L = BODY_LEVELS,
+    t = max(0, b - rho_L),    rho_L = half the voxel diagonal / 2^L,  L = BODY_LEVELS
 
-the samples being its centre and the centres of its sub-boxes, halved L times (8, then 64,
-..., 8^L). The *reachable positions* are the robot positions 26-connected to a drop point's
-(the ship's seed voxel, :func:`seed_cells_near`).
+(a leaf's half diagonal). The *reachable positions* are those whose open leaves are joined,
+leaf to neighbouring leaf, to a drop point's (the ship's seed voxel,
+:func:`seed_cells_near`): :mod:`verify.passage`, which also shows that such a chain crosses
+no wall, while joining positions voxel by voxel stepped over walls thinner than a voxel.
 
 Why ``t = b - rho_L``, and not ``b`` itself: erosion by ``b`` would be wrong in the dangerous
 direction. A slit a robot just fits through (width 2b plus a little) holds points at least
 ``b`` from both walls only in a band thinner than a voxel, which the samples may miss, and the
 slit would be sealed. With ``t = b - rho_L`` it never is: along any path of the robot's centre
-that keeps clearance ``b``, each point lies in some sub-box of level L of the voxel holding
-it, whose centre is within ``rho_L`` of it, so has clearance at least ``b - rho_L = t``
-(clearance moves by at most the distance moved); the voxels the path crosses are therefore
-robot positions, and they step to 26-neighbours. So every passage a robot can travel keeps a
-26-connected chain of robot positions. (That needs the crossed voxels' centres in the water,
+that keeps clearance ``b``, each point lies in some leaf of the voxel holding it, whose
+centre is within ``rho_L`` of it, so has clearance at least ``b - rho_L = t`` (clearance
+moves by at most the distance moved); the leaves the path crosses are therefore open, and
+they step to 26-neighbours. So every passage a robot can travel keeps a chain of open leaves. (That needs the crossed voxels' centres in the water,
 sure when ``b > rho``; with a smaller body a crossed voxel's centre may lie in rock, where
 no flood of voxel centres follows the robot: the grid's limit, with or without a body.)
 And a point of a slit narrower than ``2 t`` (or of water thinner than ``t``) has clearance
@@ -93,13 +94,16 @@ def _distance_scene(obstacles):
     return rs
 
 
-def clearance(obstacles, points: np.ndarray, cap: float) -> np.ndarray:
+def clearance(obstacles, points: np.ndarray, cap: float, surface: bool = True) -> np.ndarray:
     """Each point's clearance [m]: the smaller of its distance to the nearest obstacle surface
     (Open3D, float32) and its depth below the sea surface, ``(n, 3)`` [m] -> ``(n,) float64``,
     with every value at or above ``cap`` [m] given as ``cap`` (points farther than ``cap``
-    from every obstacle's bounding box are not asked)."""
+    from every obstacle's bounding box are not asked). ``surface=False``: the distance to
+    the obstacles alone (points above the surface too)."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    out = np.minimum(np.full(len(points), float(cap)), points[:, 2] - SEA_SURFACE_Z)
+    out = np.full(len(points), float(cap))
+    if surface:
+        out = np.minimum(out, points[:, 2] - SEA_SURFACE_Z)
     if not len(obstacles) or not len(points):
         return out
     near = np.zeros(len(points), dtype=bool)
@@ -179,31 +183,15 @@ def near_boxes(grid, obstacles, cap: float) -> np.ndarray:
 
 
 def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
-    """The robot positions of ``grid`` (a Grid or a Window): free voxels that pass the body
-    test (:func:`body_fits`) with erosion radius ``t`` [m], ``grid.shape`` bool. ``free``
-    itself when ``t == 0``. Each voxel's answer depends on its own samples alone, so a slab
-    gets the whole grid's."""
+    """The robot positions of ``grid`` (a Grid or a Window): free voxels that hold an open
+    leaf with erosion radius ``t`` [m] (:func:`body_fits`; a voxel no obstacle's box is near
+    by its depth alone), ``grid.shape`` bool. ``free`` itself when ``t == 0``. Each voxel's
+    answer depends on its own samples alone, so a slab gets the whole grid's."""
     if t <= 0:
         return free
-    spacing = np.asarray(grid.spacing, dtype=np.float64)
-    rho = 0.5 * float(np.linalg.norm(spacing))
-    slack = obstacles.cull_slack if len(obstacles) else 0.0
-    # A voxel whose centre lies farther than t + rho from every obstacle's box has every
-    # sample (all within rho of the centre) past the cap of every query body_fits makes, so
-    # its clearance there is its depth alone: it passes at its centre when that depth is at
-    # least t - slack (body_fits' rule, with the same floats). Only the voxels near a box or
-    # just under the sea surface are tested: open water is most of a site.
-    deep = (grid.axis(2) - SEA_SURFACE_Z) >= t - slack
-    ask = free & (near_boxes(grid, obstacles, t + rho) | ~deep[None, None, :])
-    out = free & ~ask
-    flat = np.flatnonzero(ask)
-    if len(flat):
-        nx, ny, nz = grid.shape
-        c, k = np.divmod(flat, nz)
-        i, j = np.divmod(c, ny)
-        pts = np.stack([grid.axis(0)[i], grid.axis(1)[j], grid.axis(2)[k]], axis=1)
-        out.reshape(-1)[flat] = body_fits(obstacles, pts, grid.spacing, t)
-    return out
+    from uwcover_verify.passage import positions
+
+    return positions(grid, obstacles, free, t)
 
 
 def seed_reach(grid, t: float) -> int:
@@ -315,24 +303,34 @@ def _distinct(a: np.ndarray) -> np.ndarray:
 class ReachMap:
     """The reachable positions of a whole grid, one bit a voxel, built slab by slab.
 
-    :mod:`verify.blocks` adds each slab's robot positions (packed) with the global id of
-    its first piece, then, once every piece's component is known, :meth:`finish` says
-    which are reachable; :meth:`packed` relabels each slab (``scipy.ndimage.label`` gives the
-    same labels to the same mask) and keeps the reachable voxels. The whole grid's answer,
-    for any slab size.
+    :mod:`verify.blocks` adds each slab's robot positions with the global id of its first
+    piece: packed bits without a body (:meth:`add_bits`; the free space), or the slab's pieces
+    of :mod:`verify.passage` (:meth:`add_body`); then, once every piece's component is known,
+    :meth:`finish` says which are reachable; :meth:`packed` relabels each slab
+    (``scipy.ndimage.label`` gives the same labels to the same mask) and keeps the voxels of
+    the reachable pieces. The whole grid's answer, for any slab size.
     """
 
     def __init__(self, grid: Grid, body_radius: float, erosion: float):
         self.grid = grid
         self.body_radius = float(body_radius)
         self.erosion = float(erosion)
-        self._slabs: list[tuple[int, np.ndarray, int]] = []    # x0, packed positions, base
+        self._slabs: list[tuple[int, object, int]] = []   # x0, packed positions or SlabBody, base
         self._comp = self._reach = None
         self._packed: np.ndarray | None = None
 
     def add_bits(self, x0: int, bits: np.ndarray, base: int) -> None:
         """A slab's robot positions from layer ``x0``, packed (``numpy.packbits`` along z)."""
         self._slabs.append((x0, bits, base))
+
+    def add_body(self, x0: int, body, base: int) -> None:
+        """A slab's robot positions in pieces (:class:`verify.passage.SlabBody`), from layer
+        ``x0``."""
+        self._slabs.append((x0, body, base))
+
+    def count(self) -> int:
+        """How many voxels are reachable positions."""
+        return int(np.unpackbits(self.packed()).sum(dtype=np.int64))
 
     def finish(self, comp: np.ndarray, reach: np.ndarray) -> None:
         """``comp (pieces,)``: each piece's component; ``reach (components,) bool``."""
@@ -344,6 +342,11 @@ class ReachMap:
             nx, ny, nz = self.grid.shape
             out = np.zeros((nx, ny, (nz + 7) // 8), dtype=np.uint8)
             for x0, bits, base in self._slabs:
+                if not isinstance(bits, np.ndarray):     # a slab's pieces (verify.passage)
+                    sx = len(bits.whole)
+                    keep = self._reach[self._comp[base + np.arange(bits.n)]] if bits.n else np.zeros(0, bool)
+                    out[x0:x0 + sx] = np.packbits(bits.pieces_of((sx, ny, nz), keep), axis=2)
+                    continue
                 pos = np.unpackbits(bits, axis=2, count=nz).astype(bool)
                 lab, n = label(pos)
                 if n:
