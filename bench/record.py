@@ -20,6 +20,7 @@ and CPU time of each, their ratios, and the size of the .rrd, against the target
     python bench/record.py --robots 2000
     python bench/record.py --scale 2000 [--runs 3]
     python bench/record.py --replay 2000 [--runs 3]
+    python bench/record.py --inline 2000 [--runs 3]
     python bench/record.py --memory 2000
     python bench/record.py --fixed [--runs 3]
 
@@ -28,6 +29,13 @@ feeds them to a Recorder ``--runs`` times and prints the medians of what recordi
 costs: main-thread CPU (``time.thread_time``: the engine's thread, what the run waits for),
 all threads' CPU (``time.process_time``: with Rerun's encoder threads, which can use another
 core) and wall time, including closing the file; and the chunks in the file.
+
+``--inline N`` runs the engine on that scene in this process with a Recorder as its sink
+(``--runs`` times) and prints the medians of the main-thread CPU spent inside the recorder's
+calls (time.thread_time around each, less the same timer around a call that does nothing),
+split into Step events and the rest, and in closing: what the run pays, each event coming
+between two of the engine's steps (``--replay`` feeds the events of a finished run in a
+tight loop).
 
 ``--memory N`` (Linux) records those events once and prints how far the resident set rose
 above where it stood before the Recorder opened: at its highest during the run, and at its
@@ -270,6 +278,43 @@ def replay(robots: int, runs: int) -> int:
     return 0
 
 
+def inline(robots: int, runs: int) -> int:
+    """The recorder's main-thread CPU inside one engine run on the scale scene, ``runs`` times."""
+    from uwcover import events as ev
+    from uwcover.scene import load_scene
+    from uwcover.sim import engine
+    from uwcover.sinks.recording import Recorder
+
+    med = statistics.median
+    tt, step = time.thread_time, ev.Step
+    got: list[tuple[float, float, float, float]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"scale-{robots}.toml"
+        write_scale_scene(robots, path)
+        scene = load_scene(path)
+        for k in range(runs):
+            acc = {"steps": 0.0, "other": 0.0, "timer": 0.0}
+            rec = Recorder(scene, rrd=Path(tmp) / f"inline{k}.rrd", recording_id=f"inline-{k}")
+
+            def sink(e, rec=rec, acc=acc):
+                t0 = tt()
+                rec(e)
+                t1 = tt()
+                t2 = tt()  # an empty interval: what the timer itself adds to each call's
+                acc["steps" if type(e) is step else "other"] += t1 - t0
+                acc["timer"] += t2 - t1
+
+            engine.run(scene, on_event=sink)
+            t0 = tt()
+            rec.close()
+            got.append((acc["steps"], acc["other"], acc["timer"], tt() - t0))
+    steps, other, timer, close = (med(g[i] for g in got) for i in range(4))
+    print(f"inline                 scale-{robots}: the recorder inside the engine's run, {runs} runs, medians")
+    print(f"main-thread CPU        {steps + other - timer:8.2f} s in its calls ({steps:.2f} s Step events, "
+          f"{other:.2f} s the rest, less {timer:.2f} s of timer); {close:.2f} s closing")
+    return 0
+
+
 def _scale_events(robots: int, folder: Path) -> tuple:
     """The scale scene of ``robots`` (written to ``folder``) and one engine run's events."""
     from uwcover.scene import load_scene
@@ -365,6 +410,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the command line on bench/scale.py's open scene of N robots instead")
     ap.add_argument("--replay", type=int, metavar="N",
                     help="record one engine run's events on the scale scene of N robots, --runs times")
+    ap.add_argument("--inline", type=int, metavar="N",
+                    help="the recorder's main-thread CPU inside an engine run on the scale scene of N robots")
     ap.add_argument("--memory", type=int, metavar="N",
                     help="the resident set a Recorder adds on the scale scene of N robots (Linux)")
     ap.add_argument("--fixed", action="store_true", help="what importing Rerun and opening a recording cost")
@@ -377,6 +424,8 @@ def main(argv: list[str] | None = None) -> int:
         return memory(args.memory)
     if args.fixed:
         return fixed(args.runs if args.runs != RUNS else SCALE_RUNS)
+    if args.inline:
+        return inline(args.inline, args.runs if args.runs != RUNS else SCALE_RUNS)
     if args.replay:
         return replay(args.replay, args.runs if args.runs != RUNS else SCALE_RUNS)
     if args.scale:

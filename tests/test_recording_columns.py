@@ -33,6 +33,7 @@ def _theirs(columns, component: str) -> pa.Array:
 ])
 def test_partitioned_columns_equal_the_archetypes(component, values, archetype):
     mine = column(component, values, LENGTHS).as_arrow_array()
+    mine.validate(full=True)  # built from buffers, unchecked: every offset and length must hold
     theirs = _theirs(archetype(values).partition(LENGTHS), component)
     assert mine.type == theirs.type
     assert mine.equals(theirs), (mine, theirs)
@@ -47,6 +48,11 @@ def test_one_value_a_row_by_default():
             ("Ellipsoids3D:fill_mode", [MAJOR_WIREFRAME] * 2,
              rr.Ellipsoids3D.columns(fill_mode=["MajorWireframe"] * 2))]:
         assert column(component, values).as_arrow_array().equals(_theirs(theirs, component)), component
+
+
+def test_lengths_must_add_up_to_the_values():
+    with pytest.raises(ValueError, match="5 values, lengths summing to 4"):
+        column("Points3D:positions", P, [2, 2])
 
 
 def test_times_are_rounded_nanoseconds_and_sequences():

@@ -387,3 +387,74 @@ def test_a_whole_file_is_told_from_a_truncated_one(tmp_path):
     other = tmp_path / "other.rrd"
     other.write_bytes(b"not a recording, but long enough to have a tail RRF2FOOT....")
     assert not rrd_whole(other)
+
+
+def test_robots_between_network_rows_keep_their_look(tmp_path):
+    """Robots placed between network rows are drawn from their own entities with columns the
+    recorder builds once and sends again (colours, radii, spheres): every robot's rows still
+    carry its own values, whatever its number of rows. Steps at STEP_RADIUS, the settled row
+    at ROBOT_RADIUS with the robot's sphere (its r_dc, its ship's colour at SPHERE_ALPHA)."""
+    from uwcover.sinks.recording import ROBOT_RADIUS, SPHERE_ALPHA, STEP_RADIUS
+
+    scene, events = lattice_run(24, steps=4)
+    # Moves of different lengths: robot r takes 2 + r % 3 steps (the lattice run takes 4).
+    events = [e for e in events if not (isinstance(e, ev.Step) and (e.t % 5) > 2 + e.robot % 3)]
+    path = tmp_path / "look.rrd"
+    with Recorder(scene, rrd=path, state_rows=4, growth=2) as rec:
+        for e in events:
+            rec(e)
+    ent = chunks_by_entity(path)
+    settled = [r for r in range(24) if moving_path(r) in ent
+               and rows(ent[moving_path(r)], "Ellipsoids3D:centers")]
+    assert len(settled) >= 8  # most arrivals past the 4th wait for a network row
+    placed = {e.robot: e.position for e in events if isinstance(e, ev.Arrived)}
+    for r in settled:
+        chunks = ent[moving_path(r)]
+        steps = sum(1 for e in events if isinstance(e, ev.Step) and e.robot == r)
+        radii = [v for _, v in rows(chunks, "Points3D:radii")]
+        assert radii == [[pytest.approx(STEP_RADIUS)]] * steps + [[pytest.approx(ROBOT_RADIUS)]], r
+        colors = {c for _, v in rows(chunks, "Points3D:colors") for c in v}
+        assert colors == {(ship_color_packed := _packed(r % 2))}, r
+        (center,) = [v for _, v in rows(chunks, "Ellipsoids3D:centers") if v]
+        np.testing.assert_allclose(center, [placed[r]], atol=F32)
+        (half,) = [v for _, v in rows(chunks, "Ellipsoids3D:half_sizes") if v]
+        assert half == [[pytest.approx(10.0)] * 3]  # the lattice run's r_dc
+        (sphere,) = [v for _, v in rows(chunks, "Ellipsoids3D:colors") if v]
+        assert sphere == [(ship_color_packed & 0xFFFFFF00) | SPHERE_ALPHA]
+
+
+def _packed(ship: int) -> int:
+    from uwcover.sinks.recording import ship_color
+
+    r, g, b = ship_color(ship)[:3]
+    return (r << 24) | (g << 16) | (b << 8) | 255
+
+
+def test_closing_lets_go_of_the_run(tmp_path):
+    """A closed Recorder keeps none of the run's state (positions, frontiers, edges, routes,
+    reused columns): the command line holds on to it while it writes the other outputs. What
+    recording.py allocated and still holds after close is under a twentieth of what it held
+    before (tracemalloc counts every Python allocation; blocks of 64 bytes or less are left
+    out: Python keeps freed small tuples and floats for reuse, and tracemalloc still counts
+    them where they were first made)."""
+    import tracemalloc
+
+    scene, events = lattice_run(120, steps=6)
+    tracemalloc.start()
+    try:
+        rec = Recorder(scene, rrd=tmp_path / "held.rrd", state_rows=8, growth=4)
+        for e in events:
+            rec(e)
+
+        def held() -> int:
+            snap = tracemalloc.take_snapshot().filter_traces(
+                [tracemalloc.Filter(True, "*uwcover/sinks/recording.py")])
+            return sum(t.size for t in snap.traces if t.size > 64)
+
+        before = held()
+        rec.close()
+        after = held()
+    finally:
+        tracemalloc.stop()
+    assert before > 100_000  # 120 robots' state
+    assert after < before / 20, (before, after)

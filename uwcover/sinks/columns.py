@@ -99,7 +99,23 @@ def _spec(component: str):
     raise KeyError(component)
 
 
-def _offsets(lengths, rows: int | None, total: int) -> np.ndarray:
+@lru_cache(maxsize=None)
+def _layout(component: str):
+    """How ``component``'s values are laid out: ``(descriptor, list type, shape, item type,
+    numpy dtype)``; shape ``"vec3"`` (fixed-size lists of 3), ``"strips"`` (lists of vec3,
+    a segment each here), ``"text"`` or ``"flat"`` (one primitive a value)."""
+    descriptor, kind = _spec(component)
+    item = kind.value_type
+    if pa.types.is_fixed_size_list(item):
+        return descriptor, kind, "vec3", item, np.float32
+    if pa.types.is_list(item):
+        return descriptor, kind, "strips", item, np.float32
+    if pa.types.is_string(item):
+        return descriptor, kind, "text", item, None
+    return descriptor, kind, "flat", item, item.to_pandas_dtype()
+
+
+def _offsets(lengths, total: int) -> np.ndarray:
     if lengths is None:
         return np.arange(total + 1, dtype=np.int32)
     out = np.zeros(len(lengths) + 1, dtype=np.int32)
@@ -107,31 +123,36 @@ def _offsets(lengths, rows: int | None, total: int) -> np.ndarray:
     return out
 
 
+def _floats(flat: np.ndarray) -> pa.Array:
+    # Zero-copy over the (contiguous float32) numpy buffer, without pa.array's inference.
+    return pa.Array.from_buffers(pa.float32(), len(flat), [None, pa.py_buffer(flat)])
+
+
 def column(component: str, values, lengths=None) -> Column:
     """The column of ``component`` holding ``values``, ``lengths[i]`` of them in row i (one a
     row when None)."""
-    descriptor, kind = _spec(component)
-    item = kind.value_type
-    if pa.types.is_fixed_size_list(item):        # vec3 [m]
+    descriptor, kind, shape, item, dtype = _layout(component)
+    if shape == "vec3":                          # [m]
         flat = np.ascontiguousarray(values, dtype=np.float32).reshape(-1)
-        inner = pa.FixedSizeListArray.from_arrays(pa.array(flat, item.value_type), type=item)
         n = len(flat) // 3
-    elif pa.types.is_list(item):                 # strips: (m, 2, 3), each a segment
+        inner = pa.Array.from_buffers(item, n, [None], children=[_floats(flat)])
+    elif shape == "strips":                      # (m, 2, 3), each a segment
         flat = np.ascontiguousarray(values, dtype=np.float32).reshape(-1)
-        points = item.value_type
-        m = len(flat) // 6
-        inner = pa.ListArray.from_arrays(np.arange(0, 2 * m + 1, 2, dtype=np.int32),
-                                         pa.FixedSizeListArray.from_arrays(pa.array(flat, points.value_type),
-                                                                           type=points), type=item)
-        n = m
-    else:
-        if pa.types.is_string(item):
-            inner = pa.array(list(values), item)
-        else:
-            inner = pa.array(np.asarray(values, dtype=item.to_pandas_dtype()).reshape(-1), item)
+        n = len(flat) // 6
+        points = pa.Array.from_buffers(item.value_type, 2 * n, [None], children=[_floats(flat)])
+        inner = pa.Array.from_buffers(item, n, [None, pa.py_buffer(np.arange(0, 2 * n + 1, 2, dtype=np.int32))],
+                                      children=[points])
+    elif shape == "text":
+        inner = pa.array(list(values), item)
         n = len(inner)
-    return Column(descriptor, pa.ListArray.from_arrays(pa.array(_offsets(lengths, None, n), pa.int32()),
-                                                       inner, type=kind))
+    else:
+        inner = pa.array(np.asarray(values, dtype=dtype).reshape(-1), item)
+        n = len(inner)
+    offsets = _offsets(lengths, n)
+    if offsets[-1] != n:
+        raise ValueError(f"{component}: {n} values, lengths summing to {offsets[-1]}")
+    return Column(descriptor, pa.Array.from_buffers(kind, len(offsets) - 1, [None, pa.py_buffer(offsets)],
+                                                    children=[inner]))
 
 
 class TimeColumn:
@@ -154,6 +175,10 @@ def times(seconds, drops) -> list:
     """The index columns of rows at ``seconds`` [s] (simulated time) and ``drops`` (robots
     dropped so far). Whole nanoseconds, rounded: Rerun would truncate float seconds
     (0.3 s -> 299999999 ns)."""
-    ns = pa.array(np.round(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64), pa.int64())
-    return [TimeColumn("sim_time", ns.view(pa.duration("ns"))),
-            TimeColumn("deployment", pa.array(np.asarray(drops, dtype=np.int64), pa.int64()))]
+    ns = np.rint(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64)
+    seq = np.asarray(drops, dtype=np.int64)
+    return [TimeColumn("sim_time", pa.Array.from_buffers(_DURATION_NS, len(ns), [None, pa.py_buffer(ns)])),
+            TimeColumn("deployment", pa.Array.from_buffers(_INT64, len(seq), [None, pa.py_buffer(seq)]))]
+
+
+_DURATION_NS, _INT64 = pa.duration("ns"), pa.int64()

@@ -109,15 +109,24 @@ for the viewer to take the data, then warns and carries on (the file, if any, is
 
 Cost and memory. Rows go out as they are made, as columns (``send_columns``, which hands a
 chunk to the sinks without Rerun's batcher), so what the recorder holds does not grow with
-the run: a moving robot's steps until it arrives or ``flush_steps`` of them, and the scalars'
-and the log's rows in batches of ``series_rows`` (:attr:`Recorder.buffered_rows`); the
-network rows are sent when made. The columns are built from numpy arrays in
+the run: the steps since the last other event (at most ``flush_steps``), a moving robot's
+steps until it arrives or ``flush_steps`` of them, and the scalars' and the log's rows in
+batches of ``series_rows`` (:attr:`Recorder.buffered_rows`); the network rows are sent when
+made. Where it goes: nearly every event comes between two of the engine's steps, when little
+of the recorder is in the CPU's caches, so per event the recorder does little: a Step is
+copied into one buffer and sorted into its robot's move with the run of steps it belongs to
+(``_absorb``), a robot's steps go out in one chunk when it arrives, the columns that repeat
+(colours, radii, spheres) are built once, and the network rows are built from arrays, not a
+Python object per robot or edge. The columns are built from numpy arrays in
 :mod:`uwcover.sinks.columns` (an archetype's ``.columns`` costs far more per call, and a big
-run sends about one chunk per robot). Whatever the run, ``import rerun`` and opening the
-stream cost about 0.6 s of CPU and 72 MB (``bench/record.py --fixed``); pyarrow would import pandas
-on its first array (40 MB more), which :func:`~uwcover.sinks.columns.skip_pandas_probe`
-avoids. When a viewer watches live (``spawn`` / ``connect``), every robot's buffered steps
-and the series go out at every arrival too.
+run sends about one chunk per robot, the floor with an entity per robot). Whatever the run,
+``import rerun`` and opening the stream cost about 0.6 s of CPU and 72 MB (``bench/record.py
+--fixed``); pyarrow would import pandas on its first array (40 MB more), which
+:func:`~uwcover.sinks.columns.skip_pandas_probe` avoids. Rerun keeps, until it writes the file's
+footer at close, an index of every chunk and a schema column per entity and component (a
+few KB each, and a robot's own entity has six): with 2,000 robots about 10 MB during the run
+and 30 MB more while the footer is written, so the Recorder drops its own state before. When a viewer watches live (``spawn`` /
+``connect``), every robot's buffered steps and the series go out at every arrival too.
 """
 from __future__ import annotations
 
@@ -142,7 +151,7 @@ from uwcover.algorithm.current import field_of
 from uwcover.errors import InputError
 from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
-from uwcover.sinks.columns import MAJOR_WIREFRAME, column, skip_pandas_probe, times
+from uwcover.sinks.columns import MAJOR_WIREFRAME, Column, column, skip_pandas_probe, times
 from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
                                    SHIP_COLORS, WORKSPACE_COLOR, ship_color)
 
@@ -166,6 +175,7 @@ MAX_STEPS = 64           # Step rows per move, at most (see Decimation)
 STATE_ROWS = 32          # network rows at every change up to this many placed robots
 GROWTH = 4               # beyond: a network row once the robots placed grew by 1/GROWTH
 FLUSH_STEPS = 256        # a moving robot's steps are sent in batches of this many
+MOVE_ROWS = MAX_STEPS + 1  # a move's row buffer starts this big (a decimated move fits whole)
 SERIES_ROWS = 1024       # scalar and log rows are sent in batches of this many
 CONNECT_TIMEOUT = 5.0    # [s] for a viewer to answer
 FLUSH_TIMEOUT = 10.0     # [s] for a viewer to take the data on close
@@ -387,9 +397,15 @@ def _u32(values) -> np.ndarray:
 
 
 def _cat(arrays: list[np.ndarray], shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
+    """The items of ``arrays`` (each one item of ``shape``, or several) one after the other,
+    as a new ``(n, *shape)`` array of ``dtype``."""
     if not arrays:
         return np.zeros((0, *shape), dtype=dtype)
-    return np.concatenate([np.asarray(a, dtype=dtype).reshape(-1, *shape) for a in arrays])
+    try:  # items of one rank (the usual case): one concatenation, no array object per item
+        out = np.concatenate(arrays, axis=0)
+    except ValueError:  # some of one item, some of several
+        out = np.concatenate([np.asarray(a).reshape(-1, *shape) for a in arrays])
+    return out.reshape(-1, *shape).astype(dtype, copy=False)
 
 
 class _Series:
@@ -407,6 +423,49 @@ class _Series:
         self.drops.append(drops)
         self.payloads.append(payload)
         return len(self.times)
+
+
+class _Move:
+    """One robot's current move (Decimation's counters) and its step rows not sent yet.
+
+    The positions go into one float64 array, a row copied in per kept step (no array object
+    per step, and one contiguous block to convert when they are sent); float64, so that the
+    float32 column made from it is always a copy (Rerun keeps a reference to float32 input,
+    and this buffer is reused)."""
+
+    __slots__ = ("i", "kept", "every", "times", "drops", "pos", "skip_t", "skip_drops", "skip_pos")
+
+    def __init__(self) -> None:
+        self.i = 0                       # steps of the current move so far
+        self.kept = 0                    # ... of which recorded
+        self.every = 1                   # the move's stride s
+        self.times: list[float] = []     # rows not sent yet: sim_time [s],
+        self.drops: list[int] = []       # deployment,
+        self.pos: np.ndarray | None = None  # and positions (the first len(times) rows) [m]
+        self.skip_t: float | None = None  # the newest step not recorded (None: none): time,
+        self.skip_drops = 0              # deployment,
+        self.skip_pos = np.zeros(3)      # position [m]
+
+    def push(self, t: float, drops: int, position) -> int:
+        """Buffer a row; returns the rows buffered."""
+        n = len(self.times)
+        if self.pos is None:
+            self.pos = np.empty((MOVE_ROWS, 3))
+        elif n == len(self.pos):
+            self.pos = np.concatenate([self.pos, np.empty_like(self.pos)])
+        self.pos[n] = position
+        self.times.append(t)
+        self.drops.append(drops)
+        return n + 1
+
+    def newest(self, t: float) -> np.ndarray | None:
+        """The newest step known at or before ``t`` (a skipped one or a buffered row)."""
+        if self.skip_t is not None and self.skip_t <= t:
+            return self.skip_pos
+        for k in range(len(self.times) - 1, -1, -1):
+            if self.times[k] <= t:  # steps buffered past a pending row's instant do not count
+                return self.pos[k]
+        return None
 
 
 
@@ -518,6 +577,13 @@ def _series_columns(entity: str, p: list) -> list:
 def _send_row(stream: rr.RecordingStream, entity: str, t: float, drops: int, payload) -> None:
     """One row of a network entity at (``t`` [s], ``drops``)."""
     stream.send_columns(entity, indexes=times([t], [drops]), columns=_layer_columns(entity, [payload]))
+
+
+def _last_only(rows: int) -> np.ndarray:
+    """Instances per row when only the last of ``rows`` rows holds one."""
+    lengths = np.zeros(rows, dtype=np.int32)
+    lengths[-1] = 1
+    return lengths
 
 
 def _each(value, n: int) -> np.ndarray:
@@ -636,16 +702,16 @@ class Recorder:
         # Rows go out as columns (send_columns bypasses the batcher); what is logged row by
         # row (the static scene, the verdict) waits for close() when writing a file only, so
         # the batcher's thread has no periodic tick to take from the engine's.
-        self.stream = rr.RecordingStream(
+        self._stream = rr.RecordingStream(
             "uwcover", recording_id=recording_id,
             batcher_config=None if self.live else rr.ChunkBatcherConfig.NEVER())
         # Wall-clock time would make every row differ between identical runs.
-        self.stream.set_log_time_enabled(False)
+        self._stream.set_log_time_enabled(False)
         sinks: list = []
         if spawn:
             # On this stream, not the global one (which, unset, makes Rerun ignore the call).
             rr.spawn(port=spawn_port, connect=False, hide_welcome_screen=True,
-                     executable_path=_rerun_executable(), recording=self.stream)
+                     executable_path=_rerun_executable(), recording=self._stream)
             # A viewer with no usable display binds its port and dies a moment later: ask twice.
             if not answers("127.0.0.1", spawn_port, timeout) or not (
                     time.sleep(SPAWN_SETTLE) or answers("127.0.0.1", spawn_port, 0.5)):
@@ -657,16 +723,23 @@ class Recorder:
         if rrd is not None:
             Path(rrd).parent.mkdir(parents=True, exist_ok=True)
             sinks.append(rr.FileSink(str(rrd)))
-        self.stream.set_sinks(*sinks)
-        self.stream.send_blueprint(blueprint())
+        self._stream.set_sinks(*sinks)
+        self._stream.send_blueprint(blueprint())
 
         self._drops = 0
-        self._stream_drops = -1
         self._t = 0.0
+        self._clock: tuple[float, int] | None = None     # (sim_time, deployment) the stream is at
         self._ship: dict[int, int] = {}
         self._sphere: dict[int, float] = {}             # its sphere's radius: r_dc, or r_d [m]
         self._where: dict[int, np.ndarray] = {}          # last position sent [m]
-        self._steps: dict[int, list[tuple[float, int, np.ndarray]]] = {}  # step rows not sent yet
+        self._moves: dict[int, _Move] = {}              # each robot's move and its unsent steps
+        self._pending: set[int] = set()                  # robots with steps not sent yet
+        # Steps not yet taken into their moves (see _absorb): positions, robots, times; at
+        # most flush_steps of them (the bound of buffered_rows), and no more than the default.
+        self._raw_pos = np.empty((min(flush_steps, FLUSH_STEPS), 3))
+        self._raw_robot: list[int] = []
+        self._raw_t: list[float] = []
+        self._raw_n = 0
         self._placed: dict[int, np.ndarray] = {}         # true position on arrival [m]
         self._estimate: dict[int, np.ndarray] = {}       # [m]
         self._broken: set[int] = set()
@@ -684,14 +757,14 @@ class Recorder:
         self._series: dict[str, _Series] = {}
         self._max_error = 0.0
         self._speed: dict[int, float] = {}
-        self._move_steps: dict[int, int] = {}            # steps of the current move so far
-        self._kept: dict[int, int] = {}                  # ... of which recorded
-        self._every: dict[int, int] = {}                 # the move's stride s
-        self._skipped: dict[int, tuple] = {}             # the newest step not recorded
+        self._rgb: dict[int, int] = {}                   # robot -> its ship's colour, packed
+        self._consts: dict[tuple, Column] = {}           # columns whose values repeat (see _const)
         self._newest: int | None = None                  # the newest robot placed
         self._rays: tuple[np.ndarray, np.ndarray] | None = None  # its origin and ray ends
         self._buffered = 0                               # step and series rows held here
         self.peak_buffered = 0                           # ... at most, so far
+        # A move keeps no step beyond the (K - 1)-th but its last (Decimation).
+        self._kept_max = math.inf if max_steps is None else max_steps - 1
         self._closed = False
         self._handlers: dict[type, Callable] = {
             ev.Planned: self._planned,
@@ -716,25 +789,25 @@ class Recorder:
         """Consume one engine event."""
         kind = type(event)
         if kind is ev.Step:
-            # The hot path: one list append per dt step, a Rerun call per flush_steps steps.
-            robot, t = event.robot, event.t
+            # The hot path (most events, each between two of the engine's steps, when little
+            # of the recorder is in the CPU's caches): the step is only copied into one
+            # buffer here; _absorb sorts a run of them into their robots' moves at once.
+            t = event.t
             if self._open and t != self._t:
                 self._end_instant()  # the changes before this step get their rows first
-            i = self._move_steps.get(robot, 0)
-            self._move_steps[robot] = i + 1
-            row = (t, self._drops, np.array(event.position, dtype=float))
-            kept = self._kept.get(robot, 0)
-            if i % self._every.get(robot, 1) or (self.max_steps is not None and kept >= self.max_steps - 1):
-                self._skipped[robot] = row   # recorded only if it turns out the last
-                return
-            self._skipped.pop(robot, None)
-            self._kept[robot] = kept + 1
-            buf = self._steps.setdefault(robot, [])
-            buf.append(row)
-            self._count(1)
-            if len(buf) >= self.flush_steps:
-                self._send_moving(robot)
+            n = self._raw_n
+            self._raw_pos[n] = event.position  # a copy: the caller may reuse its array
+            self._raw_robot.append(event.robot)
+            self._raw_t.append(t)
+            self._raw_n = n + 1
+            self._buffered += 1
+            if self._buffered > self.peak_buffered:
+                self.peak_buffered = self._buffered
+            if n + 1 == len(self._raw_pos):
+                self._absorb()
             return
+        if self._raw_n:
+            self._absorb()  # the steps so far first: what follows may need where robots are
         # Frontier changes and edges come in bursts around an arrival: one row after the burst.
         if kind is ev.EdgeAdded or kind is ev.FrontierChanged:
             self._now(float(event.t))
@@ -759,22 +832,57 @@ class Recorder:
         handler(event)
         self._open = True
 
+    def _absorb(self) -> None:
+        """Take the steps buffered since the last call into their robots' moves, in order:
+        Decimation keeps or skips each, and a robot's kept steps go out once ``flush_steps``
+        are buffered. A run of steps has one deployment value (a drop absorbs first)."""
+        n, self._raw_n = self._raw_n, 0
+        robots, ts, pos = self._raw_robot, self._raw_t, self._raw_pos
+        self._raw_robot, self._raw_t = [], []
+        moves, drops, kept_max, flush = self._moves, self._drops, self._kept_max, self.flush_steps
+        for k in range(n):
+            robot = robots[k]
+            m = moves.get(robot)
+            if m is None:
+                m = moves[robot] = _Move()
+            i = m.i
+            m.i = i + 1
+            if i % m.every or m.kept >= kept_max:
+                m.skip_t, m.skip_drops = ts[k], drops  # recorded only if it turns out the last
+                m.skip_pos[:] = pos[k]
+                self._buffered -= 1
+                continue
+            m.skip_t = None
+            m.kept += 1
+            if m.push(ts[k], drops, pos[k]) == 1:
+                self._pending.add(robot)
+            if len(m.times) >= flush:
+                self._send_moving(robot)
+
     def _now(self, t: float) -> None:
         # A new instant: the changes of the one before get their rows at that instant.
-        if t != self._t or self._drops != self._stream_drops:
+        if t != self._t:
             self._end_instant()
             self._t = t
-            # Rows go out as columns; the stream's own clock is for others who log into it
-            # (the verifier logs its verdict at the end of the run).
-            self.stream.set_time("sim_time", duration=np.timedelta64(round(t * 1e9), "ns"))
-            self.stream.set_time("deployment", sequence=self._drops)
-            self._stream_drops = self._drops
+
+    @property
+    def stream(self) -> rr.RecordingStream:
+        """The run's RecordingStream, its clock at the run's current instant, for others (the
+        verifier) to log into the same recording. The recorder's own rows go out as columns
+        with their times, so the clock is set only when the stream is asked for."""
+        now = (self._t, self._drops)
+        if self._clock != now:
+            self._stream.set_time("sim_time", duration=np.timedelta64(round(self._t * 1e9), "ns"))
+            self._stream.set_time("deployment", sequence=self._drops)
+            self._clock = now
+        return self._stream
 
     @property
     def buffered_rows(self) -> int:
         """Rows held in this process, not yet handed to Rerun: buffered steps and series rows
-        (at most ``flush_steps`` per moving robot plus ``series_rows`` per series entity; the
-        network rows go out as they are made)."""
+        (at most ``flush_steps`` steps not yet sorted into their moves, ``flush_steps`` per
+        moving robot and ``series_rows`` per series entity; the network rows go out as they
+        are made)."""
         return self._buffered
 
     def verdict(self, verdict, prefix: str = "world/verify") -> None:
@@ -792,18 +900,35 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
-        for robot in list(self._skipped):
+        self._absorb()
+        for robot in [r for r, m in self._moves.items() if m.skip_t is not None]:
             self._keep_last(robot)
         self._end_instant(force=True)  # the final state, always
-        for robot in list(self._steps):
+        for robot in sorted(self._pending):
             self._send_moving(robot)
         self._send_series()
+        # Everything is sent: the run's state goes before Rerun writes the file's footer
+        # (its chunk index), which needs memory of its own for a moment.
+        self._release()
         try:
-            self.stream.flush(timeout_sec=self.flush_timeout)
+            self._stream.flush(timeout_sec=self.flush_timeout)
         except Exception as err:  # a viewer gone away: the run and its file are still good
             _log.warning("Rerun viewer did not take the recording within %g s: %s", self.flush_timeout, err)
         finally:
-            self.stream.disconnect()
+            self._stream.disconnect()
+
+    def _release(self) -> None:
+        """Drop the run's state (every robot's positions, frontier, edges, routes, the columns
+        kept for reuse): all of it is in the recording now, and a caller that keeps the
+        closed Recorder (the command line does, while it writes the other outputs) should
+        not keep it too."""
+        for state in (self._ship, self._sphere, self._where, self._moves, self._placed, self._estimate,
+                      self._frontier, self._edges, self._touching, self._routes, self._speed, self._rgb,
+                      self._consts, self._series):
+            state.clear()
+        self._pending.clear()
+        self._moved.clear()
+        self._rays = None
 
     def __enter__(self) -> "Recorder":
         return self
@@ -818,6 +943,22 @@ class Recorder:
         self._buffered += rows
         if self._buffered > self.peak_buffered:
             self.peak_buffered = self._buffered
+
+    def _const(self, component: str, value, rows: int, last_only: bool = False) -> Column:
+        """A column of ``rows`` rows holding ``value`` each (with ``last_only``: the last row
+        only, the others empty). A robot's colour, radius and sphere repeat on every one of
+        its rows and robots share them, so each such column is built once and sent again
+        (Arrow arrays are immutable); at most a few distinct values x ``flush_steps + 1``
+        row counts."""
+        key = (component, value, rows, last_only)
+        col = self._consts.get(key)
+        if col is None:
+            if last_only:
+                col = column(component, [value], _last_only(rows))
+            else:
+                col = column(component, np.full(rows, value))
+            self._consts[key] = col
+        return col
 
     def _put(self, entity: str, payload) -> None:
         """A row of a series (scalars, log): sent in batches of ``series_rows``."""
@@ -839,13 +980,15 @@ class Recorder:
             series = self._series.pop(entity, None)
             if series is None or not series.times:
                 continue
-            self.stream.send_columns(entity, indexes=times(series.times, series.drops),
-                                     columns=_series_columns(entity, series.payloads))
+            self._stream.send_columns(entity, indexes=times(series.times, series.drops),
+                                      columns=_series_columns(entity, series.payloads))
             self._buffered -= len(series.times)
 
     def _end_instant(self, force: bool = False) -> None:
         """The current instant is over: its network rows if due (Thinning), else its arrivals
         in their own entities; in live mode, everything buffered goes out at an arrival."""
+        if self._raw_n:
+            self._absorb()
         if not self._open and not force:
             return
         arrived, self._arrived_now = self._arrived_now, []
@@ -860,7 +1003,7 @@ class Recorder:
             for robot in arrived:  # shown in its own entity until a network row shows it
                 self._send_moving(robot, settled=True)
         if self.live and arrived:
-            for robot in list(self._steps):
+            for robot in sorted(self._pending):
                 self._send_moving(robot)
             self._send_series()
 
@@ -871,7 +1014,7 @@ class Recorder:
             self._dirty.add(MARGINS)
         for entity, build in self._layers.items():
             if entity in self._dirty:
-                _send_row(self.stream, entity, self._t, self._drops, build())
+                _send_row(self._stream, entity, self._t, self._drops, build())
         if ROBOTS in self._dirty:
             self._last_row = len(self._placed)
             shown = [r for r in self._moved if r in self._placed]
@@ -882,20 +1025,36 @@ class Recorder:
                     self._clear_moving(robot)
         self._dirty.clear()
 
+    def _links(self, either_way: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The edges whose robots both have a position now, sorted: ``(m, 2)`` robot ids
+        (with ``either_way``, each link once, the smaller id first), their ends ``(m, 2, 3)``
+        float64 [m], and the robots' colours ``(m, 2)`` packed. Array lookups, not a Python
+        object per edge: a big network's graph row holds thousands of them."""
+        pairs = np.array(sorted(self._edges), dtype=np.int64).reshape(-1, 2)
+        if either_way:
+            pairs = np.unique(np.sort(pairs, axis=1), axis=0).reshape(-1, 2)
+        ids = np.unique(pairs)
+        where = np.zeros((len(ids), 3))
+        known = np.zeros(len(ids), dtype=bool)
+        for k, robot in enumerate(ids.tolist()):
+            p = self._position(robot)
+            if p is not None:
+                where[k], known[k] = p, True
+        idx = np.searchsorted(ids, pairs)
+        keep = known[idx].all(axis=1)
+        pairs, idx = pairs[keep], idx[keep]
+        colors = np.array([self._color(r) for r in ids.tolist()], dtype=np.uint32)
+        return pairs, where[idx].reshape(-1, 2, 3), colors[idx].reshape(-1, 2)
+
     def _graph_row(self):
-        where = {r: self._position(r) for pair in self._edges for r in pair}
-        pairs = [p for p in sorted(self._edges) if where[p[0]] is not None and where[p[1]] is not None]
-        return (np.array([[where[a], where[b]] for a, b in pairs], dtype=np.float32).reshape(-1, 2, 3),
-                _u32([self._color(a) for a, _ in pairs]))
+        _, ends, colors = self._links()
+        return ends.astype(np.float32), colors[:, 0].copy()  # coloured by the source's ship
 
     def _margins_row(self):
         """Every link once (either way), from where its robots are: segments, colours,
         labels and margins [dB]."""
-        where = {r: self._position(r) for pair in self._edges for r in pair}
-        pairs = sorted({(min(a, b), max(a, b)) for a, b in self._edges
-                        if where[a] is not None and where[b] is not None})
-        a = np.array([where[p[0]] for p in pairs], dtype=float).reshape(-1, 3)
-        b = np.array([where[p[1]] for p in pairs], dtype=float).reshape(-1, 3)
+        _, ends, _ = self._links(either_way=True)
+        a, b = ends[:, 0], ends[:, 1]
         margins = link_margins(self.scene.acoustics, a, b)
         return (np.stack([a, b], axis=1).astype(np.float32), margin_colors(margins),
                 [f"{m:.1f} dB" for m in margins], margins)
@@ -914,22 +1073,26 @@ class Recorder:
     def _robots_row(self):
         ids = sorted(self._placed)
         working = [r for r in ids if r not in self._broken and r in self._sphere]
-        broken = _rgba(BROKEN_COLOR)
-        return (_cat([self._placed[r] for r in ids], (3,)),
-                _u32([broken if r in self._broken else self._color(r) for r in ids]),
-                [str(r) for r in ids],
+        broken, grey = _rgba(BROKEN_COLOR), self._color(None)
+        rgb = self._rgb
+        colors = _u32([broken if r in self._broken else rgb.get(r, grey) for r in ids])
+        spheres = _u32([rgb.get(r, grey) for r in working]) & np.uint32(0xFFFFFF00) | np.uint32(SPHERE_ALPHA)
+        return (_cat([self._placed[r] for r in ids], (3,)), colors, [str(r) for r in ids],
                 _cat([self._placed[r] for r in working], (3,)),
                 np.repeat(np.array([self._sphere[r] for r in working], dtype=np.float32).reshape(-1, 1), 3, axis=1),
-                _u32([self._color(r, SPHERE_ALPHA) for r in working]))
+                spheres)
 
     def _color(self, robot: int, alpha: int = 255) -> int:
         """``robot``'s ship colour, packed (grey for a robot of no known ship)."""
-        return _rgba(ship_color(self._ship.get(robot)), alpha)
+        rgb = self._rgb.get(robot)
+        if rgb is None:
+            rgb = _rgba(ship_color(None))
+        return rgb if alpha == 255 else (rgb & 0xFFFFFF00) | alpha
 
     def _estimates_row(self):
         ids = sorted(self._estimate)
-        return (_cat([self._estimate[r] for r in ids], (3,)),
-                np.array([[self._placed[r], self._estimate[r]] for r in ids], dtype=np.float32).reshape(-1, 2, 3))
+        est = _cat([self._estimate[r] for r in ids], (3,))
+        return est, np.stack([_cat([self._placed[r] for r in ids], (3,)), est], axis=1)  # true -> estimate
 
     def _sonar_row(self):
         origin, ends = self._rays if self._rays is not None else (np.zeros(3), np.zeros((0, 3)))
@@ -938,87 +1101,96 @@ class Recorder:
     def _routes_row(self):
         ids = sorted(self._routes)
         legs = [self._routes[r][0] for r in ids]
-        colors = [self._color(r) for r in ids]
-        return (_cat(legs, (2, 3)),
-                _u32([c for c, leg in zip(colors, legs) for _ in range(len(leg))]),
-                _cat([self._routes[r][1] for r in ids], (3,)),
-                _u32(colors))
+        grey = self._color(None)
+        colors = [self._rgb.get(r, grey) for r in ids]
+        return (_cat(legs, (2, 3)), np.repeat(_u32(colors), [len(leg) for leg in legs]),
+                _cat([self._routes[r][1] for r in ids], (3,)), _u32(colors))
 
     def _position(self, robot: int) -> np.ndarray | None:
         """Where ``robot`` is at the current instant: placed, at its newest step so far, or
         where it was dropped (or last sent)."""
         if robot in self._placed:
             return self._placed[robot]
-        skipped = self._skipped.get(robot)
-        if skipped is not None and skipped[0] <= self._t:
-            return skipped[2]
-        for t, _, position in reversed(self._steps.get(robot, ())):
-            if t <= self._t:  # steps buffered past a pending row's instant do not count
-                return position
-        return self._where.get(robot)
+        m = self._moves.get(robot)
+        newest = m.newest(self._t) if m is not None else None
+        return newest if newest is not None else self._where.get(robot)
 
     def _keep_last(self, robot: int) -> None:
         """The newest step of ``robot``'s move, if not recorded yet, is its last: record it."""
-        row = self._skipped.pop(robot, None)
-        if row is not None:
-            self._steps.setdefault(robot, []).append(row)
-            self._kept[robot] = self._kept.get(robot, 0) + 1
+        m = self._moves.get(robot)
+        if m is not None and m.skip_t is not None:
+            if m.push(m.skip_t, m.skip_drops, m.skip_pos) == 1:
+                self._pending.add(robot)
+            m.skip_t = None
+            m.kept += 1
             self._count(1)
 
     def _new_move(self, robot: int, stride: int = 1) -> None:
         self._keep_last(robot)
-        self._move_steps[robot] = self._kept[robot] = 0
-        self._every[robot] = stride
+        m = self._moves.get(robot)
+        if m is None:
+            m = self._moves[robot] = _Move()
+        m.i = m.kept = 0
+        m.every = stride
 
     def _send_moving(self, robot: int, settled: bool = False) -> None:
         """Send ``robot``'s buffered steps to its own entity, and with ``settled`` a last row
         at the current instant: where it settled (label, sphere), shown until a network row
         shows it."""
-        buf = self._steps.pop(robot, None) or []
-        if not buf and not settled:
+        m = self._moves.get(robot)
+        k = len(m.times) if m is not None else 0  # steps buffered
+        if not k and not settled:
             return
-        self._buffered -= len(buf)
-        color = self._color(robot)
-        seconds, drops = [b[0] for b in buf], [b[1] for b in buf]
-        positions = [b[2] for b in buf]
-        radii = [STEP_RADIUS] * len(buf)
+        self._buffered -= k
+        self._pending.discard(robot)
+        n = k + settled
+        positions = np.empty((n, 3), dtype=np.float32)  # a copy: the buffer is reused
+        seconds, drops = (m.times, m.drops) if k else ([], [])
+        if k:
+            positions[:k] = m.pos[:k]
         if settled:
-            seconds.append(self._t)
-            drops.append(self._drops)
-            positions.append(self._placed[robot])
-            radii.append(ROBOT_RADIUS)
-        n = len(positions)
-        columns = [column("Points3D:positions", positions), column("Points3D:colors", _each(color, n)),
-                   column("Points3D:radii", radii)]
+            seconds, drops = seconds + [self._t], drops + [self._drops]
+            positions[k] = self._placed[robot]
+        color = self._color(robot)
+        # STEP_RADIUS a step, ROBOT_RADIUS where it settled (the last row).
+        radii = self._consts.get(("radii", k, settled))
+        if radii is None:
+            radii = self._consts[("radii", k, settled)] = column(
+                "Points3D:radii", [STEP_RADIUS] * k + [ROBOT_RADIUS] * settled)
+        columns = [column("Points3D:positions", positions), self._const("Points3D:colors", color, n), radii]
         if settled:  # the last row only; no label, and the 3D view's default sphere style
             # (every component is about half a kilobyte of schema in each chunk)
-            last = [0] * (n - 1) + [1]
-            columns += [column("Ellipsoids3D:centers", self._placed[robot], last),
-                        column("Ellipsoids3D:half_sizes", [self._sphere.get(robot, 0.0)] * 3, last),
-                        column("Ellipsoids3D:colors", [self._color(robot, SPHERE_ALPHA)], last)]
-        self.stream.send_columns(moving_path(robot), indexes=times(seconds, drops), columns=columns)
+            columns += [column("Ellipsoids3D:centers", self._placed[robot], _last_only(n)),
+                        self._const("Ellipsoids3D:half_sizes", (self._sphere.get(robot, 0.0),) * 3, n,
+                                    last_only=True),
+                        self._const("Ellipsoids3D:colors", self._color(robot, SPHERE_ALPHA), n, last_only=True)]
+        self._stream.send_columns(moving_path(robot), indexes=times(seconds, drops), columns=columns)
         self._moved.add(robot)
         if settled:
             self._settled.add(robot)
-        if buf:
-            self._where[robot] = buf[-1][2]
+        if k:
+            self._where[robot] = m.pos[k - 1].copy()
+            m.times, m.drops = [], []
+        if robot in self._placed and m is not None:
+            m.pos = None  # it has arrived: no more steps to buffer, unless it moves again
 
     def _clear_all_moving(self) -> None:
         """From this instant on ``world/robots`` shows every placed robot: one recursive
         Clear of ``world/moving``, then each robot still on its way drawn again at this
         instant where the viewer showed it (its latest recorded step), since the Clear hides
         its earlier rows too."""
-        self.stream.send_columns(MOVING, indexes=times([self._t], [self._drops]),
-                                 columns=[column("Clear:is_recursive", [True])])
-        for robot in sorted((self._moved | set(self._steps)) - set(self._placed)):
-            shown = [row[2] for row in self._steps.get(robot, ()) if row[0] <= self._t]
-            where = shown[-1] if shown else self._where.get(robot) if robot in self._moved else None
+        self._stream.send_columns(MOVING, indexes=times([self._t], [self._drops]),
+                                  columns=[column("Clear:is_recursive", [True])])
+        for robot in sorted((self._moved | self._pending) - set(self._placed)):
+            m = self._moves.get(robot)
+            shown = [k for k in range(len(m.times)) if m.times[k] <= self._t] if m is not None else []
+            where = m.pos[shown[-1]] if shown else self._where.get(robot) if robot in self._moved else None
             if where is None:
                 continue
-            self.stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
-                                     columns=[column("Points3D:positions", where),
-                                              column("Points3D:colors", [self._color(robot)]),
-                                              column("Points3D:radii", [STEP_RADIUS])])
+            self._stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
+                                      columns=[column("Points3D:positions", where),
+                                               self._const("Points3D:colors", self._color(robot), 1),
+                                               self._const("Points3D:radii", STEP_RADIUS, 1)])
             self._moved.add(robot)
         self._moved -= set(self._placed)
         self._settled.clear()
@@ -1026,8 +1198,8 @@ class Recorder:
     def _clear_moving(self, robot: int) -> None:
         """From this instant on ``world/robots`` shows ``robot``: clear its own entity."""
         self._moved.discard(robot)
-        self.stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
-                                 columns=[column("Clear:is_recursive", [False])])
+        self._stream.send_columns(moving_path(robot), indexes=times([self._t], [self._drops]),
+                                  columns=[column("Clear:is_recursive", [False])])
 
     # -- static scene ---------------------------------------------------------------------
 
@@ -1076,9 +1248,8 @@ class Recorder:
     def _dropped(self, e: ev.Dropped) -> None:
         self._end_instant()  # a drop starts a new instant on the deployment timeline
         self._drops += 1
-        self.stream.set_time("deployment", sequence=self._drops)
-        self._stream_drops = self._drops
         self._ship[e.robot] = e.ship
+        self._rgb[e.robot] = _rgba(ship_color(e.ship))
         self._sphere[e.robot] = self._sensing_range(e)
         self._speed[e.robot] = float(e.speed)
         self._where[e.robot] = np.array(e.position, dtype=float)
