@@ -28,7 +28,7 @@ run: $(STAMP)
 # (__pycache__ is ignored by git and left out of the sdist.)
 test: $(STAMP)
 	$(BIN)/lint-imports
-	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist loadscope --durations=20
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist loadscope --no-loadscope-reorder --durations=20
 
 # The stored fixtures and the planners promise the same numbers for any BLAS kernel and thread
 # count: `make test` ran them as this machine picks; here once on OpenBLAS's generic x86-64

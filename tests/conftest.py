@@ -133,6 +133,35 @@ def run_in(venv: Path, args: list[str], cwd: Path, timeout: float = 300) -> subp
 
 _TOKEN = pytest.StashKey[str]()
 
+#: The longest modules, longest first (summed test time, measured on `make test`). `make test`
+#: hands whole modules to the xdist workers in collection order (--dist loadscope
+#: --no-loadscope-reorder); xdist's own order (most tests first) left the modules of one
+#: long test (tests/test_kill.py, the plans of tests/test_fitted.py) for the end, one worker
+#: running them while the other idled. Longest first, the last modules given out are short
+#: and the two workers end together. Every other module keeps its place after these.
+#: tests/test_fixtures.py comes early and tests/test_blueprint.py well after it: the first
+#: fits paper-open's plan into the run's cache (uwcover.cache), the second then reads it
+#: instead of waiting on the entry's lock.
+LONGEST_FIRST = (
+    "tests/test_cli.py", "tests/test_engine.py", "tests/test_new_scenes.py", "tests/test_fixtures.py",
+    "tests/test_packaging.py", "tests/test_signals.py", "tests/verify/test_verify_body.py",
+    "tests/test_estimate.py", "tests/test_kill.py", "tests/verify/test_verify_blocks.py",
+    "tests/test_shell_conventions.py", "tests/test_figure.py", "tests/test_fitted.py",
+    "tests/test_live_viewer.py", "tests/test_readme_examples.py", "tests/test_policy_greedy.py",
+    "tests/test_sweep.py", "tests/test_blueprint.py", "tests/verify/test_verify_cull.py",
+    "tests/test_hostile.py", "tests/test_honest_limits.py", "tests/verify/test_verify_body_refined.py",
+    "tests/test_docs.py", "tests/verify/test_certify.py", "tests/test_cove.py", "tests/test_notebook.py",
+    "tests/test_limits_work.py", "tests/test_pipeline.py", "tests/verify/test_verify_cli.py",
+    "tests/test_engine_links.py", "tests/verify/test_verify_distributed.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The modules of :data:`LONGEST_FIRST` first, in its order; the tests of each module in
+    their own order (a stable sort by module)."""
+    rank = {m: i for i, m in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))
+
 
 def pytest_configure(config):
     # The session's mark (tests/processes.py) goes into os.environ before collection, so the

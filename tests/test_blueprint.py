@@ -64,13 +64,21 @@ def test_the_paper_box_plan_covers_it_with_every_robot_in_reach(plan):
 
 
 def test_the_plan_is_a_function_of_the_box_and_fleet_alone(plan):
-    from uwcover.algorithm.blueprint import fit_blueprint
+    """Fitted again, not read from the cache: the planner itself gives the cache's sites, bit
+    for bit. On a 140 x 140 x 100 m box with paper-open's two fleets and margin (measured: 6
+    robots, the ships in turn; about 2 s a fit) rather than the paper box (about 10 s a
+    fit): the same greedy start, counts and L-BFGS stages, so the same determinism is
+    proved. The paper box's own plan is held to its stored run by tests/test_fixtures.py
+    (paper-open-blueprint-seed1), and is the same object for another seed (below)."""
+    from uwcover.algorithm.blueprint import blueprint, fit_blueprint
 
-    # Fitted again, not read from the cache: the planner itself gives the same sites.
-    again = fit_blueprint(PAPER_OPEN.workspace.min, PAPER_OPEN.workspace.max,
-                      [s.position for s in PAPER_OPEN.ships],
-                      [[r.r_dc for r in s.robots] for s in PAPER_OPEN.ships], PAPER_OPEN.policy.margin)
-    assert np.array_equal(again.sites, plan.sites) and np.array_equal(again.ship, plan.ship)
+    args = ([0.0, 0.0, 0.0], [140.0, 140.0, 100.0], [[20.0, 20.0, 0.0], [105.0, 105.0, 0.0]],
+            [[r.r_dc for r in s.robots] for s in PAPER_OPEN.ships], PAPER_OPEN.policy.margin)
+    kept = blueprint(*args)
+    again = fit_blueprint(*args)
+    assert kept.robots == 6 and set(kept.ship.tolist()) == {0, 1}
+    assert np.array_equal(again.sites, kept.sites) and np.array_equal(again.ship, kept.ship)
+    assert np.array_equal(again.radius, kept.radius) and np.array_equal(again.index, kept.index)
     assert blueprint_of(PAPER_OPEN.with_(seed=77)) is plan  # another seed: the same plan
 
 

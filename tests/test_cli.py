@@ -1,6 +1,8 @@
 """The command line: outputs on disk, exit codes, one-line errors without tracebacks."""
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
@@ -94,11 +96,25 @@ def test_estimate_prints_the_robot_count_table(capsys):
     assert 20 <= float(row[2]) <= 40  # the paper reports 32; ours is 27 for seeds 1-2
 
 
-def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recording(tmp_path):
+@pytest.fixture(scope="module")
+def literal_run(tmp_path_factory):
+    """``uwcover run`` of the paper scene at 2 m with --literal (the paper's Algorithm 1 alone,
+    no repair), with its recording and figure: its exit status, what it printed on stdout and
+    its folder. Made once for the two tests below that read this run; each made the same run
+    itself before (one of them with --no-record --no-plot, which change neither the
+    deployment, the verdict, the exit status nor the summary's "run" line)."""
+    out = tmp_path_factory.mktemp("literal")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        status = main(["run", str(PAPER), "--out", str(out), "--resolution", "2", "--literal"])
+    return status, printed.getvalue(), out
+
+
+def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recording(literal_run):
     from tests.rrd import chunks_by_entity
 
     # --literal: the paper's Algorithm 1 alone leaves line-of-sight holes for the recording.
-    status = main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "2", "--literal"])
+    status, _, tmp_path = literal_run
     verdict = json.loads((tmp_path / "verdict.json").read_text())
     assert status == 1 and not verdict["passed"]
     png = (tmp_path / "figure.png").read_bytes()
@@ -109,16 +125,16 @@ def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recordin
     assert holes and any(e.startswith("world/verify/los_holes/") for e in entities)
 
 
-def test_run_by_default_repairs_until_verified(tmp_path, capsys):
+def test_run_by_default_repairs_until_verified(tmp_path, capsys, literal_run):
     """The bundled paper scene passes with default flags; --literal reports what Algorithm 1
-    alone leaves, and says so."""
+    alone leaves, and says so (the --literal run at 2 m: :func:`literal_run`)."""
     assert main(["run", str(PAPER), "--out", str(tmp_path / "a"), "--resolution", "2",
                  "--no-record", "--no-plot"]) == 0
     out = capsys.readouterr().out
     assert "run               deploy, verify and repair" in out and out.count("verify: PASS") == 1
-    assert main(["run", str(PAPER), "--out", str(tmp_path / "b"), "--resolution", "2", "--literal",
-                 "--no-record", "--no-plot"]) == 1
-    assert "run               literal Algorithm 1: stopped because not repaired" in capsys.readouterr().out
+    status, out, _ = literal_run
+    assert status == 1
+    assert "run               literal Algorithm 1: stopped because not repaired" in out
 
 
 def test_quiet_run_prints_nothing_and_its_status_is_the_verdict(tmp_path, capsys):

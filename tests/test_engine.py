@@ -238,9 +238,17 @@ def test_running_out_of_robots_is_reported():
     assert [r.status for r in dep.robots] == ["placed", "placed"]
 
 
+# The blueprint policy's run is almost all its plan: on the 160 m cube a 9-robot fit of about
+# 10 s, on a 130 m cube a 6-robot fit (measured: 6 robots placed, all 6 sites) in under a
+# second. The engine follows a plan, confirms each site and stops at no frontierPoint left
+# the same way on either: the smaller cube proves the same cover.
+WORKSPACE = {"blueprint": {"min": [0, 0, 0], "max": [130, 130, 130]}}
+
+
 @pytest.mark.parametrize("policy", POLICIES)
 def test_every_policy_covers_the_open_workspace(policy):
-    sc = small_scene(policy={"frontier": policy})
+    sc = small_scene(policy={"frontier": policy},
+                     **({"workspace": WORKSPACE[policy]} if policy in WORKSPACE else {}))
     dep = run(sc)
     assert dep.status == "complete"
     # Finite Q leaves slivers the boundary points step over (at 10 degrees, 17 m apart on a
@@ -299,12 +307,18 @@ def test_one_moving_robot_per_ship_with_three_ships():
 def test_relinking_restores_downlink_after_failures(paper_scene, breaks):
     """paper --break K, seeds 0-3: every placed robot is reached from a first robot again
     (Theorem 3); without re-linking some robots are cut off (their in-links came from broken
-    robots)."""
+    robots).
+
+    The verifier's downlink check is on its link graph (uwcover_verify.links.find_links: the
+    robots' positions and ranges, each segment's exact line of sight through the obstacles),
+    not on its voxels: at 8 m it gives the 4 m status and figures on all 24 runs of this
+    test (breaks 1, 3, 5, seeds 0-3, with and without re-linking; measured), in a fifth of
+    the 4 m check's time (the grid checks, which this test does not read)."""
     import uwcover_verify as verify
 
     def downlink(seed, relink):
         sc = paper_scene.with_(seed=seed, breaks=breaks, **{"faults.relink": relink})
-        return verify.check(run(sc), sc, resolution=4.0, los=False).checks["downlink"].status
+        return verify.check(run(sc), sc, resolution=8.0, los=False).checks["downlink"].status
 
     assert [downlink(s, True) for s in range(4)] == ["pass"] * 4
     if breaks > 1:

@@ -22,13 +22,16 @@ def box_scene(tmp_path, side: float):
 
 
 def test_the_fit_needs_fewer_robots_than_the_greedy_and_passes_the_verifier(tmp_path):
-    # A 140 m cube, one ship of the paper's 50/75/100 m cycle. Measured at 3 m: the greedy
-    # set cover takes 9 robots, the fit 6. Allow the fit one robot more.
-    scene = box_scene(tmp_path, 140.0)
+    """A 120 m cube, one ship of the paper's 50/75/100 m cycle. Measured at 3 m: the greedy
+    set cover takes 6 robots, the fit 5 (a 140 m cube, 9 and 6 or 7, proved the same at ten
+    times the cost: the fit's first count, 15 % under the greedy's, and the count below it
+    that fails are tried in both). The fit must need fewer than the greedy, cover every check
+    point and pass the verifier at 3 m and 1 m."""
+    scene = box_scene(tmp_path, 120.0)
     greedy = plan(scene, resolution=3.0, fit=False)
     fit = plan(scene, resolution=3.0)
-    assert greedy.robots == 9
-    assert fit.robots <= 7 and fit.uncovered == 0
+    assert greedy.robots == 6
+    assert fit.robots <= 5 and fit.uncovered == 0
     v = verify.check(fit.deployment, scene, resolution=3.0)
     assert v.passed, v.summary()
     # Held to 1 m cells as well (planned.FINE_RESOLUTION): the verifier's default passes too.
@@ -50,8 +53,11 @@ def test_the_fit_is_deterministic(tmp_path):
 
 
 def test_with_obstacles_the_greedy_plan_stands(tmp_path):
-    doc = tiny_doc("rock", robots=20, obstacles=[{"type": "box", "min": [70.0, 70.0, 70.0], "max": [90.0, 90.0, 90.0]}])
-    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [140.0, 140.0, 140.0]}
+    """A 20 m rock in a 120 m cube (a 6-robot greedy plan round it; a 140 m cube, 9 robots,
+    proved the same at twice the cost): the fit refuses a scene with obstacles, so the plan
+    with the fit asked for is the greedy's, byte for byte."""
+    doc = tiny_doc("rock", robots=20, obstacles=[{"type": "box", "min": [50.0, 50.0, 50.0], "max": [70.0, 70.0, 70.0]}])
+    doc["workspace"] = {"min": [0.0, 0.0, 0.0], "max": [120.0, 120.0, 120.0]}
     doc["ships"] = [{"name": "p1", "position": [20.0, 20.0, 0.0], "robots": 20, "manifest": "paper"}]
     path = tmp_path / "rock.toml"
     path.write_text(to_toml(doc))
@@ -80,16 +86,19 @@ def test_hosts_follow_directed_links_over_robots_placed_before():
 
 
 def test_the_estimate_reports_the_fitted_plan_and_how_it_was_made(tmp_path, capsys):
+    """The 120 m cube of the first test (greedy 6, fit 5 at 3 m; the estimate's open copy of
+    the scene gives the same): the estimate's planned placement is the fitted one, verified,
+    and its table line says so, as on the 140 m cube at a tenth of the cost."""
     import json
 
     from uwcover.cli import main
 
-    box_scene(tmp_path, 140.0)
+    box_scene(tmp_path, 120.0)
     js = tmp_path / "e.json"
     assert main(["estimate", str(tmp_path / "box.toml"), "--seeds", "1", "--policy", "first",
                  "--resolution", "3", "--json", str(js)]) == 0
     planned = json.loads(js.read_text())["obstacles_removed"]["planned"]
-    assert planned["method"] == "greedy + fit" and planned["robots"] <= 7 and planned["verdict"] == "pass"
+    assert planned["method"] == "greedy + fit" and planned["robots"] <= 5 and planned["verdict"] == "pass"
     line = [x for x in capsys.readouterr().out.splitlines() if "planned placement" in x][0]
     assert line.split()[4] == str(planned["robots"]) and line.endswith("greedy + fit")
 

@@ -210,10 +210,19 @@ def _pocket_robots():
     return tuple(map(tuple, np.vstack([root, pts, AXIS])))
 
 
-def test_a_pocket_the_robot_cannot_enter_and_nobody_sees_is_unobservable_and_passes():
+@pytest.fixture(scope="module")
+def pocket_verdict():
+    """The whole-grid verdict of the pocket scene (2 m body) with :func:`pocket_robots`: one
+    check (several seconds), read by the tests below that ask for exactly this verdict (each
+    computed the same check itself before; none changes it)."""
     sc = pocket_scene()
     pts = pocket_robots(sc)
-    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    dep = vcases.deployment(pts, np.full(len(pts), 14.0))
+    return sc, dep, verify.check(dep, sc, resolution=1.0)
+
+
+def test_a_pocket_the_robot_cannot_enter_and_nobody_sees_is_unobservable_and_passes(pocket_verdict):
+    _, _, v = pocket_verdict
     assert v.passed, v.summary()
     un = v.observability
     # The room (10^3 voxels) and leg 2 (2 x 1 x 2) are shown unobservable; leg 1 is seen.
@@ -261,11 +270,8 @@ def test_observer_offsets_are_every_cell_within_range_nearest_first():
     assert len(off) == want == 32
 
 
-def test_unobservable_water_is_the_same_in_slabs():
-    sc = pocket_scene()
-    pts = pocket_robots(sc)
-    dep = vcases.deployment(pts, np.full(len(pts), 14.0))
-    one = verify.check(dep, sc, resolution=1.0)
+def test_unobservable_water_is_the_same_in_slabs(pocket_verdict):
+    sc, dep, one = pocket_verdict    # the whole grid's verdict, checked once for the module
     # Four slabs of ten layers (each slab costs about 2.5 s here, most of it per-slab set-up).
     many = verify.check(dep, sc, resolution=1.0, block_voxels=30 * 22 * 10)
     assert many.blocks == 4
@@ -274,13 +280,11 @@ def test_unobservable_water_is_the_same_in_slabs():
     assert many.unobservable.holes == one.unobservable.holes
 
 
-def test_the_recording_draws_unobservable_water(tmp_path):
+def test_the_recording_draws_unobservable_water(tmp_path, pocket_verdict):
     from tests.rrd import chunks_by_entity, column
     from uwcover_verify.record import write_recording
 
-    sc = pocket_scene()
-    pts = pocket_robots()
-    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    sc, _, v = pocket_verdict
     write_recording(tmp_path / "v.rrd", v, sc)
     ent = chunks_by_entity(tmp_path / "v.rrd")
     assert {"verify/unobservable/components", "verify/unobservable/voxels"} <= set(ent)
