@@ -8,29 +8,37 @@ from one side to the other. Water sealed from every robot (a fjord whose only wa
 slit a few centimetres wide) was then called reachable and failed the verdict however many
 robots were sent.
 
-Here the flood runs on the *leaves*: the sub-boxes of :data:`verify.reach.BODY_LEVELS`
-halvings (``L = 2^BODY_LEVELS`` per voxel edge; 0.125 m at 1 m voxels). A leaf is *open*
-when its centre has clearance at least ``t`` (or a box holding it is open throughout by the
-Lipschitz bound: its centre's clearance less its half diagonal is at least ``t``). Open
-leaves are joined when they are 26-neighbours on the lattice of all leaves, across voxel
-faces, edges and corners as well as inside a voxel. Both directions of the rule hold:
+Here the flood runs on the *leaves*: the sub-boxes of :data:`PIECE_LEVELS` halvings (one
+fewer than the body test's, ``L = 2^PIECE_LEVELS`` per voxel edge: 0.25 m at 1 m voxels, half
+diagonal ``rho_P`` twice the body test's ``rho_L``). A leaf of a robot position is *open* when
+its centre has clearance at least ``t_P = t - rho_L = b - rho_P`` (:func:`piece_radius`; or a
+box holding it is open throughout by the Lipschitz bound). Open leaves are joined when they
+are 26-neighbours on the lattice of all leaves, across voxel faces, edges and corners as well
+as inside a voxel. Both directions of the rule hold:
 
 - *It seals no passage a robot travels.* Along a path of the robot's centre that keeps
-  clearance ``b``, each point lies in some leaf whose centre is within ``rho_L`` (a leaf's
-  half diagonal) of it, so that leaf is open (``t = b - rho_L``), and the leaves the path
-  crosses step to 26-neighbours: one chain of open leaves.
-- *It crosses no wall.* Two 26-neighbouring open leaves' centres are at most ``2 rho_L``
-  apart and each has clearance at least ``t``, so every point of the segment between them has
-  clearance at least ``t - rho_L`` (0.28 m at 1 m voxels with a 0.5 m body): a chain of open
-  leaves is a path through the water.
+  clearance ``b``, each point lies in a robot position (the body test's guarantee) and in a
+  leaf of it whose centre is within ``rho_P`` of the point, so that leaf is open; the leaves
+  the path crosses step to 26-neighbours: one chain of open leaves.
+- *It crosses no wall.* Two 26-neighbouring open leaves' centres are at most ``2 rho_P``
+  apart and each has clearance at least ``t_P``, so every point of the segment between them
+  has clearance at least ``t_P - rho_P`` (0.07 m at 1 m voxels with a 0.5 m body): a chain of
+  open leaves is a path through the water. Slits are still sealed by the body test (a voxel
+  with no point at ``t`` is no robot position and holds no leaf of the flood).
 
-Most voxels need no leaves: a voxel open throughout (its centre's clearance less its half
-diagonal is at least ``t``) or one only the sea surface limits (no obstacle's box near it:
-its open leaves are those deeper than ``t``, the same in every voxel of its layer) is one
-node, and such voxels are joined voxel by voxel as before (two of them that touch share open
-leaves across the touching boundary). Only the voxels near rock that are neither (*partial*
-voxels) keep their leaves, labelled into the pieces they hold. A voxel is a robot position
-when it holds an open leaf (:func:`leaf_open` is :func:`verify.reach.body_fits`' rule).
+A robot position always holds an open leaf when its body test passed on a sub-box of
+:data:`verify.reach.BODY_LEVELS` or ``BODY_LEVELS - 1`` halvings (the leaf holding that
+sample is within ``rho_L`` of it); one that passed only on its centre or a coarser sample and
+holds none (very rare: a clearance peak just above ``t``) is no robot position.
+(Leaves of the body test's own size would be tighter still, at about four times the
+distance queries: 2.6 M against 0.3 M on a 20-layer slab of the seabed.)
+
+Most voxels need no leaves: a voxel open throughout (its centre's clearance less the spread of
+its leaf centres is at least ``t_P``) or one only the sea surface limits (no obstacle's box
+near it: its open leaves are those deeper than ``t_P``, the same in every voxel of its layer)
+is one node, and such voxels are joined voxel by voxel as before (two of them that touch
+share open leaves across the touching boundary). Only the positions near rock that are
+neither (*partial* voxels) keep their leaves, labelled into the pieces they hold.
 
 A slab (:func:`slab_body`) is worked on its own: its pieces are the components of its nodes,
 and its first and last layers are kept as pieces (whole voxels) and leaves (partial voxels on
@@ -268,8 +276,8 @@ def _kinds(win, obstacles, free: np.ndarray, t: float):
 
 
 def positions(win, obstacles, free: np.ndarray, t: float) -> np.ndarray:
-    """The robot positions of ``win`` (voxels that pass the body test and hold an open leaf),
-    ``free.shape`` bool."""
+    """The robot positions of ``win`` (free voxels that pass the body test,
+    :func:`verify.reach.body_fits`, and hold an open leaf), ``free.shape`` bool."""
     return _kinds(win, obstacles, free, t)[0] > 0
 
 
@@ -317,6 +325,19 @@ def slab_body(win, obstacles, free: np.ndarray, t: float, seeds=()) -> tuple[Sla
             kv[ok] = kind[v[ok, 0], v[ok, 1], v[ok, 2]]
             # A partial neighbour's pair is taken once, from its forward side.
             ok &= (kv == 1) | ((kv == 2) & (d > (0, 0, 0)))
+            # A whole neighbour open in every leaf meets every open leaf of the partial
+            # voxel's boundary toward it: its pieces there, no shifts to try.
+            deep = np.zeros(len(v), dtype=bool)
+            deep[ok] = (kv[ok] == 1) & zcol[v[ok, 2]].all(axis=1)
+            u, w = pc[deep], v[deep]
+            for c in range(0, len(u), PAIR_CHUNK):
+                vals = side(u[c:c + PAIR_CHUNK], _boundary(d, 1)).reshape(len(u[c:c + PAIR_CHUNK]), -1)
+                mine = wlab[w[c:c + PAIR_CHUNK, 0], w[c:c + PAIR_CHUNK, 1], w[c:c + PAIR_CHUNK, 2]].astype(np.int64)
+                row, col = np.nonzero(vals)
+                if len(row):
+                    key = np.unique(vals[row, col] * (nodes + 1) + mine[row])
+                    pairs.append(np.stack([key // (nodes + 1), key % (nodes + 1)], axis=1))
+            ok &= ~deep
             u, v = pc[ok], v[ok]
             for c in range(0, len(u), PAIR_CHUNK):
                 pairs.append(_leaf_pairs(side(u[c:c + PAIR_CHUNK], _boundary(d, 1)),

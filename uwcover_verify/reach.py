@@ -4,25 +4,25 @@ from the drop points.
 A robot is a ball of radius ``b`` (the scene's ``sensing.body_radius``) that stays in the
 water: at least ``b`` from every obstacle surface and below the sea surface (z = 0) by ``b``.
 Call a point's *clearance* the smaller of its distance to the nearest obstacle surface and
-its depth ``z`` [m]. A voxel is a *robot position* when it is free (its centre is) and one
-of its *leaves* (its sub-boxes, halved L times: 8^L of them) is open: the leaf's centre has
-clearance at least the erosion radius
+its depth ``z`` [m]. A voxel is a *robot position* when it is free (its centre is) and some
+sample point of it has clearance at least the erosion radius
 
-    t = max(0, b - rho_L),    rho_L = half the voxel diagonal / 2^L,  L = BODY_LEVELS
+    t = max(0, b - rho_L),    rho_L = half the voxel diagonal / 2^L,  L = BODY_LEVELS,
 
-(a leaf's half diagonal). The *reachable positions* are those whose open leaves are joined,
-leaf to neighbouring leaf, to a drop point's (the ship's seed voxel,
-:func:`seed_cells_near`): :mod:`verify.passage`, which also shows that such a chain crosses
-no wall, while joining positions voxel by voxel stepped over walls thinner than a voxel.
+the samples being its centre and the centres of its sub-boxes, halved L times (8, then 64,
+..., 8^L). The *reachable positions* are the robot positions joined to a drop point's (the
+ship's seed voxel, :func:`seed_cells_near`) through their sub-boxes, leaf to neighbouring
+leaf (:mod:`verify.passage`, which also shows that such a chain crosses no wall; joining
+positions voxel by voxel stepped over walls thinner than a voxel).
 
 Why ``t = b - rho_L``, and not ``b`` itself: erosion by ``b`` would be wrong in the dangerous
 direction. A slit a robot just fits through (width 2b plus a little) holds points at least
 ``b`` from both walls only in a band thinner than a voxel, which the samples may miss, and the
 slit would be sealed. With ``t = b - rho_L`` it never is: along any path of the robot's centre
-that keeps clearance ``b``, each point lies in some leaf of the voxel holding it, whose
-centre is within ``rho_L`` of it, so has clearance at least ``b - rho_L = t`` (clearance
-moves by at most the distance moved); the leaves the path crosses are therefore open, and
-they step to 26-neighbours. So every passage a robot can travel keeps a chain of open leaves. (That needs the crossed voxels' centres in the water,
+that keeps clearance ``b``, each point lies in some sub-box of level L of the voxel holding
+it, whose centre is within ``rho_L`` of it, so has clearance at least ``b - rho_L = t``
+(clearance moves by at most the distance moved); the voxels the path crosses are therefore
+robot positions, and the flood of :mod:`verify.passage` follows the path through them. (That needs the crossed voxels' centres in the water,
 sure when ``b > rho``; with a smaller body a crossed voxel's centre may lie in rock, where
 no flood of voxel centres follows the robot: the grid's limit, with or without a body.)
 And a point of a slit narrower than ``2 t`` (or of water thinner than ``t``) has clearance
@@ -183,9 +183,9 @@ def near_boxes(grid, obstacles, cap: float) -> np.ndarray:
 
 
 def robot_positions(grid, obstacles, free: np.ndarray, t: float) -> np.ndarray:
-    """The robot positions of ``grid`` (a Grid or a Window): free voxels that hold an open
-    leaf with erosion radius ``t`` [m] (:func:`body_fits`; a voxel no obstacle's box is near
-    by its depth alone), ``grid.shape`` bool. ``free`` itself when ``t == 0``. Each voxel's
+    """The robot positions of ``grid`` (a Grid or a Window): free voxels that pass the body
+    test (:func:`body_fits`) with erosion radius ``t`` [m] and hold an open leaf of
+    :mod:`verify.passage`, ``grid.shape`` bool. ``free`` itself when ``t == 0``. Each voxel's
     answer depends on its own samples alone, so a slab gets the whole grid's."""
     if t <= 0:
         return free

@@ -392,8 +392,11 @@ def _split(col: np.ndarray, klo: np.ndarray, khi: np.ndarray, lo: np.ndarray, hi
 # -- unobservable water -----------------------------------------------------------------------
 
 #: Rays the search for observers may cast in one verification, at most. Water whose search
-#: is not finished within it is *not shown* unobservable, and counts as observable.
-OBSERVE_RAYS = 200_000_000
+#: is not finished within it is *not shown* unobservable, and counts as observable. (A
+#: fjord sealed from the robots by a slit holds thousands of candidate voxels with some
+#: 10^5 reachable positions in range behind its walls: the exhaustive search cannot finish
+#: there at any budget a run affords, and 2 * 10^8 rays cost minutes a verification.)
+OBSERVE_RAYS = 10_000_000
 # Observer-candidate pairs handled at once (about 60 B each).
 OBSERVE_BATCH = 2_000_000
 # The first shell of offsets tried (the 26 neighbours), then shells this many times larger.
