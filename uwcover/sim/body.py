@@ -18,6 +18,9 @@ class Body:
 
     #: Steps [m] along a segment when a target is pulled back to where the body fits.
     STEP = 0.25
+    #: Samples [m] along a leg where the body must fit: between two of them the clearance
+    #: dips by at most half of this below theirs.
+    LEG_STEP = 0.05
 
     def __init__(self, scene: Scene):
         self.radius = float(getattr(scene.sensing, "body_radius", 0.0))
@@ -63,3 +66,24 @@ class Body:
         pts = target - gap * (np.arange(1, n + 1) / n)[:, None]
         ok = np.flatnonzero(self.fits(pts, surface))
         return pts[ok[0]] if len(ok) else np.asarray(start, dtype=float).copy()
+
+    def stop(self, start: np.ndarray, target: np.ndarray, surface: bool = False) -> np.ndarray:
+        """Where a robot going straight from ``start`` toward ``target`` stops: ``target``
+        when its body fits all the way (at every :attr:`LEG_STEP` along the segment), else
+        the last point before the first where it does not (``start`` itself when that is
+        the first step). A slit narrower than the body stops the robot: the verifier floods
+        only through water the body passes, so a robot sent through one would stand where
+        no ship's robot can be."""
+        target = np.asarray(target, dtype=float)
+        if self.radius <= 0 or (not surface and self._rs is None):
+            return target
+        gap = target - np.asarray(start, dtype=float)
+        n = int(np.ceil(np.linalg.norm(gap) / self.LEG_STEP))
+        if n < 1:
+            return target if self.fits(target[None], surface)[0] else np.asarray(start, dtype=float).copy()
+        pts = start + gap * (np.arange(1, n + 1) / n)[:, None]
+        ok = self.fits(pts, surface)
+        if ok.all():
+            return target
+        first = int(np.argmin(ok))
+        return pts[first - 1] if first > 0 else np.asarray(start, dtype=float).copy()

@@ -300,8 +300,8 @@ class Engine:
                 # The target passed the workspace test in localized coordinates; in truth it
                 # may lie a localization error outside the box, where the robot stops.
                 target = self.sensors.geofence(m.pos, m.pos + offset)
-                if repairing:   # a repair target may hug rock: back to where a body fits
-                    target = self.body.pull_back(m.pos, target)
+                if repairing:   # a repair target may hug rock or lie past a slit: where the body stops
+                    target = self.body.stop(m.pos, target)
                 # search[0] is n_1^s, which sits at the drop point.
                 path = [self.robots[p].pos.copy() for p in search] + [target]
                 if self.field is None:

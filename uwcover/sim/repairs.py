@@ -171,7 +171,7 @@ class RepairQueue:
             host, _, offset, point = found
             m = by_id[host]
             target = geofence(m.pos, m.pos + offset)
-            if np.linalg.norm(body.pull_back(m.pos, target) - target) <= body.STEP:
+            if np.linalg.norm(body.stop(m.pos, target) - target) <= body.STEP:
                 return found
             self.drop(point, m.est + offset)
         return None

@@ -1,0 +1,53 @@
+"""A robot's leg stops where its body stops fitting (:meth:`uwcover.sim.body.Body.stop`): a
+wall with a hole narrower than the body stops the robot before the wall; through a hole it
+fits through, it reaches its target. Known answers on one wall and two holes, and on the
+seabed's knife-edge slit the verifier seals (``tests/verify/test_verify_passage.py``)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uwcover.scene import parse_scene
+from uwcover.sim.body import Body
+
+
+def _wall_with_hole(width: float) -> Body:
+    """A wall 0.2 m thick across x = 10..10.2 with a square hole ``width`` [m] wide about
+    (y, z) = (5, 5); a 0.5 m body."""
+    lo, hi = 5.0 - width / 2, 5.0 + width / 2
+    boxes = [((10.0, -1.0, -1.0), (10.2, lo, 11.0)), ((10.0, hi, -1.0), (10.2, 11.0, 11.0)),
+             ((10.0, lo, -1.0), (10.2, hi, lo)), ((10.0, lo, hi), (10.2, hi, 11.0))]
+    data = {"name": "hole", "seed": 1,
+            "workspace": {"min": [0.0, 0.0, 0.0], "max": [20.0, 10.0, 10.0]},
+            "ships": [{"name": "s", "position": [2.0, 5.0, 0.0], "robots": 1,
+                       "manifest": [{"r_dc": 10.0, "speed": 1.0}]}],
+            "obstacles": [{"type": "box", "min": list(a), "max": list(b)} for a, b in boxes],
+            "sensing": {"body_radius": 0.5}}
+    return Body(parse_scene(data=data))
+
+
+START, TARGET = np.array([4.0, 5.0, 5.0]), np.array([16.0, 5.0, 5.0])
+
+
+@pytest.mark.parametrize("width", [0.1, 0.6, 0.95])
+def test_a_hole_narrower_than_the_body_stops_the_leg_before_the_wall(width):
+    body = _wall_with_hole(width)
+    got = body.stop(START, TARGET)
+    # The last step where the body still fits: where the hole's rim comes within 0.5 m,
+    # x = 10 - sqrt(0.5^2 - (w / 2)^2), within a step short of it.
+    edge = 10.0 - np.sqrt(0.25 - (width / 2) ** 2)
+    assert edge - body.LEG_STEP - 1e-6 <= got[0] <= edge + 1e-6
+    assert np.allclose(got[1:], START[1:])
+    # The old rule looked at the target alone, which fits: the robot went through.
+    assert np.array_equal(body.pull_back(START, TARGET), TARGET)
+
+
+def test_a_hole_the_body_fits_through_lets_the_leg_reach_its_target():
+    body = _wall_with_hole(1.2)          # 0.6 m from the hole's edges at its centre line
+    assert np.array_equal(body.stop(START, TARGET), TARGET)
+
+
+def test_a_leg_whose_first_step_is_blocked_stays_where_it_starts():
+    body = _wall_with_hole(0.1)
+    start = np.array([9.6, 5.0, 5.0])    # 0.4 m from the wall: the next step is closer still
+    assert np.array_equal(body.stop(start, TARGET), start)
