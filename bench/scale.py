@@ -24,14 +24,16 @@ import gc
 import math
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from memory import peak_rss_mb  # noqa: E402
-from old_engine import old_engine  # noqa: E402
+from old_engine import OldGraph, old_engine  # noqa: E402
 
 import uwcover.scene.load as scene_load  # noqa: E402
 from uwcover.scene import parse_scene  # noqa: E402
@@ -63,6 +65,28 @@ def scale_scene(robots: int, seed: int = 0):
         "noise": {"placement_sigma": 1.0},
         "policy": {"frontier": "first"},
     })
+
+
+def _old_tag(graph: OldGraph, node: int, tag: int) -> None:
+    graph.__dict__.setdefault("_tags", {})[node] = tag
+
+
+def _old_component_tags(graph: OldGraph, node: int) -> frozenset[int]:
+    """The tags of ``node``'s component, by a full search (a removed node is in none)."""
+    tags = graph.__dict__.get("_tags", {})
+    return frozenset(tags[m] for m in graph.component(node) if m in tags)
+
+
+@contextmanager
+def baseline():
+    """:func:`old_engine`, its graph given what the engine now asks of it: the component tags
+    (the ships whose first robots share a component, found by a search) and no reach bits
+    (``root_bit`` None: every arrival wakes every waiting ship, as the old engine did)."""
+    with old_engine(), mock.patch.object(OldGraph, "tag", _old_tag, create=True), \
+            mock.patch.object(OldGraph, "component_tags", _old_component_tags, create=True), \
+            mock.patch.object(OldGraph, "root_bit", lambda self, root: None, create=True), \
+            mock.patch.object(OldGraph, "reach_mask", lambda self, node: 0, create=True):
+        yield
 
 
 def _reset_peak() -> bool:
@@ -103,7 +127,7 @@ def main() -> None:
         dropped = sum(s.dropped for s in dep.ships)
         old = ""
         if n <= args.old_max:
-            with old_engine():
+            with baseline():
                 old_s, _, ref = timed_run(scene)
             assert ref.to_json() == dep.to_json(), f"{n} robots: old and new engine disagree"
             old = f"{old_s:>8.2f} {old_s / new_s:>6.1f}x"

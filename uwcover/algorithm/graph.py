@@ -20,11 +20,13 @@ from uwcover.tol import length_bin
 
 
 class Components:
-    """Union-find over node ids: the undirected components of a graph that only grows."""
+    """Union-find over node ids: the undirected components of a graph that only grows, each
+    with the tags of its nodes (:meth:`tag`), merged as components join."""
 
     def __init__(self) -> None:
         self.parent: dict[int, int] = {}
         self.size: dict[int, int] = {}
+        self.tags: dict[int, set[int]] = {}  # component representative -> its nodes' tags
 
     def add(self, node: int) -> None:
         if node not in self.parent:
@@ -48,6 +50,21 @@ class Components:
             ra, rb = rb, ra
         self.parent[rb] = ra
         self.size[ra] += self.size.pop(rb)
+        moved = self.tags.pop(rb, None)
+        if moved:
+            kept = self.tags.setdefault(ra, set())
+            if len(kept) < len(moved):  # the smaller set into the larger
+                kept, moved = moved, kept
+                self.tags[ra] = kept
+            kept |= moved
+
+    def tag(self, node: int, tag: int) -> None:
+        """Add ``tag`` to the tags of ``node``'s component."""
+        self.tags.setdefault(self.find(node), set()).add(tag)
+
+    def tags_of(self, node: int) -> frozenset[int]:
+        """The tags of ``node``'s component."""
+        return frozenset(self.tags.get(self.find(node), ()))
 
 
 class TraversableGraph:
@@ -57,6 +74,7 @@ class TraversableGraph:
         self.succ: dict[int, dict[int, float]] = {}
         self.pred: dict[int, dict[int, float]] = {}
         self._components: Components | None = Components()  # None: rebuild on next use
+        self._tags: dict[int, int] = {}      # node -> its tag (a ship's first robot: the ship)
         self.marked: set[int] = set()
         self._reach: dict[int, int] = {}     # node -> bits of the roots that reach it
         self._bit: dict[int, int] = {}       # root -> its bit
@@ -81,6 +99,7 @@ class TraversableGraph:
 
     def remove_node(self, node: int) -> None:
         self._components = None
+        self._tags.pop(node, None)
         self.marked.discard(node)
         self._reach, self._bit, self._hit = {}, {}, []
         for dst in self.succ.pop(node, {}):
@@ -159,8 +178,22 @@ class TraversableGraph:
             for src, out in self.succ.items():
                 for dst in out:
                     uf.union(src, dst)
+            for node, tag in self._tags.items():
+                uf.tag(node, tag)
             self._components = uf
         return self._components
+
+    def tag(self, node: int, tag: int) -> None:
+        """Tag ``node`` (a node of the graph) with ``tag`` until it is removed:
+        :meth:`component_tags` answers from the tags."""
+        self._tags[node] = tag
+        if self._components is not None:
+            self._components.tag(node, tag)
+
+    def component_tags(self, node: int) -> frozenset[int]:
+        """The tags of the nodes joined to ``node`` by edges in either direction:
+        ``{tag of m for m in self.component(node)}``, from the union-find."""
+        return self.components().tags_of(node)
 
     def component_size(self, node: int) -> int:
         """``len(self.component(node))``, from the union-find."""

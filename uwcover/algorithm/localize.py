@@ -171,6 +171,10 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
     rows_e = 2 * k + len(kb) + np.arange(len(ke))
     n_rows = 2 * k + len(kb) + len(ke)
 
+    # The Jacobian's pattern is every step's: where each entry goes in its CSR form is found
+    # once (_csr_layout), and each step only fills the values in.
+    layout: list = []
+
     def jacobian(x: np.ndarray) -> csr_matrix:
         pn, pm = positions(x)
         d = pn - pm
@@ -196,13 +200,37 @@ def cooperative(init: np.ndarray, anchors: np.ndarray, anchor_pos: np.ndarray,
                 has = c >= 0
                 for axis in range(3):
                     data.append(sign * g[has, axis])
-                    ri.append(rows[has])
-                    ci.append(3 * c[has] + axis)
-        return csr_matrix((np.concatenate(data), (np.concatenate(ri), np.concatenate(ci))),
-                          shape=(n_rows, 3 * len(unknown)))
+                    if not layout:
+                        ri.append(rows[has])
+                        ci.append(3 * c[has] + axis)
+        shape = (n_rows, 3 * len(unknown))
+        if not layout:
+            layout.append(_csr_layout(np.concatenate(ri), np.concatenate(ci), n_rows))
+        if layout[0] is None:  # an entry twice (never in a fit: a fix between two robots)
+            return csr_matrix((np.concatenate(data), (np.concatenate(ri), np.concatenate(ci))), shape=shape)
+        indices, indptr, take = layout[0]
+        jac = csr_matrix((np.concatenate(data)[take], indices, indptr), shape=shape)
+        jac.has_canonical_format = True  # what the COO route's sum_duplicates leaves, and true
+        return jac
 
     out[unknown] = levenberg_marquardt(residuals, jacobian, start.reshape(-1), max_iterations).reshape(-1, 3)
     return out
+
+
+def _csr_layout(rows: np.ndarray, cols: np.ndarray, n_rows: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Where the entries ``(rows[e], cols[e])`` (``(m,)`` int each) of a sparse matrix with
+    ``n_rows`` rows go in its canonical CSR form: ``(indices (m,), indptr (n_rows + 1,), take
+    (m,))`` with ``data[take]`` its values in that order, the order ``csr_matrix((data, (rows,
+    cols)))`` puts them in (row by row, columns ascending); ``None`` when an entry comes twice
+    (that constructor would sum them)."""
+    take = np.lexsort((cols, rows))
+    r, c = rows[take], cols[take]
+    if len(take) > 1 and np.any((r[1:] == r[:-1]) & (c[1:] == c[:-1])):
+        return None
+    index = np.int32 if max(len(take), int(c.max(initial=0)) + 1) < 2 ** 31 else np.int64
+    indptr = np.searchsorted(r, np.arange(n_rows + 1)).astype(index)
+    return c.astype(index), indptr, take
 
 
 def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int) -> np.ndarray:
@@ -225,6 +253,7 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
     r = residuals(x)
     cost = float(r @ r)
     lam = 1e-3
+    solve = NormalSolver()  # every step's system has one pattern: its ordering, computed once
     for _ in range(max_iterations):
         if cost == 0.0:
             break
@@ -234,7 +263,7 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
         d = normal.diagonal()
         d = np.maximum(d, 1e-12 * max(float(d.max()), 1.0))  # a coordinate no row touches
         while True:
-            step = solve_normal((normal + diags(lam * d)).tocsc(), -g)
+            step = solve((normal + diags(lam * d)).tocsc(), -g)
             r_new = residuals(x + step)
             cost_new = float(r_new @ r_new)
             if np.isfinite(cost_new) and cost_new <= cost:
@@ -261,3 +290,62 @@ def solve_normal(a, b: np.ndarray) -> np.ndarray:
 
     lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     return lu.solve(b)
+
+
+class NormalSolver:
+    """:func:`solve_normal`, bit for bit, with the ordering computed once per sparsity pattern.
+
+    The damped normal equations of every Levenberg-Marquardt step share one pattern (the
+    Jacobian's), and the minimum-degree ordering SuperLU computes for it took about half of
+    each factorization (0.09 s of which 0.05 s at 10,000 robots). The first matrix of a
+    pattern is factorized as :func:`solve_normal` does and its column permutation kept
+    (SuperLU's ``perm_c``, the ordering after its elimination-tree postorder). A later one is
+    permuted by it symmetrically, each column's entries left in the order SuperLU saw them
+    (the canonical, sorted one of the unpermuted matrix: the order of a column's entries sets
+    the order of the sums in the factorization, hence its last bits), and factorized in its
+    natural order; the answer is permuted back. Same factors, same solve: the same bits as
+    :func:`solve_normal` (tests/test_localize_ordering.py).
+    """
+
+    def __init__(self) -> None:
+        self._pattern: tuple[np.ndarray, np.ndarray] | None = None  # (indptr, indices) ordered for
+        self._perm: np.ndarray | None = None   # perm_c: column i of a goes to position perm[i]
+        self._inv: np.ndarray | None = None    # its inverse: position j holds column inv[j]
+        self._take: np.ndarray | None = None   # for each entry of the permuted matrix, a's entry
+        self._indices: np.ndarray | None = None
+        self._indptr: np.ndarray | None = None
+
+    def __call__(self, a, b: np.ndarray) -> np.ndarray:
+        """x with ``a x = b``: ``a: (p, p)`` sparse CSC symmetric positive definite, ``b: (p,)``."""
+        from scipy.sparse import csc_matrix
+        from scipy.sparse.linalg import splu
+
+        a = csc_matrix(a)
+        a.sum_duplicates()  # canonical (sorted, summed), as splu makes it
+        if self._pattern is None or not (np.array_equal(a.indptr, self._pattern[0])
+                                         and np.array_equal(a.indices, self._pattern[1])):
+            lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            self._remember(a, np.asarray(lu.perm_c))
+            return lu.solve(b)
+        p = csc_matrix((a.data[self._take], self._indices, self._indptr), shape=a.shape)
+        # Its columns keep a's order of entries, which is not sorted in the new numbering:
+        # told canonical, splu takes them as they are instead of sorting them.
+        p.has_canonical_format = True
+        lu = splu(p, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        x = np.empty_like(np.asarray(b, dtype=float))
+        x[self._inv] = lu.solve(np.asarray(b, dtype=float)[self._inv])
+        return x
+
+    def _remember(self, a, perm: np.ndarray) -> None:
+        """Keep the pattern of ``a`` (CSC, canonical) and what permuting it by ``perm`` takes:
+        column j of the permuted matrix is column inv[j] of a, rows renumbered by perm."""
+        inv = np.empty_like(perm)
+        inv[perm] = np.arange(len(perm))
+        lengths = np.diff(a.indptr)[inv]
+        indptr = np.concatenate([[0], np.cumsum(lengths)])
+        # Entry e of new column j is entry e - indptr[j] of old column inv[j].
+        take = np.arange(indptr[-1]) + np.repeat(a.indptr[:-1][inv] - indptr[:-1], lengths)
+        self._pattern = (a.indptr.copy(), a.indices.copy())
+        self._perm, self._inv, self._take = perm, inv, take
+        self._indices = perm[a.indices[take]].astype(a.indices.dtype)
+        self._indptr = indptr.astype(a.indptr.dtype)

@@ -14,12 +14,18 @@ import numpy as np
 
 #: Added to every query's reach [m], so rounding never drops a robot the exact test keeps.
 SLACK = 1e-6
+#: A good cell side, in units of the largest radius stored. A query for one robot (reach
+#: about that radius) spans four radii plus the radius of what it may meet: with cells of one
+#: radius that is 5^3 = 125 cells to look up, one dict lookup each in Python; with cells of two,
+#: 3^3 = 27, and the few more points they hold are sifted in one numpy call.
+GRID_CELLS_PER_RANGE = 2.0
 
 
 class HashGrid:
     """Points ``(3,)`` [m] with a radius each, keyed by small non-negative ints (robot ids).
 
-    ``cell`` [m]: the side of a cell; the largest radius stored is a good choice."""
+    ``cell`` [m]: the side of a cell; :data:`GRID_CELLS_PER_RANGE` times the largest radius
+    stored is a good choice."""
 
     def __init__(self, cell: float, capacity: int = 0):
         if not cell > 0:

@@ -55,7 +55,7 @@ from uwcover.events import (Arrived, Broken, Dropped, Event, Finished, FrontierC
 from uwcover.scene import Scene
 from uwcover.sim.arrival import corrected
 from uwcover.sim.body import Body
-from uwcover.sim.claims import claim_arrays
+from uwcover.sim.claims import ClaimIndex
 from uwcover.sim.frontiers import delete_inside, in_box, own_frontier, probe_directions
 from uwcover.sim.links import add_edges, known_neighbours, links, orphans
 from uwcover.sim.placed import Placed
@@ -89,6 +89,7 @@ class Engine:
                  sensors: Sensors | None = None):
         self.scene = scene
         self.emit = self._watch(on_event or (lambda event: None))
+        self._quiet = on_event is None  # no one listens: the Step events are not even made
         if sensors is None:
             from uwcover.geometry.world import World
 
@@ -119,12 +120,16 @@ class Engine:
         self.field = water.field_of(scene.current, scene.path or "<scene>")  # None: still water
         #: Targets refused: ``(t [s], robot id, "current" | "energy", reason)``, in order.
         self.refused: list[tuple[float, int, str, str]] = []
-        self.claims: dict[int, tuple[np.ndarray, float]] = {}  # moving robot -> (target_est, r)
+        # moving robot -> (target_est, r), its centres in a hash grid (uwcover.sim.claims)
+        self.claims = ClaimIndex(max((r.extent for r in self.robots), default=1.0), len(self.robots))
         # Ships whose last search found no open unclaimed frontierPoint in their reach (no
         # repair pending, no target held for a refusal): only an arrival that changes that can
         # give them a target, so only such an arrival wakes them (see _woken_by).
         self._blocked: set[int] = set()
         self._skipped: dict[int, tuple[float, int]] = {}  # ship -> (t, place) of a wake-up left out
+        # The ships with ``waiting`` set, by index: an arrival looks at these, not at every
+        # ship (a scan of every ship per arrival grew with robots times ships).
+        self._waiting: set[int] = set()
         self.broken_open: list[int] = []  # broken robots no replacement has answered yet
         self.repairs = RepairQueue()  # holes to cover, from outside the engine
         self.pings = {"neighbor": 0, "broadcast": 0, "report": 0, "repair": 0}
@@ -167,7 +172,8 @@ class Engine:
                 return self._finish()
 
     def step(self) -> bool:
-        """Process the next event. ``False`` once nothing is left that could change the run."""
+        """Process the next event (the robots' steps due at one instant count as one).
+        ``False`` once nothing is left that could change the run."""
         if not len(self.schedule) and not self._idle():
             return False
         t, kind, who = self.schedule.pop()
@@ -194,6 +200,7 @@ class Engine:
         for ship in self.ships:
             if ship.waiting:
                 ship.waiting, ship.done = False, True
+        self._waiting.clear()
         if self.faults_due and not self.hit_time_limit:
             self.faults_due = False
             self.schedule.push(self.t, BREAK, 0)
@@ -223,6 +230,7 @@ class Engine:
         for ship in self.ships:
             ship.done = ship.waiting = False
             self.schedule.push(self.t, READY, ship.idx)
+        self._waiting.clear()
 
     def _finish(self) -> Deployment:
         status = self._status()
@@ -241,6 +249,7 @@ class Engine:
         if ship.done or ship.moving is not None:  # woken twice at one instant, or still busy
             return
         ship.waiting = False
+        self._waiting.discard(ship.idx)
         if ship.empty:
             ship.done = True
             return
@@ -257,6 +266,7 @@ class Engine:
             if self.repairs or len(self.refused) > before:
                 self._blocked.discard(ship.idx)  # waits for another reason: every arrival wakes it
             ship.waiting = True
+            self._waiting.add(ship.idx)
             return
         ship.passed = 0
         found, repairing, target, path, traj, trip = plan
@@ -276,7 +286,7 @@ class Engine:
         self.emit(TargetChosen(self.t, robot.id, host, robot.target.copy(), np.array(robot.path)))
         start = self.t + self.scene.delays.path_search_s
         if len(robot.traj):
-            self.schedule.push(start + self.scene.dt, STEP, self._step_key(robot.id, 0))
+            self.schedule.push_batched(start + self.scene.dt, STEP, (robot.id, 0))
         else:
             self.schedule.push(start, ARRIVE, robot.id)
 
@@ -376,29 +386,34 @@ class Engine:
             return found, False
         return self._find_repair(ship), True
 
-    def _step_key(self, robot: int, k: int) -> int:
-        # Steps carry (robot, step index) in one int so the heap holds plain tuples.
-        return k * len(self.robots) + robot
-
-    def _step(self, key: int) -> None:
-        k, rid = divmod(key, len(self.robots))
-        robot = self.robots[rid]
-        self.steps += 1
-        robot.pos = robot.traj[k].copy()
-        self.emit(Step(self.t, rid, robot.pos.copy()))
-        if k + 1 < len(robot.traj):
-            self.schedule.push(self.t + self.scene.dt, STEP, self._step_key(rid, k + 1))
-        else:
-            self.schedule.push(self.t, ARRIVE, rid)
+    def _step(self, batch: list[tuple[int, int]]) -> None:
+        """The steps due now, ``(robot id, index into its trajectory)`` in the order they were
+        scheduled (one batch of the schedule): each robot moves to its next point, and
+        arrives after its last."""
+        t_next = self.t + self.scene.dt
+        later = None  # the batch of steps at t_next, taken when a robot goes on
+        for rid, k in batch:
+            robot = self.robots[rid]
+            traj = robot.traj
+            self.steps += 1
+            robot.pos = traj[k].copy()
+            if not self._quiet:
+                self.emit(Step(self.t, rid, robot.pos.copy()))
+            if k + 1 < len(traj):
+                if later is None:
+                    later = self.schedule.batch(t_next, STEP)
+                later.append((rid, k + 1))
+            else:
+                self.schedule.push(self.t, ARRIVE, rid)
 
     def _find_target(self, ship: Ship) -> Choice | None:
         """Line 8-10: the policy's target for the ship's next robot, among what the directed
         search from n_1^s reaches (:mod:`uwcover.sim.policies`), or None."""
-        view = NetworkView(self.robots, self.graph, claim_arrays(self.claims), self.lo, self.hi, self.margin,
+        view = NetworkView(self.robots, self.graph, self.claims.view(), self.lo, self.hi, self.margin,
                            self.coverage, self._samples, self.rng, self.placed.near, self.sensors.line_of_sight,
                            self.echoes if self.echoes is not None else {})
         if not view.any_open(ship.root):
-            if not any(key < 0 for key in self.claims):  # no target held for a refusal
+            if not self.claims.holds_refusal():  # no target held for a refusal
                 self._blocked.add(ship.idx)
             return None
         self._blocked.discard(ship.idx)
@@ -471,7 +486,7 @@ class Engine:
         ship = self.ships[robot.ship]
         ship.moving = None
         self.schedule.push(self.t + delay, READY, ship.idx)
-        waiting = [other for other in self.ships if other.waiting]
+        waiting = [self.ships[i] for i in sorted(self._waiting)]  # in ship order
         if waiting:  # an arrival may open frontierPoints for a waiting ship
             woken = self._woken_by(robot, claim)
             for other in waiting:

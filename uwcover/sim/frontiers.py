@@ -41,13 +41,24 @@ def own_frontier(robot: Robot, room: np.ndarray, nbs: list[Robot], rel: np.ndarr
 def delete_inside(robot: Robot, nbs: list[Robot], rel: np.ndarray) -> list[Robot]:
     """Close the neighbours' frontierPoints inside ``robot``'s sensing sphere (r_d; ``nbs`` at
     ``rel: (k, 3)`` [m], in robot's frame); returns the neighbours whose frontier changed."""
-    changed = []
+    # Every neighbour's open points in one call of the sphere test (one numpy call for all,
+    # not a few per neighbour): row by row the arithmetic one neighbour at a time would do.
+    open_nbs, ks, points = [], [], []
     for nb, rel_nb in zip(nbs, rel):
-        ks = np.flatnonzero(nb.frontier)
-        if len(ks) == 0:
-            continue
-        inside = ~outside_spheres(rel_nb + nb.r_d * nb.dirs[ks], np.zeros((1, 3)), np.array([robot.r_d]))
-        if inside.any():
-            nb.frontier[ks[inside]] = False
+        k = np.flatnonzero(nb.frontier)
+        if len(k):
+            open_nbs.append(nb)
+            ks.append(k)
+            points.append(rel_nb + nb.r_d * nb.dirs[k])
+    if not open_nbs:
+        return []
+    inside = ~outside_spheres(np.concatenate(points), np.zeros((1, 3)), np.array([robot.r_d]))
+    changed = []
+    start = 0
+    for nb, k in zip(open_nbs, ks):
+        hit = inside[start:start + len(k)]
+        start += len(k)
+        if hit.any():
+            nb.frontier[k[hit]] = False
             changed.append(nb)
     return changed

@@ -56,9 +56,19 @@ def add_edges(graph: TraversableGraph, ships: list[Ship], robot: Robot, near: li
     """Directed edges of I, weighted by the measured range [m]; a
     :class:`~uwcover.events.GraphsMerged` when they join ships' graphs that were apart."""
     graph.add_node(robot.id)
+    if ships[robot.ship].root == robot.id:  # the components know their ships by first robot
+        graph.tag(robot.id, robot.ship)
     if not (out_ok.any() or in_ok.any()):
         return
-    before = ship_groups(graph, ships) if may_merge(graph, ships, robot, near, out_ok | in_ok) else None
+    before = None
+    if may_merge(graph, ships, robot, near, out_ok | in_ok):
+        # The ship groups the new edges join: those of robot's component and of its linked
+        # neighbours'. The new group is their union, which was a group before only when at
+        # most one of them held ships (the groups of components are disjoint): comparing with
+        # these is comparing with every ship group (ship_groups), without looking at every ship.
+        joined = {graph.component_id(robot.id)} | {graph.component_id(near[j].id)
+                                                   for j in np.flatnonzero(out_ok | in_ok)}
+        before = {g for g in (graph.component_tags(c) for c in joined) if g}
     for nb, rng, out, inc in zip(near, ranges, out_ok, in_ok):
         if out:
             graph.add_edge(robot.id, nb.id, float(rng))
@@ -68,7 +78,7 @@ def add_edges(graph: TraversableGraph, ships: list[Ship], robot: Robot, near: li
             emit(EdgeAdded(t, nb.id, robot.id, float(rng)))
     if before is None:
         return
-    group = frozenset(s.idx for s in ships if s.root is not None and graph.connected(s.root, robot.id))
+    group = graph.component_tags(robot.id)  # the ships whose first robots it now shares a component with
     if len(group) > 1 and group not in before:
         emit(GraphsMerged(t, tuple(sorted(group))))
 

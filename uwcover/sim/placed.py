@@ -3,18 +3,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from uwcover.algorithm.spatial import HashGrid
+from uwcover.algorithm.spatial import GRID_CELLS_PER_RANGE, HashGrid
 from uwcover.sim.state import Robot
 
 
 class Placed:
-    """Placed robots of ``robots`` (all of the run's, by id), in two grids of cell ``cell``
-    [m] (the largest range is a good choice): one by true position (physics: who hears
-    whom), one by localized position (what the network knows)."""
+    """Placed robots of ``robots`` (all of the run's, by id), in two grids: one by true
+    position (physics: who hears whom), one by localized position (what the network knows).
+    ``cell`` [m]: the largest range; the grids' cells are twice that
+    (:class:`~uwcover.algorithm.spatial.HashGrid`)."""
 
     def __init__(self, robots: list[Robot], cell: float):
         self.robots = robots
-        self._at, self._at_est = HashGrid(cell, len(robots)), HashGrid(cell, len(robots))
+        side = GRID_CELLS_PER_RANGE * cell
+        self._at, self._at_est = HashGrid(side, len(robots)), HashGrid(side, len(robots))
 
     def add(self, robot: Robot) -> None:
         # The larger of its two ranges: near() serves sensing and link queries alike.

@@ -50,14 +50,22 @@ class Sensors:
         elevation reading (and then draws exactly what it always drew)."""
         nm = np.asarray(n, dtype=float) - np.asarray(m, dtype=float)
         nz = self.noise
-        bearing = np.arctan2(nm[1], nm[0]) + self.rng.normal(0.0, np.radians(nz.bearing_sigma_deg))
-        slant = float(np.linalg.norm(nm)) + self.rng.normal(0.0, nz.range_sigma)
-        depth_m = m[2] + self.rng.normal(0.0, nz.depth_sigma)
-        depth_n = n[2] + self.rng.normal(0.0, nz.depth_sigma)
+        # The draws in one call, in the order of the readings (bearing, range, m's depth, n's
+        # depth, elevation): a Generator's normal with an array of scales draws what as many
+        # scalar calls would, one after another (tests/test_sensors_draws.py).
+        if nz.elevation_sigma_deg is None:
+            scales = [np.radians(nz.bearing_sigma_deg), nz.range_sigma, nz.depth_sigma, nz.depth_sigma]
+        else:
+            scales = [np.radians(nz.bearing_sigma_deg), nz.range_sigma, nz.depth_sigma, nz.depth_sigma,
+                      np.radians(nz.elevation_sigma_deg)]
+        noise = self.rng.normal(0.0, scales).tolist()
+        bearing = np.arctan2(nm[1], nm[0]) + noise[0]
+        slant = float(np.linalg.norm(nm)) + noise[1]
+        depth_m = m[2] + noise[2]
+        depth_n = n[2] + noise[3]
         elevation = np.nan
         if nz.elevation_sigma_deg is not None:
-            elevation = float(np.arctan2(nm[2], np.hypot(nm[0], nm[1]))
-                              + self.rng.normal(0.0, np.radians(nz.elevation_sigma_deg)))
+            elevation = float(np.arctan2(nm[2], np.hypot(nm[0], nm[1])) + noise[4])
         return relative_position(bearing, abs(slant), depth_n, depth_m), abs(slant), elevation
 
     def geofence(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
