@@ -51,3 +51,13 @@ def test_a_leg_whose_first_step_is_blocked_stays_where_it_starts():
     body = _wall_with_hole(0.1)
     start = np.array([9.6, 5.0, 5.0])    # 0.4 m from the wall: the next step is closer still
     assert np.array_equal(body.stop(start, TARGET), start)
+
+
+def test_the_quick_leg_test_fails_the_legs_through_a_narrow_hole_and_passes_the_others():
+    """Many legs at once (every 0.5 m): through the 0.1 m hole, through the 1.2 m hole, and
+    one that stays on the near side."""
+    narrow, wide = _wall_with_hole(0.1), _wall_with_hole(1.2)
+    starts = np.array([START, START, START])
+    ends = np.array([TARGET, TARGET, [8.0, 5.0, 5.0]])
+    assert narrow.legs_fit(starts, ends).tolist() == [False, False, True]
+    assert wide.legs_fit(starts, ends).tolist() == [True, True, True]

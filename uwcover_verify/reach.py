@@ -58,6 +58,8 @@ from uwcover_verify.holes import label
 
 # Clearance queries per Open3D call (12 B each in, 4 B out).
 CLEARANCE_CHUNK = 2_000_000
+# Obstacles' boxes tested one by one before a distance is asked, at most (past it, their union).
+BOX_TESTS = 16
 # ReachMap.blocks works on whole-grid arrays (about 14 B a voxel): grids up to this size.
 BLOCKS_MAX_VOXELS = 1 << 27
 _DISTANCE_SCENES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -106,8 +108,16 @@ def clearance(obstacles, points: np.ndarray, cap: float, surface: bool = True) -
         out = np.minimum(out, points[:, 2] - SEA_SURFACE_Z)
     if not len(obstacles) or not len(points):
         return out
+    boxes = list(obstacles.boxes)
+    if len(boxes) > BOX_TESTS:
+        # Many obstacles (a kelp forest's stipes): a test per box costs more than Open3D's
+        # distance, so only the boxes' union is tested. The answers are the same: a point
+        # farther than cap from every box is farther than cap from every surface.
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
+        boxes = [(lo, hi)]
     near = np.zeros(len(points), dtype=bool)
-    for lo, hi in obstacles.boxes:
+    for lo, hi in boxes:
         near |= np.all((points >= lo - cap) & (points <= hi + cap), axis=1)
     idx = np.flatnonzero(near & (out > 0))
     if not len(idx):

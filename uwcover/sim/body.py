@@ -21,6 +21,9 @@ class Body:
     #: Samples [m] along a leg where the body must fit: between two of them the clearance
     #: dips by at most half of this below theirs.
     LEG_STEP = 0.05
+    #: Samples [m] along a leg for the quick test of many legs at once (:meth:`legs_fit`):
+    #: a slit narrower than ``2 * radius - LEGS_STEP`` across a leg is always met.
+    LEGS_STEP = 0.5
 
     def __init__(self, scene: Scene):
         self.radius = float(getattr(scene.sensing, "body_radius", 0.0))
@@ -66,6 +69,23 @@ class Body:
         pts = target - gap * (np.arange(1, n + 1) / n)[:, None]
         ok = np.flatnonzero(self.fits(pts, surface))
         return pts[ok[0]] if len(ok) else np.asarray(start, dtype=float).copy()
+
+    def legs_fit(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Whether the body fits at every :attr:`LEGS_STEP` along each leg (ends included):
+        ``(n, 3)``, ``(n, 3)`` [m] -> ``(n,) bool``. Coarser than :meth:`stop`, so a leg it
+        passes may still stop a little short; one it fails does stop short."""
+        starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+        ends = np.asarray(ends, dtype=float).reshape(-1, 3)
+        out = np.ones(len(starts), dtype=bool)
+        if self.radius <= 0 or self._rs is None or not len(starts):
+            return out
+        steps = np.maximum(1, np.ceil(np.linalg.norm(ends - starts, axis=1) / self.LEGS_STEP)).astype(np.int64)
+        leg = np.repeat(np.arange(len(starts)), steps)
+        frac = (np.arange(len(leg)) - np.repeat(np.cumsum(steps) - steps, steps) + 1) / np.repeat(steps, steps)
+        pts = starts[leg] + (ends[leg] - starts[leg]) * frac[:, None]
+        bad = ~self.fits(pts)
+        out[np.unique(leg[bad])] = False
+        return out
 
     def stop(self, start: np.ndarray, target: np.ndarray, surface: bool = False) -> np.ndarray:
         """Where a robot going straight from ``start`` toward ``target`` stops: ``target``

@@ -74,6 +74,10 @@ class RepairQueue:
         # Whether a robot's body fits at each point, ``(n, 3) -> (n,) bool`` (the engine's
         # :class:`~uwcover.sim.body.Body`), or None: planned targets are kept where it does.
         self.fits = None
+        # Whether a robot's body fits along each leg, ``(n, 3), (n, 3) -> (n,) bool``
+        # (:meth:`~uwcover.sim.body.Body.legs_fit`), or None: planned targets behind a slit
+        # are not chosen only for the leg to stop short of them.
+        self.legs = None
 
     def reset(self, points: np.ndarray, see: bool, water=None,
               weights: np.ndarray | None = None) -> None:
@@ -164,6 +168,7 @@ class RepairQueue:
             if not self.points:
                 return None
             self.fits = body.fits if body.radius > 0 else None
+            self.legs = body.legs_fit if body.radius > 0 else None
             found = self.find(r_new, list(hosts), [list(p) for p in paths], list(claims), dirs, clear,
                               lo, hi, margin)
             if found is None or body.radius <= 0:
@@ -243,7 +248,7 @@ class RepairQueue:
         """:meth:`find` with the water: the best target by set cover, or a relay when one is
         worth more per robot."""
         if self._plan is None:
-            self._plan = _Plan(self._water, self.see, clear, lo, hi, margin, self.fits)
+            self._plan = _Plan(self._water, self.see, clear, lo, hi, margin, self.fits, self.legs)
         plan = self._plan
         pts = np.array(self.points)
         weight = np.array([self._weights.get(p.tobytes(), 1.0) for p in self.points])
@@ -299,8 +304,9 @@ class _Plan:
     view) is dropped."""
 
     def __init__(self, water, see: bool, clear, lo: np.ndarray, hi: np.ndarray,
-                 margin: float, fits=None):
+                 margin: float, fits=None, legs=None):
         self.fits = fits
+        self.legs = legs
         self.water = water.points
         self.water_pairs = water.pairs
         self.trace = water.trace
@@ -381,8 +387,8 @@ class _Plan:
 
     def _reaches(self, h, idx: np.ndarray, clear) -> np.ndarray:
         """Which candidates ``idx (n,)`` robot ``h`` reaches: within its reach (``reach`` - margin,
-        localized coordinates) along a clear line (in truth). Answers are kept per robot and
-        candidate (placed robots do not move)."""
+        localized coordinates) along a clear line (in truth) on which its body fits (``legs``,
+        when given). Answers are kept per robot and candidate (placed robots do not move)."""
         c = self.cand[idx]
         out = np.linalg.norm(c - h.est, axis=1) <= _reach(h) - self.margin
         todo = np.flatnonzero(out)
@@ -394,7 +400,10 @@ class _Plan:
         state = known[idx[todo]]
         ask = np.flatnonzero(state == 0)
         if len(ask):
-            ok = clear(np.broadcast_to(h.pos, (len(ask), 3)), h.pos + (c[todo[ask]] - h.est))
+            ends = h.pos + (c[todo[ask]] - h.est)
+            ok = clear(np.broadcast_to(h.pos, (len(ask), 3)), ends)
+            if self.legs is not None and ok.any():
+                ok[ok] = self.legs(np.broadcast_to(h.pos, (int(ok.sum()), 3)), ends[ok])
             state[ask] = np.where(ok, 1, -1)
             known[idx[todo[ask]]] = state[ask]
         out[todo] = state == 1
