@@ -310,6 +310,8 @@ def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: 
         return dict(figures, apart=None)
     result = unobservable_cells(found.reach, cells, r_max, obstacles)
     figures["not_shown_voxels"], figures["rays_cast"] = int(result.not_shown), int(result.rays)
+    if result.proof_queries:      # only where the search left cells to the box pairs' proof
+        figures["proof_queries"] = int(result.proof_queries)
     shown = cells[result.unobservable].astype(np.int64)
     if not len(shown):
         return dict(figures, apart=None)

@@ -388,6 +388,18 @@ class ReachMap:
                 out.append(np.stack([np.full(len(j), i), j * step + oy, k * step + oz], axis=1))
         return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
+    def cells_in(self, lo, hi) -> np.ndarray:
+        """The reachable positions with indices in ``lo <= index < hi`` (``(3,)`` int each,
+        clipped to the grid): ``(m, 3) int64``, in C order."""
+        shape = np.asarray(self.grid.shape, dtype=np.int64)
+        lo = np.clip(np.asarray(lo, dtype=np.int64), 0, shape)
+        hi = np.clip(np.asarray(hi, dtype=np.int64), lo, shape)
+        if np.any(hi <= lo):
+            return np.zeros((0, 3), dtype=np.int64)
+        p = self.packed()[lo[0]:hi[0], lo[1]:hi[1]]
+        bits = np.unpackbits(p, axis=2, count=int(shape[2])).astype(bool)[:, :, lo[2]:hi[2]]
+        return np.argwhere(bits).astype(np.int64) + lo
+
     def blocks(self, step: int) -> tuple[np.ndarray, np.ndarray]:
         """The reachable positions as a coarse graph: the grid cut into blocks of ``step``
         cells per axis, each block's reachable positions split into their 26-connected pieces

@@ -261,7 +261,8 @@ def _ball_intervals(grid, c: np.ndarray, r: float, gi: np.ndarray, gj: np.ndarra
                 sq = np.sqrt(np.maximum(disc, 0.0))
                 q = -(b_ + np.copysign(sq, b_))      # the stable pair of roots q / A, C / q
                 r1 = q / a_
-                r2 = np.where(q != 0, c_ / np.where(q != 0, q, 1.0), r1)
+                with np.errstate(over="ignore"):     # a subnormal q: the far root is at infinity
+                    r2 = np.where(q != 0, c_ / np.where(q != 0, q, 1.0), r1)
                 t1, t2 = np.minimum(r1, r2), np.maximum(r1, r2)
                 real = disc >= 0
                 if a_ < 0:      # the cone holds a bounded piece of the column: [t1, t2]
@@ -391,12 +392,13 @@ def _split(col: np.ndarray, klo: np.ndarray, khi: np.ndarray, lo: np.ndarray, hi
 
 # -- unobservable water -----------------------------------------------------------------------
 
-#: Rays the search for observers may cast in one verification, at most. Water whose search
-#: is not finished within it is *not shown* unobservable, and counts as observable. (A
-#: fjord sealed from the robots by a slit holds thousands of candidate voxels with some
-#: 10^5 reachable positions in range behind its walls: the exhaustive search cannot finish
-#: there at any budget a run affords, and 2 * 10^8 rays cost minutes a verification.)
-OBSERVE_RAYS = 10_000_000
+#: Rays the search for observers may cast in one verification, at most. The cells its
+#: search has not finished within it go to the proof by box pairs (:mod:`verify.occlusion`),
+#: which shows them for sets of positions at once. (A fjord sealed from the robots by a slit
+#: holds thousands of candidate voxels with some 10^5 reachable positions in range behind
+#: its walls: the search alone cannot finish there at any budget a run affords. The search
+#: stays first because most cells it is asked about are seen from a near neighbour.)
+OBSERVE_RAYS = 1_000_000
 # Observer-candidate pairs handled at once (about 60 B each).
 OBSERVE_BATCH = 2_000_000
 # The first shell of offsets tried (the 26 neighbours), then shells this many times larger.
@@ -413,6 +415,8 @@ class Observability:
     not_shown: int = 0
     rays: int = 0
     range_m: float = 0.0
+    proof_queries: int = 0    # queries of the box pairs' proof (verify.occlusion), if asked
+    pairs_blocked: int = 0
 
 
 def observer_offsets(spacing, r_max: float) -> np.ndarray:
@@ -451,9 +455,11 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
     clear ray; a cell is *unobservable* only
     when every reachable position within range has been tried and every ray was blocked (or
     there is none). When the next batch of rays would pass ``budget`` (default
-    :data:`OBSERVE_RAYS`), the cells still open
-    are not shown unobservable (``not_shown``) and count as observable. Deterministic: the
-    cells, the shells and the budget are those of the whole grid, whatever the slabs.
+    :data:`OBSERVE_RAYS`), the cells still open are asked of the proof by box pairs
+    (:func:`verify.occlusion.unseen_by_pairs`, the same rule over the reachable positions in
+    range); those it does not decide within its own budget are not shown unobservable
+    (``not_shown``) and count as observable. Deterministic: the cells, the shells and the
+    budgets are those of the whole grid, whatever the slabs.
     """
     budget = OBSERVE_RAYS if budget is None else budget
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
@@ -492,8 +498,18 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
         start += len(chunk)
         size = min(size * OBSERVE_GROWTH, OBSERVE_BATCH)
     result.rays = rays
-    if stopped:
-        result.not_shown = int(len(open_))
+    if not stopped:
+        result.unobservable[open_] = True
         return result
-    result.unobservable[open_] = True
+    # What the search left open is asked of box pairs (verify.occlusion): the same rule,
+    # proved for sets of positions at once.
+    from uwcover_verify.occlusion import unseen_by_pairs
+
+    left = cells[open_]
+    k = np.ceil(r_max / grid.spacing).astype(np.int64)
+    observers = reach.cells_in(left.min(axis=0) - k, left.max(axis=0) + k + 1)
+    proof = unseen_by_pairs(grid, left, observers, r_max, obstacles)
+    result.unobservable[open_[proof.unobservable]] = True
+    result.not_shown = proof.not_shown
+    result.proof_queries, result.pairs_blocked = proof.queries, proof.pairs_blocked
     return result

@@ -247,15 +247,31 @@ def test_without_the_body_the_same_room_is_water_to_cover():
     assert v.observability["candidate_voxels"] == 0
 
 
-def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch):
-    """With a ray budget too small to try every observer, nothing is shown unobservable: the
-    room's voxels count as observable, and the verdict fails."""
+def test_the_search_alone_and_the_box_pairs_show_the_same_room(monkeypatch, pocket_verdict):
+    """The default check leaves the room's cells to the proof by box pairs (verify.occlusion)
+    once the search's ray budget is spent; with a budget the search finishes in, it shows the
+    same 1,004 voxels alone: the same verdict either way."""
     from uwcover_verify import sight
 
-    sc = pocket_scene()
-    pts = pocket_robots(sc)
+    sc, dep, v = pocket_verdict
+    assert v.observability["proof_queries"] > 0
+    monkeypatch.setattr(sight, "OBSERVE_RAYS", 10 ** 8)
+    alone = verify.check(dep, sc, resolution=1.0)
+    assert "proof_queries" not in alone.observability
+    assert alone.passed and v.passed
+    assert alone.observability["voxels"] == v.observability["voxels"] == 10 ** 3 + 4
+    assert alone.observability["not_shown_voxels"] == v.observability["not_shown_voxels"] == 0
+
+
+def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch, pocket_verdict):
+    """With both budgets too small to try every observer, nothing is shown unobservable: the
+    room's voxels count as observable, and the verdict fails."""
+    from uwcover_verify import occlusion, sight
+
+    sc, dep, _ = pocket_verdict
     monkeypatch.setattr(sight, "OBSERVE_RAYS", 1000)
-    v = verify.check(vcases.deployment(pts, np.full(len(pts), 14.0)), sc, resolution=1.0)
+    monkeypatch.setattr(occlusion, "PROOF_QUERIES", 10)
+    v = verify.check(dep, sc, resolution=1.0)
     assert not v.passed
     assert v.observability["not_shown_voxels"] > 0 and v.observability["voxels"] == 0
     assert "not shown" in v.summary()

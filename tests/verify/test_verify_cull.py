@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import uwcover_verify as verify
@@ -106,6 +106,9 @@ def _clear_of_ship(o: dict) -> bool:
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# A robot a subnormal distance under the surface: the cone's far root overflowed once.
+@example(obstacles=[vcases.sphere((0.0, 0.0, 0.0), 1.0), vcases.sphere((0.0, 17.0, 0.0), 4.0)],
+         robots=[(0.0, 0.0, 6.1945649588074975e-307, 13.0)], h=1.0)
 @given(obstacles=st.lists(obstacle, min_size=1, max_size=4),
        robots=st.lists(st.tuples(coord, coord, coord, st.floats(1, 25)), min_size=1, max_size=6),
        h=st.floats(0.7, 2.5))
