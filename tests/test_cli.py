@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from tests.conftest import ROOT
+from uwcover import pipeline
 from uwcover.cli import main
 
 PAPER = ROOT / "scenes" / "paper.toml"
@@ -76,9 +77,19 @@ def test_bad_scene_exits_2_with_one_line_naming_file_and_key(tmp_path, text, key
     (["--margin", "50"], "smallest r_dc (50 m)"),
     (["--resolution", "0"], "--resolution"),
 ])
-def test_bad_flags_exit_2(tmp_path, flags, word):
-    res = _cli("run", PAPER, "--out", tmp_path, "--no-record", "--no-plot", "--no-verify", *flags)
-    assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr
+def test_bad_flags_exit_2(tmp_path, capsys, flags, word):
+    # In this process: main() is what `python -m uwcover` calls (sys.exit(main())), and the
+    # same guard maps the flag's InputError to 2 and one line on stderr, with or without
+    # ``last`` (which only arms signals and stdout for the process). Each flag used to cost a
+    # fresh interpreter importing the engine (about 2 s); the process's own exit status is
+    # still held once, for the first flag, and by the bad-scene cases above.
+    args = ["run", PAPER, "--out", tmp_path, "--no-record", "--no-plot", "--no-verify", *flags]
+    assert main([str(a) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert word in err and "Traceback" not in err
+    if flags == ["--break", "99"]:
+        res = _cli(*args)
+        assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr
 
 
 def test_missing_scene_and_unknown_policy_exit_2(tmp_path):
@@ -100,9 +111,10 @@ def test_estimate_prints_the_robot_count_table(capsys):
 def literal_run(tmp_path_factory):
     """``uwcover run`` of the paper scene at 2 m with --literal (the paper's Algorithm 1 alone,
     no repair), with its recording and figure: its exit status, what it printed on stdout and
-    its folder. Made once for the two tests below that read this run; each made the same run
-    itself before (one of them with --no-record --no-plot, which change neither the
-    deployment, the verdict, the exit status nor the summary's "run" line)."""
+    its folder. Made once for the three tests below that read this run; two of them made the
+    same run itself before (one of them with --no-record --no-plot, which change neither the
+    deployment, the verdict, the exit status nor the summary's "run" line), the third its own
+    --literal run at 4 m for a failing verdict to plot."""
     out = tmp_path_factory.mktemp("literal")
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
@@ -138,20 +150,41 @@ def test_run_by_default_repairs_until_verified(tmp_path, capsys, literal_run):
 
 
 def test_quiet_run_prints_nothing_and_its_status_is_the_verdict(tmp_path, capsys):
-    assert main(["run", str(PAPER), "--out", str(tmp_path), "--resolution", "4", "--coarse", "-q",
-                 "--no-record", "--no-plot"]) in (0, 1)
+    # A run that deploys, verifies, repairs and verifies again, as the paper scene's default
+    # run does (every line of it goes through the one echo that -q silences), but in about a
+    # second, not 15 s of line-of-sight repair: paper-open, seed 1, without wall probes. Its
+    # known answer, derived here by the library (tests/test_pipeline.py shows the same at
+    # 2 m): the first verdict fails on a geometric hole, one repair round sends one robot,
+    # the second verdict passes; so the quiet run's status is 0 and its deployment holds that
+    # robot.
+    scene = tmp_path / "open-no-probes.toml"
+    text = (ROOT / "scenes" / "paper-open.toml").read_text()
+    assert text.count("[sensing]\nscheme = \"rotation\"\nsteps = 36\n") == 1 and "wall_probes" not in text
+    scene.write_text(text.replace("steps = 36\n", "steps = 36\nwall_probes = false\n", 1))
+    lib = pipeline.deploy(pipeline.load(scene), resolution=4.0, coarse=True)
+    assert [(r.line_of_sight, r.robots_sent) for r in lib.rounds] == [(False, 1)] and lib.passed
+    capsys.readouterr()
+    out_dir = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out_dir), "--resolution", "4", "--coarse", "-q",
+                 "--no-record", "--no-plot"]) == 0
     out, err = capsys.readouterr()
     assert out == "" and err == ""
-    assert (tmp_path / "deployment.json").exists() and (tmp_path / "verdict.json").exists()
+    dep = json.loads((out_dir / "deployment.json").read_text())
+    verdict = json.loads((out_dir / "verdict.json").read_text())
+    assert verdict["passed"] is True and verdict["inputs"]["coarse"] is True
+    placed = sum(r.status == "placed" for r in lib.deployment.robots)
+    assert sum(r["status"] == "placed" for r in dep["robots"]) == placed
 
 
-def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path):
+def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path, literal_run):
     for args in (["--version"], ["verify", "--version"]):
         res = _cli(*args)
         assert res.returncode == 0 and res.stdout.startswith("uwcover")
-    out = tmp_path / "run"
-    assert main(["run", str(PAPER), "--out", str(out), "--resolution", "4", "--coarse", "--literal",
-                 "--no-record", "--no-plot"]) == 1
+    # A failing verdict to draw: the --literal run of :func:`literal_run` (exit status 1, its
+    # line-of-sight holes asserted above), read only. This test made its own --literal run
+    # at 4 m --coarse before, for the same two files of the same kind.
+    status, _, out = literal_run
+    assert status == 1 and not json.loads((out / "verdict.json").read_text())["passed"]
     res = _cli("plot", out / "deployment.json", "-o", tmp_path / "f.png", "--verdict", out / "verdict.json")
     assert res.returncode == 0 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     res = _cli("plot", out / "deployment.json", "-o", tmp_path / "g.png", "--verdict", out / "deployment.json")

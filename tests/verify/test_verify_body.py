@@ -247,20 +247,22 @@ def test_without_the_body_the_same_room_is_water_to_cover():
     assert v.observability["candidate_voxels"] == 0
 
 
-def test_the_search_alone_and_the_box_pairs_show_the_same_room(monkeypatch, pocket_verdict):
+def test_the_search_alone_and_the_box_pairs_show_the_same_room(pocket_verdict):
     """The default check leaves the room's cells to the proof by box pairs (verify.occlusion)
-    once the search's ray budget is spent; with a budget the search finishes in, it shows the
-    same 1,004 voxels alone: the same verdict either way."""
-    from uwcover_verify import sight
+    once the search's ray budget is spent; asked again with a budget the search finishes in,
+    the search alone shows the same 1,004 voxels, and so does the proof asked of all of them."""
+    from uwcover_verify.geometry import Obstacles
+    from uwcover_verify.sight import unobservable_cells
 
-    sc, dep, v = pocket_verdict
+    sc, _, v = pocket_verdict
     assert v.observability["proof_queries"] > 0
-    monkeypatch.setattr(sight, "OBSERVE_RAYS", 10 ** 8)
-    alone = verify.check(dep, sc, resolution=1.0)
-    assert "proof_queries" not in alone.observability
-    assert alone.passed and v.passed
-    assert alone.observability["voxels"] == v.observability["voxels"] == 10 ** 3 + 4
-    assert alone.observability["not_shown_voxels"] == v.observability["not_shown_voxels"] == 0
+    room = v.unobservable.cells
+    obstacles = Obstacles.from_scene(sc)
+    alone = unobservable_cells(v.reach, room, 14.0, obstacles, budget=10 ** 8)
+    assert alone.unobservable.all() and alone.proof_queries == 0 and alone.rays > 10 ** 6
+    proved = unobservable_cells(v.reach, room, 14.0, obstacles, budget=0)
+    assert proved.unobservable.all() and proved.rays == 0 and proved.proof_queries > 0
+    assert proved.not_shown == alone.not_shown == 0 and len(room) == 10 ** 3 + 4
 
 
 def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch, pocket_verdict):
