@@ -41,7 +41,7 @@ def _run(monkeypatch, volumes):
             self.dep.ships[0].dropped += 2
             return self.dep
 
-    def verify(result, say, resolution, progress=None, coarse=False, client=None):
+    def verify(result, say, resolution, progress=None, coarse=False, client=None, observed=None):
         v = next(verdicts)
         return N(passed=v == 0, holes=N(holes=[]), los_holes=_holes(v),
                  los_witness=None, grid=N(voxel_volume=1.0), inputs={"hole_tolerance_m3": 0.0},

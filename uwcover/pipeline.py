@@ -151,7 +151,8 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
-            result.verdict = _verify(result, say, resolution, progress, coarse, client)
+            observed: dict = {}  # the verifier's observability, decided once for the run's rounds
+            result.verdict = _verify(result, say, resolution, progress, coarse, client, observed)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
             water_cache: dict[str | int, Any] = {}  # the reachable water's blocks, the same for every round
@@ -188,7 +189,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
                         continue
                     result.stopped = "no robot can reach the holes left"
                     break
-                result.verdict = _verify(result, say, resolution, progress, coarse, client)
+                result.verdict = _verify(result, say, resolution, progress, coarse, client, observed)
                 result.stopped = "verified" if result.verdict.passed else result.stopped
                 if result.verdict.passed:
                     continue
@@ -236,12 +237,12 @@ def _dropped(dep: Deployment) -> int:
 
 
 def _verify(result: RunResult, say: Log, resolution: float, progress: Progress | None = None,
-            coarse: bool = False, client: Any = None) -> Verdict:
+            coarse: bool = False, client: Any = None, observed: dict | None = None) -> Verdict:
     import uwcover_verify as verify
 
     t0 = time.perf_counter()
     verdict = verify.check(result.deployment, result.scene, resolution=resolution, progress=progress,
-                           coarse=coarse, client=client)
+                           coarse=coarse, client=client, observed=observed)
     wall = time.perf_counter() - t0
     result.verify_s += wall
     say(f"verified in {wall:.2f} s: {'pass' if verdict.passed else 'FAIL'}"

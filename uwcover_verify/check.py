@@ -89,7 +89,7 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
           cull: bool = True, body_radius: float | None = None, coarse: bool = False,
-          client: Any = None, workers: int | None = None) -> Verdict:
+          client: Any = None, workers: int | None = None, observed: dict | None = None) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -110,6 +110,10 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
     single-threaded worker processes, started and closed here (0 or ``None``: this process).
     The slabs then run as the cluster's tasks, the joins here: the same verdict
     (:mod:`verify.distributed`).
+    ``observed``: a dict the caller keeps over the checks of one run (the pipeline's repair
+    keeps one): voxels whose observability was decided are not asked again while the
+    reachable positions and the range stay the same (they do not depend on the robots). The
+    unobservable water is the same; the ``unobservable`` figures count what this check asked.
     Raises ``ValueError`` on a bad parameter (``CoarseResolution``, a ``ValueError``, for
     coarse voxels).
     """
@@ -174,7 +178,7 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
                 default=0.0)
     holes, los_holes = found.holes, found.los_holes
     unseen = [hs for hs in (holes, los_holes) if hs is not None]
-    observe = _observability(found, unseen, r_max, obstacles)
+    observe = _observability(found, unseen, r_max, obstacles, observed)
     apart = observe.pop("apart")
     if apart is not None:
         holes, unobs = split(holes, apart(holes))
@@ -287,7 +291,8 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
                    los_witness=(found.refined_cells, found.refined_witness) if los else None)  # type: ignore[arg-type]
 
 
-def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: Obstacles) -> dict[str, Any]:
+def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: Obstacles,
+                   memo: dict | None = None) -> dict[str, Any]:
     """The search for unobservable water (:func:`verify.sight.unobservable_cells`) over the
     hole voxels of ``unseen`` (hole sets) that lie in reachable water and are no reachable
     robot position. Returns the figures and ``apart``: ``None`` when nothing is unobservable,
@@ -308,7 +313,7 @@ def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: 
     figures["candidate_voxels"] = int(len(cells))
     if not len(cells):
         return dict(figures, apart=None)
-    result = unobservable_cells(found.reach, cells, r_max, obstacles)
+    result = unobservable_cells(found.reach, cells, r_max, obstacles, memo=memo)
     figures["not_shown_voxels"], figures["rays_cast"] = int(result.not_shown), int(result.rays)
     if result.proof_queries:      # only where the search left cells to the box pairs' proof
         figures["proof_queries"] = int(result.proof_queries)

@@ -37,6 +37,7 @@ are marked, so a shadow some other robot sees costs no ray.
 """
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -417,6 +418,7 @@ class Observability:
     range_m: float = 0.0
     proof_queries: int = 0    # queries of the box pairs' proof (verify.occlusion), if asked
     pairs_blocked: int = 0
+    observable: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))   # shown seen
 
 
 def observer_offsets(spacing, r_max: float) -> np.ndarray:
@@ -443,7 +445,7 @@ def observer_offsets(spacing, r_max: float) -> np.ndarray:
 
 
 def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, *,
-                       budget: int | None = None) -> Observability:
+                       budget: int | None = None, memo: dict | None = None) -> Observability:
     """Which of ``cells (n, 3) int`` no reachable robot position sees within ``r_max`` [m].
 
     ``reach``: a :class:`verify.reach.ReachMap`. A cell is *observable* when some reachable
@@ -460,11 +462,37 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
     range); those it does not decide within its own budget are not shown unobservable
     (``not_shown``) and count as observable. Deterministic: the cells, the shells and the
     budgets are those of the whole grid, whatever the slabs.
+
+    ``memo``: a dict the caller keeps over the checks of one run: the cells decided
+    (unobservable, or seen from a reachable position) are kept under the reachable positions'
+    digest and the range, and not asked again (they do not depend on the robots). The answer
+    is the same; the figures count what this call asked.
     """
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+    if memo is None:
+        return _search(reach, cells, r_max, obstacles, budget)
+    _, ny, nz = reach.grid.shape
+    code = (cells[:, 0] * ny + cells[:, 1]) * nz + cells[:, 2]
+    key = (hashlib.sha1(reach.packed().tobytes()).hexdigest(), tuple(reach.grid.shape), float(r_max),
+           float(reach.body_radius))
+    shown, seen = memo.get(key, (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)))
+    known_u, known_s = np.isin(code, shown), np.isin(code, seen)
+    ask = np.flatnonzero(~(known_u | known_s))
+    part = _search(reach, cells[ask], r_max, obstacles, budget)
+    out = Observability(known_u.copy(), part.not_shown, part.rays, part.range_m, part.proof_queries,
+                        part.pairs_blocked, known_s.copy())
+    out.unobservable[ask] = part.unobservable
+    out.observable[ask] = part.observable
+    memo[key] = (np.union1d(shown, code[ask][part.unobservable]), np.union1d(seen, code[ask][part.observable]))
+    return out
+
+
+def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget: int | None) -> Observability:
+    """:func:`unobservable_cells` without a memo."""
     budget = OBSERVE_RAYS if budget is None else budget
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
     n = len(cells)
-    result = Observability(np.zeros(n, dtype=bool), range_m=float(r_max))
+    result = Observability(np.zeros(n, dtype=bool), range_m=float(r_max), observable=np.zeros(n, dtype=bool))
     if not n:
         return result
     grid = reach.grid
@@ -498,6 +526,8 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
         start += len(chunk)
         size = min(size * OBSERVE_GROWTH, OBSERVE_BATCH)
     result.rays = rays
+    result.observable[:] = True
+    result.observable[open_] = False
     if not stopped:
         result.unobservable[open_] = True
         return result
@@ -510,6 +540,7 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
     observers = reach.cells_in(left.min(axis=0) - k, left.max(axis=0) + k + 1)
     proof = unseen_by_pairs(grid, left, observers, r_max, obstacles)
     result.unobservable[open_[proof.unobservable]] = True
+    result.observable[open_[proof.observable]] = True
     result.not_shown = proof.not_shown
     result.proof_queries, result.pairs_blocked = proof.queries, proof.pairs_blocked
     return result

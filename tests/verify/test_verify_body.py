@@ -265,6 +265,27 @@ def test_the_search_alone_and_the_box_pairs_show_the_same_room(pocket_verdict):
     assert proved.not_shown == alone.not_shown == 0 and len(room) == 10 ** 3 + 4
 
 
+def test_a_memo_over_checks_asks_nothing_twice_and_changes_no_answer(pocket_verdict):
+    """The repair's memo (``observed``): cells decided once are not asked again under the
+    same reachable positions and range; a check with the memo filled casts no ray and sets
+    apart the same 1,004 voxels; another range is another key."""
+    from uwcover_verify.geometry import Obstacles
+    from uwcover_verify.sight import unobservable_cells
+
+    sc, dep, v = pocket_verdict
+    room, obstacles, memo = v.unobservable.cells, Obstacles.from_scene(sc), {}
+    first = unobservable_cells(v.reach, room, 14.0, obstacles, memo=memo)
+    again = unobservable_cells(v.reach, room, 14.0, obstacles, memo=memo)
+    assert first.unobservable.all() and first.rays > 0
+    assert again.unobservable.all() and again.rays == again.proof_queries == 0
+    other = unobservable_cells(v.reach, room[:10], 13.0, obstacles, memo=memo)
+    assert other.rays > 0 and len(memo) == 2
+    w = verify.check(dep, sc, resolution=1.0, observed=memo)
+    assert w.passed and w.observability["voxels"] == v.observability["voxels"] == 10 ** 3 + 4
+    assert w.observability["rays_cast"] == 0 and "proof_queries" not in w.observability
+    assert w.observability["candidate_voxels"] == v.observability["candidate_voxels"]
+
+
 def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch, pocket_verdict):
     """With both budgets too small to try every observer, nothing is shown unobservable: the
     room's voxels count as observable, and the verdict fails."""
