@@ -8,7 +8,12 @@ and the observability step's time; then the ratio of the times. The deployment i
 ``pipeline.deploy`` (the default run: 2 to 3 minutes on the seabed) unless ``--deployment``
 names a ``deployment.json``.
 
+``--rounds``: instead, the default run twice, with the memo of decided voxels the run keeps
+over its repair rounds (``verify.check(..., observed=)``) and without it; prints each
+verification's time, the run's total and its failing line-of-sight volume.
+
     python bench/occlusion.py scenes/seabed.toml --seed 1
+    python bench/occlusion.py scenes/seabed.toml --seed 1 --rounds
 """
 from __future__ import annotations
 
@@ -36,10 +41,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--deployment", default=None, help="a deployment.json to verify instead of a new run")
     ap.add_argument("--search-rays", type=float, default=1e7, help="the search's budget when alone")
+    ap.add_argument("--rounds", action="store_true", help="the run with and without the memo over its rounds")
     a = ap.parse_args()
     scene = load_scene(a.scene)
     if a.seed is not None:
         scene = scene.with_(seed=a.seed)
+    if a.rounds:
+        _rounds(scene)
+        return
     dep = read(a.deployment) if a.deployment else pipeline.deploy(scene).deployment
     rays, queries = sight.OBSERVE_RAYS, occlusion.PROOF_QUERIES
     times = {}
@@ -51,6 +60,25 @@ def main() -> None:
         _row(name, v, time.perf_counter() - t0)
     sight.OBSERVE_RAYS, occlusion.PROOF_QUERIES = rays, queries
     print(f"observability time, box pairs / search alone: {times['search + box pairs'] / times['search alone']:.2f}")
+
+
+def _rounds(scene) -> None:
+    check = verify.check
+    totals = {}
+    for name, memo in (("with the memo", True), ("without", False)):
+        times: list[str] = []
+        if not memo:
+            verify.check = lambda *args, observed=None, **kw: check(*args, **kw)  # type: ignore[assignment]
+        try:
+            t0 = time.perf_counter()
+            r = pipeline.deploy(scene, log=lambda m: times.append(m.split()[2]) if m.startswith("verified in") else None)
+            totals[name] = time.perf_counter() - t0
+        finally:
+            verify.check = check
+        left = pipeline.failing_volume(r.verdict, True)
+        print(f"{name:<14} verifications {' '.join(t + ' s' for t in times)}  run {totals[name]:.1f} s  "
+              f"({r.stopped}; {left:,.1f} m^3 of failing line-of-sight holes)")
+    print(f"run time, with / without the memo: {totals['with the memo'] / totals['without']:.2f}")
 
 
 if __name__ == "__main__":

@@ -49,6 +49,9 @@ PAIR_BATCH = 1 << 15
 FINE_TILE = 16
 FINE_MARGIN = 4
 FINE_DIVISIONS = 4
+#: Fine maps at most (about 4.5 MB each); past it the tiles holding most targets get them and
+#: the others the coarse map alone (fewer pairs shown blocked, never a wrong one).
+FINE_TILES = 64
 #: The coarse map's cells at most (its cells double until it fits).
 COARSE_CELLS = 1 << 24
 # Bits of each axis in a Morton code: grids up to 2^21 cells an axis.
@@ -154,7 +157,9 @@ def rock_maps(grid, obstacles, targets: np.ndarray, r_max: float) -> "_Rock":
     shape = np.asarray(grid.shape, dtype=np.int64)
     glo, ghi = np.asarray(grid.lo, dtype=np.float64), np.asarray(grid.hi, dtype=np.float64)
     fine_maps = {}
-    tiles = np.unique(targets // FINE_TILE, axis=0)
+    tiles, count = np.unique(targets // FINE_TILE, axis=0, return_counts=True)
+    if len(tiles) > FINE_TILES:     # the tiles holding most targets (ties: C order of the tile)
+        tiles = tiles[np.sort(np.lexsort((np.arange(len(tiles)), -count))[:FINE_TILES])]
     fine = spacing / FINE_DIVISIONS
     for t in tiles:
         a = np.maximum(t * FINE_TILE - FINE_MARGIN, 0)

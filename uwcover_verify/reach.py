@@ -388,6 +388,19 @@ class ReachMap:
                 out.append(np.stack([np.full(len(j), i), j * step + oy, k * step + oz], axis=1))
         return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
+    def count_in(self, lo, hi) -> int:
+        """How many reachable positions have indices in ``lo <= index < hi`` (as
+        :meth:`cells_in`), counted layer by layer."""
+        shape = np.asarray(self.grid.shape, dtype=np.int64)
+        lo = np.clip(np.asarray(lo, dtype=np.int64), 0, shape)
+        hi = np.clip(np.asarray(hi, dtype=np.int64), lo, shape)
+        p = self.packed()
+        total = 0
+        for i in range(int(lo[0]), int(hi[0])):
+            bits = np.unpackbits(p[i, lo[1]:hi[1]], axis=1, count=int(shape[2]))[:, lo[2]:hi[2]]
+            total += int(bits.sum(dtype=np.int64))
+        return total
+
     def cells_in(self, lo, hi) -> np.ndarray:
         """The reachable positions with indices in ``lo <= index < hi`` (``(3,)`` int each,
         clipped to the grid): ``(m, 3) int64``, in C order."""

@@ -400,6 +400,9 @@ def _split(col: np.ndarray, klo: np.ndarray, khi: np.ndarray, lo: np.ndarray, hi
 #: its walls: the search alone cannot finish there at any budget a run affords. The search
 #: stays first because most cells it is asked about are seen from a near neighbour.)
 OBSERVE_RAYS = 1_000_000
+#: The proof by box pairs is asked only with at most this many reachable positions in range
+#: of the cells left (its octree holds about 100 B a position); past it they are not shown.
+PROOF_OBSERVERS = 4_000_000
 # Observer-candidate pairs handled at once (about 60 B each).
 OBSERVE_BATCH = 2_000_000
 # The first shell of offsets tried (the 26 neighbours), then shells this many times larger.
@@ -537,7 +540,11 @@ def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget
 
     left = cells[open_]
     k = np.ceil(r_max / grid.spacing).astype(np.int64)
-    observers = reach.cells_in(left.min(axis=0) - k, left.max(axis=0) + k + 1)
+    lo, hi = left.min(axis=0) - k, left.max(axis=0) + k + 1
+    if reach.count_in(lo, hi) > PROOF_OBSERVERS:     # the trees would not fit: not shown
+        result.not_shown = int(len(open_))
+        return result
+    observers = reach.cells_in(lo, hi)
     proof = unseen_by_pairs(grid, left, observers, r_max, obstacles)
     result.unobservable[open_[proof.unobservable]] = True
     result.observable[open_[proof.observable]] = True

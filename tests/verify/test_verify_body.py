@@ -286,6 +286,19 @@ def test_a_memo_over_checks_asks_nothing_twice_and_changes_no_answer(pocket_verd
     assert w.observability["candidate_voxels"] == v.observability["candidate_voxels"]
 
 
+def test_past_the_proof_s_observer_limit_the_room_is_not_shown(monkeypatch, pocket_verdict):
+    """More reachable positions in range than the proof's octree may hold: nothing is shown,
+    nothing is guessed."""
+    from uwcover_verify import sight
+    from uwcover_verify.geometry import Obstacles
+
+    sc, _, v = pocket_verdict
+    monkeypatch.setattr(sight, "PROOF_OBSERVERS", 10)
+    r = sight.unobservable_cells(v.reach, v.unobservable.cells, 14.0, Obstacles.from_scene(sc), budget=0)
+    assert not r.unobservable.any() and r.not_shown == 10 ** 3 + 4 and r.proof_queries == 0
+    assert v.reach.count_in((0, 0, 0), v.grid.shape) == v.reach.count()
+
+
 def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch, pocket_verdict):
     """With both budgets too small to try every observer, nothing is shown unobservable: the
     room's voxels count as observable, and the verdict fails."""

@@ -74,10 +74,12 @@ def test_a_sealed_room_is_shown_by_few_pairs_not_every_ray():
     assert p.queries < rays / 5, (p.queries, rays)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_proof_gives_the_exhaustive_search_s_answer(seed):
+@pytest.mark.parametrize("seed, tiles", [(0, 64), (1, 64), (2, 1)])
+def test_the_proof_gives_the_exhaustive_search_s_answer(seed, tiles, monkeypatch):
     """Random scenes (a shell with walls 1 to 2.5 m thick and spheres): the proof's
-    unobservable cells are exactly the brute force's, every other target is shown seen."""
+    unobservable cells are exactly the brute force's, every other target is shown seen; with
+    one fine map for the up to eight tiles of targets too (the others read the coarse map)."""
+    monkeypatch.setattr(occlusion, "FINE_TILES", tiles)
     rng = np.random.default_rng(seed)
     n = 18
     meshes = [_shell((3, 3, 3), (15, 15, 15), rng.uniform(1.0, 2.5))]
