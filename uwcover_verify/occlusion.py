@@ -52,6 +52,8 @@ FINE_DIVISIONS = 4
 #: Fine maps at most (about 4.5 MB each); past it the tiles holding most targets get them and
 #: the others the coarse map alone (fewer pairs shown blocked, never a wrong one).
 FINE_TILES = 64
+#: A rock map is first asked in blocks of this many cells an edge.
+BLOCK_CELLS = 32
 #: The coarse map's cells at most (its cells double until it fits).
 COARSE_CELLS = 1 << 24
 # Bits of each axis in a Morton code: grids up to 2^21 cells an axis.
@@ -111,19 +113,17 @@ class SolidMap:
             return cls(lo, spacing, solid)
         slack = obstacles.cull_slack
         lo = np.asarray(lo, dtype=np.float64)
-        size = 1 << max(0, int(np.ceil(np.log2(max(1, int(shape.max()))))) - 0)
-        size = min(size, 32)
-        grid = np.stack(np.meshgrid(*[np.arange(0, int(n), size) for n in shape], indexing="ij"), -1).reshape(-1, 3)
-        corner = grid.astype(np.int64)
+        size = min(1 << int(np.ceil(np.log2(max(1, int(shape.max()))))), BLOCK_CELLS)
+        corner = np.stack(np.meshgrid(*[np.arange(0, int(n), size) for n in shape], indexing="ij"),
+                          -1).reshape(-1, 3).astype(np.int64)
         while len(corner):
             centre = lo + (corner + 0.5 * size) * spacing
             half = 0.5 * np.sqrt(3.0) * size * spacing
             d = clearance(obstacles, centre, half + 2 * slack + 1e-9, surface=False)
-            whole = d >= half + slack
+            whole = d >= half + slack          # the block lies on one side of every surface
             inside = np.zeros(len(corner), dtype=bool)
-            ask = whole if size > 1 else (d >= half + slack)
-            if ask.any():
-                inside[ask] = obstacles.contains(centre[ask])
+            if whole.any():
+                inside[whole] = obstacles.contains(centre[whole])
             for c in corner[whole & inside]:
                 solid[c[0]:c[0] + size, c[1]:c[1] + size, c[2]:c[2] + size] = True
             if size == 1:
