@@ -151,7 +151,7 @@ def deploy(scene: Scene, *, verify: bool = True, repair: bool = True,
         say(summary(dep, result.engine_s))
         result.stopped = "not verified"
         if verify:
-            observed: dict = {}  # the verifier's observability, decided once for the run's rounds
+            observed: dict[Any, Any] = {}  # the verifier's observability, decided once for the run's rounds
             result.verdict = _verify(result, say, resolution, progress, coarse, client, observed)
             result.stopped = "verified" if result.verdict.passed else "not repaired"
             line_of_sight = False  # set once geometric holes are left to the line-of-sight rounds
@@ -237,7 +237,7 @@ def _dropped(dep: Deployment) -> int:
 
 
 def _verify(result: RunResult, say: Log, resolution: float, progress: Progress | None = None,
-            coarse: bool = False, client: Any = None, observed: dict | None = None) -> Verdict:
+            coarse: bool = False, client: Any = None, observed: dict[Any, Any] | None = None) -> Verdict:
     import uwcover_verify as verify
 
     t0 = time.perf_counter()

@@ -89,7 +89,7 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
           max_loc_error: float = 10.0, progress: Progress | None = None,
           require_uplink: bool = False, block_voxels: int = DEFAULT_BLOCK_VOXELS,
           cull: bool = True, body_radius: float | None = None, coarse: bool = False,
-          client: Any = None, workers: int | None = None, observed: dict | None = None) -> Verdict:
+          client: Any = None, workers: int | None = None, observed: dict[Any, Any] | None = None) -> Verdict:
     """Verify ``deployment`` (a ``uwcover.deployment.Deployment``) in ``scene`` (a
     ``uwcover.scene.Scene``).
 
@@ -292,7 +292,7 @@ def check(deployment: Deployment, scene: Scene, *, resolution: float = 1.0, los:
 
 
 def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: Obstacles,
-                   memo: dict | None = None) -> dict[str, Any]:
+                   memo: dict[Any, Any] | None = None) -> dict[str, Any]:
     """The search for unobservable water (:func:`verify.sight.unobservable_cells`) over the
     hole voxels of ``unseen`` (hole sets) that lie in reachable water and are no reachable
     robot position. Returns the figures and ``apart``: ``None`` when nothing is unobservable,

@@ -40,6 +40,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -448,7 +449,7 @@ def observer_offsets(spacing, r_max: float) -> np.ndarray:
 
 
 def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, *,
-                       budget: int | None = None, memo: dict | None = None) -> Observability:
+                       budget: int | None = None, memo: dict[Any, Any] | None = None) -> Observability:
     """Which of ``cells (n, 3) int`` no reachable robot position sees within ``r_max`` [m].
 
     ``reach``: a :class:`verify.reach.ReachMap`. A cell is *observable* when some reachable
