@@ -388,30 +388,30 @@ class ReachMap:
                 out.append(np.stack([np.full(len(j), i), j * step + oy, k * step + oz], axis=1))
         return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
-    def count_in(self, lo, hi) -> int:
-        """How many reachable positions have indices in ``lo <= index < hi`` (as
-        :meth:`cells_in`), counted layer by layer."""
+    def _layers(self, lo, hi):
+        """The x layers of the index box ``lo <= index < hi`` (clipped to the grid), one at a
+        time: ``(i, lo clipped, (ny', nz') bool)``, its reachable positions from that corner."""
         shape = np.asarray(self.grid.shape, dtype=np.int64)
         lo = np.clip(np.asarray(lo, dtype=np.int64), 0, shape)
         hi = np.clip(np.asarray(hi, dtype=np.int64), lo, shape)
         p = self.packed()
-        total = 0
         for i in range(int(lo[0]), int(hi[0])):
-            bits = np.unpackbits(p[i, lo[1]:hi[1]], axis=1, count=int(shape[2]))[:, lo[2]:hi[2]]
-            total += int(bits.sum(dtype=np.int64))
-        return total
+            yield i, lo, np.unpackbits(p[i, lo[1]:hi[1]], axis=1, count=int(shape[2]))[:, lo[2]:hi[2]].astype(bool)
+
+    def count_in(self, lo, hi) -> int:
+        """How many reachable positions have indices in ``lo <= index < hi`` (as
+        :meth:`cells_in`), counted layer by layer."""
+        return sum(int(bits.sum(dtype=np.int64)) for _, _, bits in self._layers(lo, hi))
 
     def cells_in(self, lo, hi) -> np.ndarray:
         """The reachable positions with indices in ``lo <= index < hi`` (``(3,)`` int each,
-        clipped to the grid): ``(m, 3) int64``, in C order."""
-        shape = np.asarray(self.grid.shape, dtype=np.int64)
-        lo = np.clip(np.asarray(lo, dtype=np.int64), 0, shape)
-        hi = np.clip(np.asarray(hi, dtype=np.int64), lo, shape)
-        if np.any(hi <= lo):
-            return np.zeros((0, 3), dtype=np.int64)
-        p = self.packed()[lo[0]:hi[0], lo[1]:hi[1]]
-        bits = np.unpackbits(p, axis=2, count=int(shape[2])).astype(bool)[:, :, lo[2]:hi[2]]
-        return np.argwhere(bits).astype(np.int64) + lo
+        clipped to the grid): ``(m, 3) int64``, in C order, gathered layer by layer."""
+        out = []
+        for i, lo_, bits in self._layers(lo, hi):
+            j, k = np.nonzero(bits)
+            if len(j):
+                out.append(np.stack([np.full(len(j), i), j + lo_[1], k + lo_[2]], axis=1))
+        return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
     def blocks(self, step: int) -> tuple[np.ndarray, np.ndarray]:
         """The reachable positions as a coarse graph: the grid cut into blocks of ``step``

@@ -297,6 +297,12 @@ def test_past_the_proof_s_observer_limit_the_room_is_not_shown(monkeypatch, pock
     r = sight.unobservable_cells(v.reach, v.unobservable.cells, 14.0, Obstacles.from_scene(sc), budget=0)
     assert not r.unobservable.any() and r.not_shown == 10 ** 3 + 4 and r.proof_queries == 0
     assert v.reach.count_in((0, 0, 0), v.grid.shape) == v.reach.count()
+    # A window past the grid's edges: clipped, the cells in C order, as contains() says.
+    lo, hi = np.array([3, -2, 4]), np.array([30, 20, 100])
+    every = np.argwhere(np.ones(v.grid.shape, dtype=bool))
+    box = every[np.all((every >= np.maximum(lo, 0)) & (every < np.minimum(hi, v.grid.shape)), axis=1)]
+    assert np.array_equal(v.reach.cells_in(lo, hi), box[v.reach.contains(box)])
+    assert v.reach.count_in(lo, hi) == int(v.reach.contains(box).sum()) > 0
 
 
 def test_the_search_is_exhaustive_or_says_it_is_not(monkeypatch, pocket_verdict):
