@@ -502,7 +502,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
             reach_map.add_body(r.x0, r.body, bbase)
         else:
             bbase = fbase
-            reach_map.add_bits(r.x0, r.body_bits, bbase)
+            reach_map.add_bits(r.x0, r.body_bits, bbase, r.free.counts)
         for name, (inside, piece) in r.seeds.items():
             found[name][inside] = np.where(piece >= 0, (fbase if name == "ship_free" else bbase) + piece, -1)
         hole_p.add(r.holes, r.x0, r.x1, fbase)

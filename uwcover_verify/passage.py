@@ -210,6 +210,7 @@ class SlabBody:
     head: Face
     tail: Face
     voxels: int                    # robot positions on the slab
+    whole_counts: np.ndarray       # (n,) int64: each piece's one-node voxels
 
     def positions(self, shape: tuple[int, int, int]) -> np.ndarray:
         """The slab's robot positions, ``shape`` bool."""
@@ -376,8 +377,12 @@ def slab_body(win, obstacles, free: np.ndarray, t: float, seeds=()) -> tuple[Sla
             lv = np.zeros((0, LEAVES, LEAVES), dtype=np.int64)
         return Face(wv.astype(np.min_scalar_type(n + 1)), jk, lv.astype(np.int64))
 
+    # Each piece's whole voxels, so that a count of the reachable ones needs no relabelling.
+    whole_counts = np.bincount(lut[1:nw + 1], weights=np.bincount(wlab.reshape(-1), minlength=nw + 1)[1:],
+                               minlength=n).astype(np.int64) if nw else np.zeros(n, dtype=np.int64)
     body = SlabBody(n, np.packbits(whole, axis=2), lut[1:nw + 1].copy(), part_flat, part_piece,
-                    face(0, 0), face(sx - 1, LEAVES - 1), voxels=int(np.count_nonzero(kind)))
+                    face(0, 0), face(sx - 1, LEAVES - 1), voxels=int(np.count_nonzero(kind)),
+                    whole_counts=whole_counts)
     found = []
     for cells, points in seeds:
         found.append(_seed_pieces(win, kind, wlab, plab, pflat, lut, cells, points))

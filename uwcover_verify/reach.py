@@ -48,8 +48,10 @@ voxel.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import weakref
+from typing import Any
 
 import numpy as np
 
@@ -316,62 +318,124 @@ class ReachMap:
     :mod:`verify.blocks` adds each slab's robot positions with the global id of its first
     piece: packed bits without a body (:meth:`add_bits`; the free space), or the slab's pieces
     of :mod:`verify.passage` (:meth:`add_body`); then, once every piece's component is known,
-    :meth:`finish` says which are reachable; :meth:`packed` relabels each slab
-    (``scipy.ndimage.label`` gives the same labels to the same mask) and keeps the voxels of
-    the reachable pieces. The whole grid's answer, for any slab size.
+    :meth:`finish` says which are reachable. A slab's bits are made only when a question
+    reaches its layers (:meth:`contains`, :meth:`cells_in`, ...): relabelling a slab
+    (``scipy.ndimage.label`` gives the same labels to the same mask) and keeping the voxels of
+    its reachable pieces is the costly part, and a verdict with few holes asks about few
+    slabs. :meth:`count` and :meth:`digest` need no bits at all. The whole grid's answer, for
+    any slab size.
     """
 
     def __init__(self, grid: Grid, body_radius: float, erosion: float):
         self.grid = grid
         self.body_radius = float(body_radius)
         self.erosion = float(erosion)
-        self._slabs: list[tuple[int, object, int]] = []   # x0, packed positions or SlabBody, base
+        # x0, packed positions or SlabBody, base (global id of the slab's piece 0), and for
+        # packed positions each piece's voxel count.
+        self._slabs: list[tuple[int, Any, int, np.ndarray | None]] = []
+        self._starts = np.zeros(0, dtype=np.int64)
+        self._bits: dict[int, np.ndarray] = {}   # slab index -> its reachable positions, packed
         self._comp = self._reach = None
         self._packed: np.ndarray | None = None
 
-    def add_bits(self, x0: int, bits: np.ndarray, base: int) -> None:
-        """A slab's robot positions from layer ``x0``, packed (``numpy.packbits`` along z)."""
-        self._slabs.append((x0, bits, base))
+    def add_bits(self, x0: int, bits: np.ndarray, base: int, counts: np.ndarray) -> None:
+        """A slab's robot positions from layer ``x0``, packed (``numpy.packbits`` along z);
+        ``counts (n,) int``: the voxels of each of their 26-connected pieces, in label order."""
+        self._slabs.append((x0, bits, base, np.asarray(counts, dtype=np.int64)))
 
     def add_body(self, x0: int, body, base: int) -> None:
         """A slab's robot positions in pieces (:class:`verify.passage.SlabBody`), from layer
         ``x0``."""
-        self._slabs.append((x0, body, base))
-
-    def count(self) -> int:
-        """How many voxels are reachable positions."""
-        return int(np.unpackbits(self.packed()).sum(dtype=np.int64))
+        self._slabs.append((x0, body, base, None))
 
     def finish(self, comp: np.ndarray, reach: np.ndarray) -> None:
         """``comp (pieces,)``: each piece's component; ``reach (components,) bool``."""
         self._comp, self._reach = comp, reach
+        self._starts = np.array([x0 for x0, _, _, _ in self._slabs], dtype=np.int64)
+
+    def _keep(self, s: int) -> np.ndarray:
+        """Which pieces of slab ``s`` are reachable, ``(n,) bool``."""
+        _, data, base, counts = self._slabs[s]
+        n = len(counts) if counts is not None else data.n
+        return self._reach[self._comp[base + np.arange(n)]] if n else np.zeros(0, dtype=bool)
+
+    def count(self) -> int:
+        """How many voxels are reachable positions: each slab's kept pieces' voxels, summed
+        without making any slab's bits."""
+        total = 0
+        for s, (_, data, _, counts) in enumerate(self._slabs):
+            keep = self._keep(s)
+            if counts is not None:
+                total += int(counts[keep].sum())
+                continue
+            total += int(data.whole_counts[keep].sum())
+            # A partial voxel holds one row per piece: count each voxel once (rows ascend).
+            flat = data.part_flat[keep[data.part_piece]]
+            total += int(np.count_nonzero(np.diff(flat))) + 1 if len(flat) else 0
+        return total
+
+    def digest(self) -> str:
+        """A SHA-1 of what fixes the reachable positions (each slab's pieces and which are
+        kept): equal maps of one grid and slab split give equal digests, with no bits made."""
+        h = hashlib.sha1(np.asarray(self.grid.shape, dtype=np.int64).tobytes())
+        for s, (x0, data, _, counts) in enumerate(self._slabs):
+            h.update(np.int64(x0).tobytes())
+            parts = (data,) if counts is not None else (data.whole, data.whole_piece, data.part_flat,
+                                                         data.part_piece)
+            for a in parts:
+                h.update(np.ascontiguousarray(a).tobytes())
+            h.update(np.packbits(self._keep(s)).tobytes())
+        return h.hexdigest()
+
+    def _slab_bits(self, s: int) -> np.ndarray:
+        """Slab ``s``'s reachable positions, ``(sx, ny, ceil(nz / 8)) uint8``, made once."""
+        if self._packed is not None:
+            x0 = int(self._starts[s])
+            x1 = int(self._starts[s + 1]) if s + 1 < len(self._starts) else self.grid.shape[0]
+            return self._packed[x0:x1]
+        if s not in self._bits:
+            _, ny, nz = self.grid.shape
+            _, data, _, counts = self._slabs[s]
+            keep = self._keep(s)
+            if counts is None:                         # a slab's pieces (verify.passage)
+                pos = data.pieces_of((len(data.whole), ny, nz), keep)
+            else:
+                lab, n = label(np.unpackbits(data, axis=2, count=nz).astype(bool))
+                ok = np.zeros(n + 1, dtype=bool)
+                ok[1:] = keep
+                pos = ok[lab]
+            self._bits[s] = np.packbits(pos, axis=2)
+        return self._bits[s]
+
+    def _layer(self, i: int) -> np.ndarray:
+        """Layer ``i``'s reachable positions, ``(ny, ceil(nz / 8)) uint8``."""
+        s = int(np.searchsorted(self._starts, i, side="right")) - 1
+        return self._slab_bits(s)[i - int(self._starts[s])]
 
     def packed(self) -> np.ndarray:
         """Reachable positions, ``(nx, ny, ceil(nz / 8)) uint8`` (``numpy.packbits`` along z)."""
         if self._packed is None:
             nx, ny, nz = self.grid.shape
             out = np.zeros((nx, ny, (nz + 7) // 8), dtype=np.uint8)
-            for x0, bits, base in self._slabs:
-                if not isinstance(bits, np.ndarray):     # a slab's pieces (verify.passage)
-                    sx = len(bits.whole)
-                    keep = self._reach[self._comp[base + np.arange(bits.n)]] if bits.n else np.zeros(0, bool)
-                    out[x0:x0 + sx] = np.packbits(bits.pieces_of((sx, ny, nz), keep), axis=2)
-                    continue
-                pos = np.unpackbits(bits, axis=2, count=nz).astype(bool)
-                lab, n = label(pos)
-                if n:
-                    ok = np.zeros(n + 1, dtype=bool)
-                    ok[1:] = self._reach[self._comp[base + np.arange(n)]]
-                    out[x0:x0 + len(bits)] = np.packbits(ok[lab], axis=2)
+            for s, (x0, _, _, _) in enumerate(self._slabs):
+                bits = self._slab_bits(s)
+                out[x0:x0 + len(bits)] = bits
             self._packed = out
-            self._slabs = []  # the packed map holds all that is needed now
+            self._bits = {}
         return self._packed
 
     def contains(self, cells: np.ndarray) -> np.ndarray:
         """Whether each cell ``(n, 3) int`` (inside the grid) is a reachable position."""
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
-        p = self.packed()
-        byte = p[cells[:, 0], cells[:, 1], cells[:, 2] >> 3]
+        byte = np.zeros(len(cells), dtype=np.uint8)
+        if self._packed is not None:
+            byte = self._packed[cells[:, 0], cells[:, 1], cells[:, 2] >> 3]
+        elif len(cells):
+            slab = np.searchsorted(self._starts, cells[:, 0], side="right") - 1
+            for s in np.unique(slab).tolist():
+                m = slab == s
+                c = cells[m]
+                byte[m] = self._slab_bits(s)[c[:, 0] - self._starts[s], c[:, 1], c[:, 2] >> 3]
         return ((byte >> (7 - (cells[:, 2] & 7)).astype(np.uint8)) & 1).astype(bool)
 
     def cells(self, step: int = 1, offset=0) -> np.ndarray:
@@ -394,9 +458,9 @@ class ReachMap:
         shape = np.asarray(self.grid.shape, dtype=np.int64)
         lo = np.clip(np.asarray(lo, dtype=np.int64), 0, shape)
         hi = np.clip(np.asarray(hi, dtype=np.int64), lo, shape)
-        p = self.packed()
         for i in range(int(lo[0]), int(hi[0])):
-            yield i, lo, np.unpackbits(p[i, lo[1]:hi[1]], axis=1, count=int(shape[2]))[:, lo[2]:hi[2]].astype(bool)
+            layer = self._layer(i)[lo[1]:hi[1]]
+            yield i, lo, np.unpackbits(layer, axis=1, count=int(shape[2]))[:, lo[2]:hi[2]].astype(bool)
 
     def count_in(self, lo, hi) -> int:
         """How many reachable positions have indices in ``lo <= index < hi`` (as
@@ -523,7 +587,3 @@ class ReachMap:
             chain.append(int(pred[chain[-1]]))
         where = np.argwhere(ok)   # node order is C order of ok, as argwhere's
         return where[chain[::-1]] + lo
-
-    def count(self) -> int:
-        """Reachable positions in all."""
-        return int(np.unpackbits(self.packed()).sum()) if self.grid.size else 0

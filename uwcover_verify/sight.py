@@ -37,7 +37,6 @@ are marked, so a shadow some other robot sees costs no ray.
 """
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -477,7 +476,7 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
         return _search(reach, cells, r_max, obstacles, budget)
     _, ny, nz = reach.grid.shape
     code = (cells[:, 0] * ny + cells[:, 1]) * nz + cells[:, 2]
-    key = (hashlib.sha1(reach.packed().tobytes()).hexdigest(), tuple(reach.grid.shape), float(r_max),
+    key = (reach.digest(), tuple(reach.grid.shape), float(r_max),
            float(reach.body_radius))
     shown, seen = memo.get(key, (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)))
     known_u, known_s = np.isin(code, shown), np.isin(code, seen)
