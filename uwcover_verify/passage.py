@@ -435,14 +435,21 @@ def face_joins(a: Face, base_a: int, b: Face, base_b: int, z: np.ndarray, dz: fl
 
     out = []
     for dj, dk in product((-1, 0, 1), repeat=2):
-        # Voxel (j, k) of a meets (j + dj, k + dk) of b; the pair counts when either is partial.
-        j, kz = np.meshgrid(np.arange(max(0, -dj), ny - max(0, dj)), np.arange(max(0, -dk), nz - max(0, dk)),
-                            indexing="ij")
-        j, kz = j.reshape(-1), kz.reshape(-1)
+        # Voxel (j, k) of a meets (j + dj, k + dk) of b; the pair counts when either is
+        # partial, so only the partial voxels of either face and their neighbours are looked
+        # at (a face is mostly one-node voxels or rock).
+        j = np.concatenate([a.jk[:, 0], b.jk[:, 0] - dj])
+        kz = np.concatenate([a.jk[:, 1], b.jk[:, 1] - dk])
+        inside = (j >= max(0, -dj)) & (j < ny - max(0, dj)) & (kz >= max(0, -dk)) & (kz < nz - max(0, dk))
+        j, kz = j[inside], kz[inside]
+        if len(j):
+            # A pair of two partial voxels is listed from both faces: once is enough.
+            flat = np.unique(j * nz + kz)
+            j, kz = flat // nz, flat % nz
         j2, k2 = j + dj, kz + dk
         open_a = (a.whole[j, kz] > 0) | (ka[j, kz] > 0)
         open_b = (b.whole[j2, k2] > 0) | (kb[j2, k2] > 0)
-        sel = open_a & open_b & ((ka[j, kz] > 0) | (kb[j2, k2] > 0))
+        sel = open_a & open_b
         if not sel.any():
             continue
         la = layer(a, ka, j[sel], kz[sel])
