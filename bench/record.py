@@ -14,7 +14,9 @@ step decimation and without it (``max_steps=None``).
 scene of ``bench/scale.py`` with N robots, in child processes, alternating ``--no-record``
 and recorded runs; it prints the medians of wall time, peak memory (the child's maximum
 resident set, from ``wait4``; this process stays small so that the child's figure is its own)
-and CPU time of each, their ratios, and the size of the .rrd, against the targets.
+and CPU time of each, their ratios, and the size of the .rrd, against the targets. The
+recorded child starts no process of its own (Rerun's encoder and the recording's drain are
+threads of it), so its figures are the whole command's.
 
     python bench/record.py [SCENE.toml] [--runs N]
     python bench/record.py --robots 2000

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import logging
 from pathlib import Path
 
@@ -193,6 +194,28 @@ def _run(args: argparse.Namespace) -> int:
 #: Seconds :meth:`Drain.close` waits for the recording's last bytes after a whole run, and
 #: after an interrupted or failed one (whose recording is discarded).
 DRAIN_WAIT, ABANDON_WAIT = 60.0, 1.0
+#: The recording's FIFO is made this big [bytes] (Linux), and the drain takes what it holds
+#: every DRAIN_PAUSE seconds: a 2,000-robot run writes 20 MB in about 3 s, some 0.35 MB a
+#: round. Where the FIFO cannot be made this big, the drain does not pause.
+DRAIN_PIPE, DRAIN_PAUSE = 1 << 20, 0.05
+
+
+def _grow_pipe(fd: int) -> bool:
+    """Make the pipe at ``fd`` :data:`DRAIN_PIPE` bytes big; whether the system let it."""
+    try:
+        import fcntl
+
+        return fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, DRAIN_PIPE) >= DRAIN_PIPE
+    except (ImportError, AttributeError, OSError):
+        return False
+
+
+def _write_all(fd: int, block: bytes) -> None:
+    import os
+
+    view = memoryview(block)
+    while view:
+        view = view[os.write(fd, view):]
 
 
 class Drain:
@@ -200,36 +223,73 @@ class Drain:
     ``target``: Rerun never writes to the disk itself, so a full disk or a failing device
     is an error here (exit 2 naming the file) instead of a recorder that waits forever."""
 
-    def __init__(self, fifo: Path, target: Path, shown: Path):
+    def __init__(self, fifo: Path, target: Path, shown: Path, pause: float = DRAIN_PAUSE):
         import os
         import threading
 
         self.fifo, self.target, self.shown = Path(fifo), Path(target), shown
+        self.pause = pause
+        self.rounds = 0  # transfers that moved bytes
         self.error: OSError | None = None
+        self._wake = threading.Event()  # set by close(): no more pauses
         os.mkfifo(self.fifo)
         self._thread = threading.Thread(target=self._run, name="rrd-drain", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
+        """Move the bytes in rounds: wait ``pause`` seconds (:data:`DRAIN_PAUSE`), then take
+        all the FIFO holds (made :data:`DRAIN_PIPE` bytes big) into the file in the kernel
+        (``os.splice``, where there is one). This thread wakes about 1 / DRAIN_PAUSE times a
+        second, not once per write of Rerun's (about one a chunk, a few thousand in a big
+        run): each wake-up takes the GIL from the engine's thread, which on a busy machine
+        may then wait to get it back."""
+        import os
+
         try:
-            with open(self.fifo, "rb") as src:
-                try:
-                    dst = open(self.target, "wb")
-                except OSError as err:
-                    self.error, dst = err, None
-                for block in iter(lambda: src.read(1 << 20), b""):
-                    if dst is not None and self.error is None:
+            src = os.open(self.fifo, os.O_RDONLY)  # until the recorder opens its end
+        except OSError as err:
+            self.error = err
+            return
+        dst = None
+        try:
+            pause = self.pause if _grow_pipe(src) else 0.0  # else a small FIFO fills at once
+            try:
+                dst = os.open(self.target, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+            except OSError as err:
+                self.error = err
+            splice = getattr(os, "splice", None)
+            while True:
+                moved = None
+                if dst is not None and self.error is None and splice is not None:
+                    try:
+                        moved = splice(src, dst, DRAIN_PIPE)
+                    except OSError as err:
+                        if err.errno not in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+                            self.error = err  # a full disk, a failing device: drain on
+                        splice = None  # not between these two files: read and write
+                        continue
+                else:
+                    block = os.read(src, DRAIN_PIPE)
+                    moved = len(block)
+                    if block and dst is not None and self.error is None:
                         try:
-                            dst.write(block)
+                            _write_all(dst, block)
                         except OSError as err:
                             self.error = err
-                if dst is not None:
-                    try:
-                        dst.close()
-                    except OSError as err:
-                        self.error = self.error or err
+                if not moved:
+                    break  # the writer closed its end: all is here
+                self.rounds += 1
+                if pause:
+                    self._wake.wait(pause)
         except OSError as err:
             self.error = self.error or err
+        finally:
+            os.close(src)
+            if dst is not None:
+                try:
+                    os.close(dst)
+                except OSError as err:
+                    self.error = self.error or err
 
     def close(self, wait: float = DRAIN_WAIT) -> None:
         """Wait, at most ``wait`` seconds, for the writer's end of the FIFO to close (the
@@ -238,6 +298,7 @@ class Drain:
         open never blocks on a full FIFO."""
         import os
 
+        self._wake.set()  # the recorder is closed: what is left goes out without a pause
         if self._thread.is_alive():
             try:
                 fd = os.open(self.fifo, os.O_WRONLY | os.O_NONBLOCK)

@@ -125,8 +125,14 @@ run sends about one chunk per robot, the floor with an entity per robot). Whatev
 :func:`~uwcover.sinks.columns.skip_pandas_probe` avoids. Rerun keeps, until it writes the file's
 footer at close, an index of every chunk and a schema column per entity and component (a
 few KB each, and a robot's own entity has six): with 2,000 robots about 10 MB during the run
-and 30 MB more while the footer is written, so the Recorder drops its own state before. When a viewer watches live (``spawn`` /
-``connect``), every robot's buffered steps and the series go out at every arrival too.
+and 30 MB more while the footer is written, so the Recorder drops its own state before. Rerun's
+native module allocates with mimalloc, which by default keeps the pages its threads freed
+(every chunk they encode) for a while: this module loads it with :data:`ALLOCATOR_OPTIONS`
+(freed pages go back at once, arenas committed as used), about 17 MB less at the command
+line's peak with 2,000 robots, for no measurable CPU; only when it is the first to import
+Rerun in the process (:data:`ALLOCATOR_SET` says what it set). When a viewer watches live
+(``spawn`` / ``connect``), every robot's buffered steps and the series go out at every
+arrival too.
 """
 from __future__ import annotations
 
@@ -142,8 +148,6 @@ from typing import Callable
 from urllib.parse import urlsplit
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
 from uwcover import events as ev
 from uwcover.algorithm.acoustics import margin_db
@@ -151,6 +155,40 @@ from uwcover.algorithm.current import field_of
 from uwcover.errors import InputError
 from uwcover.geometry.shapes import obstacle_meshes
 from uwcover.scene.model import Scene, Sphere
+
+#: Options of the allocator inside Rerun's native module (mimalloc), set only while it loads
+#: and only where the environment does not set them: freed memory goes back to the system at
+#: once (``purge_delay`` 0, not after 10 ms) and arenas are committed as they are used, not
+#: up front. Rerun's threads allocate and free every chunk they encode; with the defaults
+#: the pages they freed stay resident: ``bench/record.py --memory 2000`` rose +72 MB with
+#: close before, +56 MB with these.
+ALLOCATOR_OPTIONS = {"MIMALLOC_PURGE_DELAY": "0", "MIMALLOC_ARENA_EAGER_COMMIT": "0"}
+
+
+def _load_rerun(options: dict[str, str] = ALLOCATOR_OPTIONS) -> dict[str, str]:
+    """Import Rerun's native module with ``options`` in the environment (those not already
+    there), then take them out again, so that processes started later (a spawned viewer)
+    inherit the environment as it was. Returns the options it set (none when the module
+    was loaded before: the allocator reads them once, when it starts)."""
+    if "rerun_bindings" in sys.modules:
+        return {}
+    added = {k: v for k, v in options.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        import rerun_bindings  # noqa: F401 - the allocator starts with the module
+    finally:
+        for key in added:
+            os.environ.pop(key, None)
+    return added
+
+
+#: The allocator options this process loaded Rerun with (empty: loaded before, or set by the
+#: environment).
+ALLOCATOR_SET = _load_rerun()
+
+import rerun as rr  # noqa: E402 - after the allocator's options
+import rerun.blueprint as rrb  # noqa: E402
+
 from uwcover.sinks.columns import MAJOR_WIREFRAME, Column, column, skip_pandas_probe, times
 from uwcover.sinks.palette import (BROKEN_COLOR, ESTIMATE_COLOR, FRONTIER_COLOR, OBSTACLE_COLOR,  # noqa: F401
                                    SHIP_COLORS, WORKSPACE_COLOR, ship_color)
