@@ -99,6 +99,11 @@ class Scan:
     refined_cells: np.ndarray | None = None
     refined_witness: np.ndarray | None = None
     refined_checked: int = 0
+    # Every failing point [m] with its refined cell (an index of refined_cells) and whether
+    # a cell's points are all listed (verify.refine.Refinement).
+    refined_points: np.ndarray | None = None
+    refined_point_cell: np.ndarray | None = None
+    refined_complete: np.ndarray | None = None
 
 
 @dataclass
@@ -331,6 +336,9 @@ class SlabResult:
     refined_cells: np.ndarray | None = None
     refined_witness: np.ndarray | None = None
     refined_checked: int = 0
+    refined_points: np.ndarray | None = None       # (p, 3) [m] every failing point
+    refined_point_cell: np.ndarray | None = None   # (p,) its refined cell (slab order)
+    refined_complete: np.ndarray | None = None     # (m,) all of a cell's points listed
     timings: dict = field(default_factory=dict)
 
 
@@ -402,6 +410,7 @@ def scan_slab(s: SlabInputs, x0: int, x1: int,
         seen, ref = refine_seen(win, free, seen, centers, radii, obstacles, covered=covered)
         out.rays, out.quiet, out.refined_checked = st.rays + ref.rays, st.quiet, ref.checked
         out.refined_cells, out.refined_witness = ref.cells + win.offset, ref.witness
+        out.refined_points, out.refined_point_cell, out.refined_complete = ref.points, ref.point_cell, ref.complete
         out.los_only = int(np.count_nonzero(covered & free & ~seen))
         lap("line_of_sight_s")
         los_lab, nl = label(free & ~seen)
@@ -478,6 +487,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
     free_voxels = los_only = 0
     refined_cells: list[np.ndarray] = []
     refined_witness: list[np.ndarray] = []
+    refined_points: list[np.ndarray] = []
+    refined_point_cell: list[np.ndarray] = []
+    refined_complete: list[np.ndarray] = []
     refined_checked = 0
     sight = SightStats() if los else None
     quiet: set[int] = set()
@@ -511,6 +523,9 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
             quiet |= r.quiet
             refined_checked += r.refined_checked
             if len(r.refined_cells):
+                refined_points.append(r.refined_points)
+                refined_point_cell.append(r.refined_point_cell + sum(len(c) for c in refined_cells))
+                refined_complete.append(r.refined_complete)
                 refined_cells.append(r.refined_cells)
                 refined_witness.append(r.refined_witness)
             los_only += r.los_only
@@ -556,4 +571,7 @@ def scan(grid: Grid, obstacles: Obstacles, centers: np.ndarray, radii: np.ndarra
                 reach=reach_map,
                 refined_cells=np.concatenate(refined_cells) if refined_cells else np.zeros((0, 3), dtype=np.int64),
                 refined_witness=np.concatenate(refined_witness) if refined_witness else np.zeros((0, 3)),
-                refined_checked=refined_checked)
+                refined_checked=refined_checked,
+                refined_points=np.concatenate(refined_points) if refined_points else np.zeros((0, 3)),
+                refined_point_cell=np.concatenate(refined_point_cell) if refined_point_cell else np.zeros(0, dtype=np.int64),
+                refined_complete=np.concatenate(refined_complete) if refined_complete else np.zeros(0, dtype=bool))

@@ -72,7 +72,7 @@ from uwcover_verify.holes import split
 from uwcover_verify.links import find_links, hops_from, link_budget_check, record_pairs
 from uwcover_verify.localization import fixes_beyond_range, localization_check
 from uwcover_verify.paths import path_failures
-from uwcover_verify.sight import unobservable_cells
+from uwcover_verify.sight import unobservable_cells, unobservable_points
 from uwcover_verify.verdict import MAX_WHERE, CheckResult, Verdict
 
 if TYPE_CHECKING:  # for the annotations only
@@ -307,21 +307,37 @@ def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: 
         if len(hs.cells):
             cand.append(hs.cells[reach[hs.component]])
     cells = np.unique(np.concatenate(cand), axis=0) if cand else np.zeros((0, 3), dtype=np.int64)
+    nx, ny, nz = found.grid.shape
+
+    def code(c: np.ndarray) -> np.ndarray:
+        c = np.asarray(c, dtype=np.int64).reshape(-1, 3)
+        return (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2]
+
+    # A refined hole voxel (its centre seen, water inside it or beside it not, verify.refine)
+    # is set apart when every point that failed it is shown unobservable; its centre is not
+    # asked. Any other voxel is asked by its centre, unless it is a reachable position (a
+    # robot there sees it).
+    refined = found.refined_cells if found.refined_cells is not None else np.zeros((0, 3), dtype=np.int64)
+    in_holes = np.isin(code(refined), code(cells))
+    if len(refined):
+        cells = cells[~np.isin(code(cells), code(refined))]
     if len(cells):
         # scan() maps the robot positions whenever it erodes (erosion_m > 0, checked above)
         cells = cells[~found.reach.contains(cells)]  # type: ignore[union-attr]
     figures["candidate_voxels"] = int(len(cells))
-    if not len(cells):
-        return dict(figures, apart=None)
-    result = unobservable_cells(found.reach, cells, r_max, obstacles, memo=memo)
-    figures["not_shown_voxels"], figures["rays_cast"] = int(result.not_shown), int(result.rays)
-    if result.proof_queries:      # only where the search left cells to the box pairs' proof
-        figures["proof_queries"] = int(result.proof_queries)
-    shown = cells[result.unobservable].astype(np.int64)
+    shown = np.zeros((0, 3), dtype=np.int64)
+    if len(cells):
+        result = unobservable_cells(found.reach, cells, r_max, obstacles, memo=memo)
+        figures["not_shown_voxels"], figures["rays_cast"] = int(result.not_shown), int(result.rays)
+        if result.proof_queries:      # only where the search left cells to the box pairs' proof
+            figures["proof_queries"] = int(result.proof_queries)
+        shown = cells[result.unobservable].astype(np.int64)
+    asked = np.flatnonzero(in_holes & found.refined_complete) if in_holes.any() else np.zeros(0, dtype=np.int64)  # type: ignore[operator]  # refined_complete is set with refined_cells
+    if len(asked):
+        shown = np.concatenate([shown, _refined_apart(found, asked, r_max, obstacles, figures, memo)])
     if not len(shown):
         return dict(figures, apart=None)
-    nx, ny, nz = found.grid.shape
-    keys = np.sort((shown[:, 0] * ny + shown[:, 1]) * nz + shown[:, 2])
+    keys = np.sort(code(shown))
 
     def apart(hs: HoleSet) -> np.ndarray:
         c = hs.cells.astype(np.int64)
@@ -330,6 +346,61 @@ def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: 
         return keys[at] == k  # type: ignore[no-any-return]  # numpy types == of two arrays as Any
 
     return dict(figures, apart=apart)
+
+
+def _refined_apart(found: Scan, asked: np.ndarray, r_max: float, obstacles: Obstacles,
+                   figures: dict[str, Any], memo: dict[Any, Any] | None = None) -> np.ndarray:
+    """The refined cells ``asked`` (indices of ``found.refined_cells``) whose failing points
+    no reachable position sees within ``r_max`` (:func:`verify.sight.unobservable_points`),
+    ``(k, 3) int64``; the figures of the search added to ``figures``. ``memo``: as
+    :func:`verify.sight.unobservable_cells`', the points decided kept by their place."""
+    cells, reach = found.refined_cells, found.reach
+    assert cells is not None and found.refined_points is not None and found.refined_point_cell is not None
+    assert reach is not None                     # scan() maps the positions when it erodes
+    grid, n = found.grid, len(cells)
+    mine = np.isin(found.refined_point_cell, asked)
+    owner = found.refined_point_cell[mine]
+    # A point shared by several cells (a rock voxel's water fails its seen neighbours) is
+    # asked once; ``back`` gives each listed point's row of ``uniq``.
+    uniq, back = np.unique(found.refined_points[mine], axis=0, return_inverse=True)
+    back = back.reshape(-1)
+    # Points by their place on a lattice of 1/16 voxel (the refined points lie on one of 1/8).
+    fine = np.rint((uniq - np.asarray(grid.lo, dtype=np.float64)) / (np.asarray(grid.spacing) / 16)).astype(np.int64)
+    span = np.asarray(grid.shape, dtype=np.int64) * 16 + 1
+    place = (fine[:, 0] * span[1] + fine[:, 1]) * span[2] + fine[:, 2]
+    key = ("points", reach.digest(), tuple(grid.shape), float(r_max), float(reach.body_radius))
+    none = np.zeros(0, dtype=np.int64)
+    shown, seen = memo.get(key, (none, none)) if memo is not None else (none, none)
+    unobs, obs = np.isin(place, shown), np.isin(place, seen)
+    # A point's group: the first cell it fails. A cell with a point seen is decided, and its
+    # other points are asked no more (moot): one of them that another cell shares then counts
+    # as seen for that cell too (stricter, never laxer: that cell may stay failed). Cells the
+    # memo already shows failed need none of their points asked.
+    first = np.full(len(uniq), n, dtype=np.int64)
+    np.minimum.at(first, back, owner)
+    done = np.zeros(n + 1, dtype=bool)
+    done[owner[obs[back]]] = True
+    moot = ~(unobs | obs) & done[first]
+    ask = np.flatnonzero(~(unobs | obs | moot))
+    if len(ask):
+        result = unobservable_points(reach, uniq[ask], r_max, obstacles, groups=first[ask])
+        unobs[ask], obs[ask], moot[ask] = result.unobservable, result.observable, result.moot
+        figures["rays_cast"] += int(result.rays)
+        if result.proof_queries:
+            figures["proof_queries"] = figures.get("proof_queries", 0) + int(result.proof_queries)
+        if memo is not None:
+            memo[key] = (np.union1d(shown, place[ask][result.unobservable]),
+                         np.union1d(seen, place[ask][result.observable]))
+    figures["refined_voxels_asked"] = int(len(asked))
+    figures["refined_points_asked"] = int(len(ask))
+    # A cell is apart when every point of it is shown unobservable; one with a point the
+    # budget left open and none seen is not shown.
+    failed = np.zeros(n, dtype=bool)
+    failed[owner[~unobs[back]]] = True
+    seen_any = np.zeros(n, dtype=bool)
+    seen_any[owner[(obs | moot)[back]]] = True
+    figures["not_shown_voxels"] += int((failed & ~seen_any)[asked].sum())
+    return cells[asked[~failed[asked]]].astype(np.int64)  # type: ignore[no-any-return]
 
 
 def _hole_check(name: str, title: str, hs: HoleSet, free_voxels: int, vv: float, tol: float,

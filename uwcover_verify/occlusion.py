@@ -236,13 +236,22 @@ class _Tree:
 # -- the proof -------------------------------------------------------------------------------
 
 
+#: Points asked as targets (``points=``) are ordered on a lattice this many times finer than
+#: the grid: the refined points of :mod:`verify.refine` lie on one of an eighth of a voxel.
+POINT_DIVISIONS = 16
+
+
 def unseen_by_pairs(grid, targets: np.ndarray, observers: np.ndarray, r_max: float, obstacles, *,
-                    budget: int | None = None) -> Proof:
+                    budget: int | None = None, points: np.ndarray | None = None) -> Proof:
     """Which ``targets (n, 3) int`` cells no cell of ``observers (m, 3) int`` sees within
     ``r_max`` [m] (module docstring): ``grid`` gives the centres; two cells are within range
     when their centres are at most ``r_max`` apart (float64), and one sees the other when the
     segment between the centres is clear (the line-of-sight rule). Observers equal to a
-    target are the caller's to leave out."""
+    target are the caller's to leave out.
+
+    ``points (n, 3)`` [m], distinct, each inside its cell of ``targets``: the targets are
+    these points, not the cells' centres (range and segments from the observers' centres to
+    them); the cells then only place the fine rock maps."""
     from uwcover_verify.sight import segments_blocked
 
     budget = PROOF_QUERIES if budget is None else int(budget)
@@ -255,9 +264,19 @@ def unseen_by_pairs(grid, targets: np.ndarray, observers: np.ndarray, r_max: flo
     if not len(observers) or r_max <= 0:
         proof.unobservable[:] = True
         return proof
-    T = _Tree.build(targets, grid.centres(targets))
+    if points is None:
+        T = _Tree.build(targets, grid.centres(targets))
+    else:
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        fine = np.asarray(grid.spacing, dtype=np.float64) / POINT_DIVISIONS
+        keys = np.maximum(np.floor((points - np.asarray(grid.lo, dtype=np.float64)) / fine), 0).astype(np.int64)
+        # One point a lattice cell: a tree node of two points would stand for neither.
+        if len(np.unique(morton(keys))) < n:
+            raise ValueError(f"points must lie in distinct cells of a lattice of 1/{POINT_DIVISIONS} voxel")
+        T = _Tree.build(keys, points)
     O = _Tree.build(observers, grid.centres(observers))
-    rock = rock_maps(grid, obstacles, targets, r_max) if len(obstacles) else _Rock(grid, {}, None)
+    rock = rock_maps(grid, obstacles, np.unique(targets, axis=0) if points is not None else targets, r_max) \
+        if len(obstacles) else _Rock(grid, {}, None)
     seen = np.zeros(n, dtype=bool)        # per target in T's order: a clear ray found
     r2 = float(r_max) * float(r_max)
     stack = [(np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))]   # the pairs still open

@@ -37,12 +37,15 @@ first point that fails (level by level, in C order of the offsets) is the *witne
 repair must look. Each point's answer depends on its position alone, so the verdicts at
 ``h`` and ``h / 2`` judge a shared point alike.
 
-A limit: the water of a rock voxel is answered for by seen free voxels, which are robot
-positions, so it never reaches the search for unobservable water (:mod:`verify.sight`),
-which looks only at hole voxels no robot can stand in. Water thinner than a robot over a
-rock voxel (0.2 m over the flats of ``scenes/seabed.toml``) that no robot position sees is
-therefore failed here, where the verdict at a quarter of the voxel would set it apart as
-unobservable: stricter, never laxer. Searching from the witness point would close that gap.
+The water of a rock voxel is answered for by seen free voxels, which are often robot
+positions, so the search for unobservable water by voxel centres (:mod:`verify.sight`)
+never asks about it. Every failing point is therefore kept with the voxel it fails
+(:attr:`Refinement.points`), and the verdict sets such a voxel apart as unobservable when
+no reachable position sees any of its points within range
+(:func:`verify.sight.unobservable_points`): water thinner than a robot over a rock voxel
+(0.2 m over the flats of ``scenes/seabed.toml``) that no robot could ever see is reported,
+not failed, as the verdict at a quarter of the voxel would set it apart. A voxel failed by
+more than :data:`POINTS_PER_CELL` points keeps none and stays failed.
 
 Shadows in open water, away from surfaces, are left to the centres (a shadow's own boundary
 is not refined: that would make a voxel's answer depend on its neighbours' answers, so on the
@@ -53,7 +56,7 @@ give the whole grid's answer.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -82,6 +85,9 @@ _OFFSETS = np.array([(a, b, c) for a in (-0.25, 0.25) for b in (-0.25, 0.25) for
 _AROUND = np.ones((3, 3, 3), dtype=bool)
 #: Cells a side of the blocks whose centres are asked first for the distance to a surface.
 BLOCK = 4
+#: Failing points kept a cell, at most (a voxel's own 64 and a few rock neighbours' share):
+#: a cell with more is never set apart as unobservable (:meth:`Refinement.complete`).
+POINTS_PER_CELL = 256
 
 
 @dataclass
@@ -95,6 +101,13 @@ class Refinement:
     witness: np.ndarray
     checked: int = 0
     rays: int = 0
+    # Every point that fails, with the cell it makes unseen (``point_cell (p,)``, an index
+    # of ``cells``): what a search for unobservable water must show unseen by every
+    # reachable position before the cell is set apart. ``complete (m,) bool``: whether all
+    # of a cell's points are listed (at most POINTS_PER_CELL are).
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    point_cell: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    complete: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def refine_levels(spacing) -> int:
@@ -393,4 +406,37 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     cells_all, points_all = cells_all[first], points_all[first]
     out = seen.copy()
     out[cells_all[:, 0], cells_all[:, 1], cells_all[:, 2]] = False
-    return out, Refinement(cells_all.astype(np.int64), points_all, checked=none.checked, rays=rays)
+    pts, at, complete = _failing_points(grid, cells_all, cand, rock, seen, free, sub[bad], owner[bad])
+    return out, Refinement(cells_all.astype(np.int64), points_all, checked=none.checked, rays=rays,
+                           points=pts, point_cell=at, complete=complete)
+
+
+def _failing_points(grid: Grid | Window, cells: np.ndarray, cand: np.ndarray, rock: np.ndarray,
+                    seen: np.ndarray, free: np.ndarray, pts: np.ndarray,
+                    owner: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The failing points ``pts (q, 3)`` [m] of boxes ``owner (q,)`` (indices of ``cand``,
+    then of ``rock``) listed by the unseen ``cells (m, 3)`` they fail (as
+    :func:`refine_seen` marks them): ``(points (p, 3), cell (p,) int64, complete (m,) bool)``,
+    by cell, each cell's points in the order found; a cell past :data:`POINTS_PER_CELL`
+    keeps none and is not complete."""
+    own = owner < len(cand)
+    at_cells, at_pts = [cand[owner[own]]], [pts[own]]
+    if (~own).any():
+        step = np.array(list(np.ndindex(3, 3, 3))) - 1
+        rc, rp = rock[owner[~own] - len(cand)], pts[~own]
+        around = (rc[:, None, :] + step[None, :, :]).reshape(-1, 3)
+        wp = np.repeat(rp, len(step), axis=0)
+        inside = np.all((around >= 0) & (around < np.asarray(grid.shape)), axis=1)
+        around, wp = around[inside], wp[inside]
+        hit = seen[around[:, 0], around[:, 1], around[:, 2]] & free[around[:, 0], around[:, 1], around[:, 2]]
+        at_cells.append(around[hit])
+        at_pts.append(wp[hit])
+    c, p = np.concatenate(at_cells), np.concatenate(at_pts)
+    keys = np.ravel_multi_index(cells.T, grid.shape)
+    idx = np.searchsorted(keys, np.ravel_multi_index(c.T, grid.shape))   # keys ascend (np.unique)
+    order = np.argsort(idx, kind="stable")
+    idx, p = idx[order], p[order]
+    count = np.bincount(idx, minlength=len(cells))
+    complete = count <= POINTS_PER_CELL
+    keep = complete[idx]
+    return p[keep], idx[keep].astype(np.int64), complete

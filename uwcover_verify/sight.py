@@ -422,6 +422,7 @@ class Observability:
     proof_queries: int = 0    # queries of the box pairs' proof (verify.occlusion), if asked
     pairs_blocked: int = 0
     observable: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))   # shown seen
+    moot: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))   # its group decided
 
 
 def observer_offsets(spacing, r_max: float) -> np.ndarray:
@@ -490,8 +491,31 @@ def unobservable_cells(reach, cells: np.ndarray, r_max: float, obstacles: Obstac
     return out
 
 
-def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget: int | None) -> Observability:
-    """:func:`unobservable_cells` without a memo."""
+def unobservable_points(reach, points: np.ndarray, r_max: float, obstacles: Obstacles, *,
+                        budget: int | None = None, groups: np.ndarray | None = None) -> Observability:
+    """Which of ``points (n, 3)`` [m] no reachable robot position sees within ``r_max`` [m]:
+    :func:`unobservable_cells`' rule and search for points inside the grid that need not be
+    voxel centres (the refined points of :mod:`verify.refine`, water a voxel's centre does
+    not stand for). An observer is a reachable position's centre within ``r_max`` of the
+    point (float64) with a clear segment to it; the point's own voxel is one when it is a
+    reachable position. Points must lie in distinct cells of a lattice of 1/16 voxel (the
+    proof by box pairs orders them on it); the refined points lie an eighth of a voxel apart.
+
+    ``groups (n,) int``: a group is observable as soon as one of its points is, and its other
+    points are then asked no more (``moot``, neither shown): the caller that sets a voxel
+    apart only when all its points are unobservable needs no more, and an observable point
+    is usually found in the first shells while an unobservable one costs the whole search."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    grid = reach.grid
+    cells = grid.cell_of(points)
+    return _search(reach, cells, r_max, obstacles, budget, points=points,
+                   groups=None if groups is None else np.asarray(groups).reshape(-1))
+
+
+def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget: int | None,
+            points: np.ndarray | None = None, groups: np.ndarray | None = None) -> Observability:
+    """:func:`unobservable_cells` without a memo; with ``points`` (one inside each of
+    ``cells``) and ``groups``, :func:`unobservable_points`."""
     budget = OBSERVE_RAYS if budget is None else budget
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
     n = len(cells)
@@ -500,8 +524,19 @@ def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget
         return result
     grid = reach.grid
     shape = np.asarray(grid.shape, dtype=np.int64)
-    offsets = observer_offsets(grid.spacing, r_max) if r_max > 0 else np.zeros((0, 3), dtype=np.int64)
+    if points is None:
+        offsets = observer_offsets(grid.spacing, r_max) if r_max > 0 else np.zeros((0, 3), dtype=np.int64)
+        targets = grid.centres(cells)
+    else:
+        # Every centre within r_max of a point lies within r_max plus half the voxel's
+        # diagonal of its voxel's centre, its own voxel first; the exact range is asked below.
+        rho = 0.5 * float(np.linalg.norm(np.asarray(grid.spacing, dtype=np.float64)))
+        offsets = np.concatenate([np.zeros((1, 3), dtype=np.int64), observer_offsets(grid.spacing, r_max + rho)]) \
+            if r_max > 0 else np.zeros((0, 3), dtype=np.int64)
+        targets = points
+    r2 = float(r_max) * float(r_max)
     open_ = np.arange(n)                       # cells whose search goes on
+    moot = np.zeros(n, dtype=bool)             # points whose group another point decided
     start, size = 0, 26
     rays = 0
     stopped = False
@@ -517,20 +552,32 @@ def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget
             who, obs = who[ok], obs[ok]
             ok = reach.contains(obs)
             who, obs = who[ok], obs[ok]
+            centres = grid.centres(obs)
+            if points is not None:
+                d = centres - targets[open_[who]]
+                ok = np.einsum("ij,ij->i", d, d) <= r2
+                who, centres = who[ok], centres[ok]
             if not len(who):
                 continue
             if rays + len(who) > budget:   # not finished: these cells are not shown unobservable
                 stopped = True
                 break
-            clear = ~segments_blocked(obstacles, grid.centres(obs), grid.centres(cells[open_[who]]))
+            clear = ~segments_blocked(obstacles, centres, targets[open_[who]])
             rays += len(who)
             seen[np.unique(who[clear])] = True
-        open_ = open_[~seen]
+        if groups is None:
+            open_ = open_[~seen]
+        else:   # a group seen once is decided: none of its points is asked again
+            drop = np.isin(groups[open_], groups[open_[seen]])
+            moot[open_[drop & ~seen]] = True
+            open_ = open_[~drop]
         start += len(chunk)
         size = min(size * OBSERVE_GROWTH, OBSERVE_BATCH)
     result.rays = rays
     result.observable[:] = True
     result.observable[open_] = False
+    result.observable[moot] = False
+    result.moot = moot
     if not stopped:
         result.unobservable[open_] = True
         return result
@@ -539,13 +586,15 @@ def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget
     from uwcover_verify.occlusion import unseen_by_pairs
 
     left = cells[open_]
-    k = np.ceil(r_max / grid.spacing).astype(np.int64)
+    reach_m = r_max if points is None else r_max + rho
+    k = np.ceil(reach_m / grid.spacing).astype(np.int64)
     lo, hi = left.min(axis=0) - k, left.max(axis=0) + k + 1
     if reach.count_in(lo, hi) > PROOF_OBSERVERS:     # the trees would not fit: not shown
         result.not_shown = int(len(open_))
         return result
     observers = reach.cells_in(lo, hi)
-    proof = unseen_by_pairs(grid, left, observers, r_max, obstacles)
+    proof = unseen_by_pairs(grid, left, observers, r_max, obstacles,
+                            points=None if points is None else points[open_])
     result.unobservable[open_[proof.unobservable]] = True
     result.observable[open_[proof.observable]] = True
     result.not_shown = proof.not_shown
