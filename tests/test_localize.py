@@ -68,6 +68,26 @@ def test_noise_free_fixes_give_the_true_positions(seed):
     np.testing.assert_allclose(est, pos, rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_stopping_on_a_settled_cost_stays_by_the_fully_converged_fit(seed, monkeypatch):
+    # Noisy fixes: the fit that stops once a step lowers the settled cost by under
+    # CHI2_TOLERANCE against the one run until the steps vanish (CHI2_TOLERANCE 0). The bound
+    # is sqrt(E) sigma for E a few times the tolerance (0.2 sigma, 2 cm here); measured on these
+    # seeds: at most 3e-6 m, as these small fits converge quadratically. Asserted: 1e-3 sigma.
+    from uwcover.algorithm import localize
+
+    pos, hosts, pairs = _network(seed, robots=40)
+    sensors = Sensors(None, NOISE, np.random.default_rng(seed))
+    fixes = [sensors.usbl(pos[n], pos[m]) for m, n in pairs]
+    args = (pos + np.random.default_rng(1).normal(0, 1.0, pos.shape), np.array([0]), pos[:1],
+            np.array([m for m, _ in pairs]), np.array([n for _, n in pairs]),
+            np.array([f[0] for f in fixes]), np.array([f[1] for f in fixes]))
+    settled = cooperative(*args, **SIGMAS)
+    monkeypatch.setattr(localize, "CHI2_TOLERANCE", 0.0)
+    converged = cooperative(*args, **SIGMAS)
+    assert np.abs(settled - converged).max() < 1e-3 * NOISE.range_sigma
+
+
 def test_noise_free_is_exact_even_with_zero_sigmas():
     # A noise-free scene has sigmas 0: the weights fall back to the floors, the answer stays exact.
     pos, hosts, pairs = _network(7, robots=6)

@@ -27,6 +27,18 @@ MIN_ELEVATION_SIGMA = 1e-9  # [rad]
 #: cost falls by most of itself each step to the end, so only the step rule stops it.
 STEP_TOLERANCE = 1e-7
 COST_TOLERANCE = 1e-11
+#: ... or once a step lowers the cost by less than CHI2_TOLERANCE (in the cost's own units,
+#: sigmas squared) while that is under SETTLED of the cost, i.e. the cost is what the noise
+#: leaves and no longer falls. For a quadratic cost, a point E above the minimum is within
+#: sqrt(E) standard deviations of it along any direction (each robot's coordinates by their
+#: own sigma), whatever the number of robots; in the last steps of a large fit E is a few times
+#: the last decrease (the steps shrink by about 0.75 each), so this stops within about 0.2 sigma.
+#: Without it the fit ran on for robots nearly straight below a neighbour, a few of which creep
+#: along their flat valley by millimetres while every other step is refused (its bearing
+#: flips): 48 factorizations at 100,000 robots, 21 with it. SETTLED keeps it from a noise-free
+#: fit, whose cost falls by most of itself each step to the end.
+CHI2_TOLERANCE = 1e-2
+SETTLED = 1e-3
 
 
 def relative_position(bearing: float, slant_range: float, depth_n: float, depth_m: float) -> np.ndarray:
@@ -243,7 +255,8 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
     to reach the tight tolerance a noise-free fit must meet. A step is taken only if it lowers
     the cost; the loop ends when a step moves no coordinate by more than
     :data:`STEP_TOLERANCE` (or 1e-12 of the largest coordinate), or lowers the cost by less than
-    :data:`COST_TOLERANCE` of itself. Near the answer the steps of a well-posed fit shrink quadratically,
+    :data:`COST_TOLERANCE` of itself, or by less than :data:`CHI2_TOLERANCE` once the cost has
+    settled (:data:`SETTLED`). Near the answer the steps of a well-posed fit shrink quadratically,
     so the last one leaves far less than that; a robot the fixes barely pin (straight below a
     lone neighbour) slides along a flat valley, and running that to 1e-12 took 80 steps at
     8,490 robots where the cost stopped moving after 31. Deterministic: same input, same bits.
@@ -274,7 +287,8 @@ def levenberg_marquardt(residuals, jacobian, x: np.ndarray, max_iterations: int)
         lowered = cost - cost_new
         x, r, cost = x + step, r_new, cost_new
         lam = max(lam / 10.0, 1e-12)
-        if lowered < COST_TOLERANCE * cost or np.max(np.abs(step)) <= max(STEP_TOLERANCE, 1e-12 * float(np.max(np.abs(x)))):
+        if (lowered < COST_TOLERANCE * cost or (lowered < CHI2_TOLERANCE and lowered < SETTLED * cost)
+                or np.max(np.abs(step)) <= max(STEP_TOLERANCE, 1e-12 * float(np.max(np.abs(x))))):
             break
     return x
 
