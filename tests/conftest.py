@@ -143,9 +143,10 @@ _TOKEN = pytest.StashKey[str]()
 #: fits paper-open's plan into the run's cache (uwcover.cache), the second then reads it
 #: instead of waiting on the entry's lock.
 LONGEST_FIRST = (
-    "tests/test_cli.py", "tests/test_engine.py", "tests/test_new_scenes.py", "tests/test_fixtures.py",
-    "tests/test_packaging.py", "tests/test_signals.py", "tests/verify/test_verify_body.py",
-    "tests/test_estimate.py", "tests/test_kill.py", "tests/verify/test_verify_blocks.py",
+    "tests/verify/test_verify_body.py", "tests/test_new_scenes.py", "tests/test_repair_relay.py",
+    "tests/verify/test_verify_blocks.py",
+    "tests/test_cli.py", "tests/test_engine.py", "tests/test_fixtures.py", "tests/test_kill.py",
+    "tests/test_packaging.py", "tests/test_signals.py", "tests/test_estimate.py",
     "tests/test_shell_conventions.py", "tests/test_figure.py", "tests/test_fitted.py",
     "tests/test_live_viewer.py", "tests/test_readme_examples.py", "tests/test_policy_greedy.py",
     "tests/test_sweep.py", "tests/test_blueprint.py", "tests/verify/test_verify_cull.py",

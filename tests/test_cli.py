@@ -59,12 +59,20 @@ GOOD = PAPER.read_text()
     (GOOD.replace("radius = 30.0", "radius = nan"), "obstacles[0].radius"),
     (GOOD.replace("dt = 1.0", "dt = \"one\""), "dt"),
 ])
-def test_bad_scene_exits_2_with_one_line_naming_file_and_key(tmp_path, text, key):
+def test_bad_scene_exits_2_with_one_line_naming_file_and_key(tmp_path, capsys, text, key):
+    # The first case through a subprocess (the process's own exit status and stderr), the
+    # others through main() in this process, the function `python -m uwcover` calls: the same
+    # guard maps each InputError to 2 and one line, and a fresh interpreter cost about 2 s a
+    # case on a busy machine.
     bad = _write(tmp_path, text)
-    res = _cli("run", bad, "--out", tmp_path / "out")
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in res.stderr
+    if text == "name = [":
+        res = _cli("run", bad, "--out", tmp_path / "out")
+        code, err = res.returncode, res.stderr
+    else:
+        code, err = main(["run", str(bad), "--out", str(tmp_path / "out")]), capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
     assert lines[0].startswith(f"uwcover: {bad}: ")
     assert f": {key}: " in lines[0] or not key
     assert not (tmp_path / "out" / "deployment.json").exists()
@@ -139,11 +147,17 @@ def test_run_end_to_end_writes_all_four_outputs_with_the_verdict_in_the_recordin
 
 def test_run_by_default_repairs_until_verified(tmp_path, capsys, literal_run):
     """The bundled paper scene passes with default flags; --literal reports what Algorithm 1
-    alone leaves, and says so (the --literal run at 2 m: :func:`literal_run`)."""
-    assert main(["run", str(PAPER), "--out", str(tmp_path / "a"), "--resolution", "2",
+    alone leaves, and says so (the --literal run at 2 m: :func:`literal_run`).
+
+    The default run at 4 m, not 2 m: nearly all its time is the line-of-sight repair, and at
+    2 m that took two rounds (7 robots, then 1) where 4 m takes one (measured: the first
+    verdict fails on line-of-sight holes, one round sends 6 robots, the second passes).
+    Either way the run must fail first, repair, and pass once."""
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "a"), "--resolution", "4",
                  "--no-record", "--no-plot"]) == 0
     out = capsys.readouterr().out
     assert "run               deploy, verify and repair" in out and out.count("verify: PASS") == 1
+    assert "FAIL (los_coverage)" in out and "after 1 repair round:" in out
     status, out, _ = literal_run
     assert status == 1
     assert "run               literal Algorithm 1: stopped because not repaired" in out
@@ -176,19 +190,26 @@ def test_quiet_run_prints_nothing_and_its_status_is_the_verdict(tmp_path, capsys
     assert sum(r["status"] == "placed" for r in dep["robots"]) == placed
 
 
-def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path, literal_run):
+def test_version_on_both_commands_and_plot_takes_a_verdict(tmp_path, capsys, literal_run):
+    # In this process, through main(), as `python -m uwcover` calls it: the process's own
+    # --version (both commands, tests/test_exit_codes.py) and plot's exit status 2
+    # (tests/test_limits_work.py) stay held through subprocesses there. Four interpreters
+    # importing the engine cost about 10 s here.
     for args in (["--version"], ["verify", "--version"]):
-        res = _cli(*args)
-        assert res.returncode == 0 and res.stdout.startswith("uwcover")
+        assert main(args) == 0
+        assert capsys.readouterr().out.startswith("uwcover")
     # A failing verdict to draw: the --literal run of :func:`literal_run` (exit status 1, its
     # line-of-sight holes asserted above), read only. This test made its own --literal run
     # at 4 m --coarse before, for the same two files of the same kind.
     status, _, out = literal_run
     assert status == 1 and not json.loads((out / "verdict.json").read_text())["passed"]
-    res = _cli("plot", out / "deployment.json", "-o", tmp_path / "f.png", "--verdict", out / "verdict.json")
-    assert res.returncode == 0 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
-    res = _cli("plot", out / "deployment.json", "-o", tmp_path / "g.png", "--verdict", out / "deployment.json")
-    assert res.returncode == 2 and "not a verdict file" in res.stderr and not (tmp_path / "g.png").exists()
+    args = ["plot", out / "deployment.json", "-o", tmp_path / "f.png", "--verdict", out / "verdict.json"]
+    assert main([str(a) for a in args]) == 0 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+    capsys.readouterr()
+    args = ["plot", out / "deployment.json", "-o", tmp_path / "g.png", "--verdict", out / "deployment.json"]
+    assert main([str(a) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert "not a verdict file" in err and "Traceback" not in err and not (tmp_path / "g.png").exists()
 
 
 def test_a_negative_worker_count_is_refused_before_any_output_exists(tmp_path, capsys):

@@ -54,9 +54,10 @@ def test_paper_scene_figures_are_stable(paper_run):
     assert dep.mission_time_s == MISSION_SEED_1
 
 
-def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path, paper_scene):
+def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path, paper_scene, paper_run):
+    # The session's run of the scene against a fresh one: no state one run leaves changes the next.
     a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
-    deployment_io.write(run(paper_scene), a)
+    deployment_io.write(paper_run[0], a)
     deployment_io.write(run(paper_scene), b)
     deployment_io.write(run(dataclasses.replace(paper_scene, seed=2)), c)
     assert a.read_bytes() == b.read_bytes()
@@ -114,7 +115,13 @@ def test_margin_keeps_every_host_edge_and_margin_zero_breaks_them(paper_scene):
     # With margin 0 the arrival correction (default) keeps the host edges; without it
     # (the paper's literal rule) they break.
     # The paper's literal rule: targets on the boundary, sigma = 1 m noise breaks about half.
-    assert sum(broken_host_edges(0.0, s) for s in range(4)) >= 10
+    # The seeds after the count reaches 10 cannot undo it: they are not run.
+    broken = 0
+    for s in range(4):
+        broken += broken_host_edges(0.0, s)
+        if broken >= 10:
+            break
+    assert broken >= 10
     assert sum(broken_host_edges(0.0, s, correct=True) for s in range(4)) == 0
 
 
@@ -125,10 +132,11 @@ def test_localization_is_exact_without_usbl_noise():
         np.testing.assert_allclose(r.estimate, r.position, atol=1e-9)
 
 
-def test_localization_error_grows_with_hops(paper_scene):
+def test_localization_error_grows_with_hops(paper_scene, paper_run):
     errors: dict[int, list[float]] = {}
+    assert paper_scene.seed == 1   # the session's run is seed 1's
     for seed in range(3):
-        dep = run(dataclasses.replace(paper_scene, seed=seed))
+        dep = paper_run[0] if seed == paper_scene.seed else run(dataclasses.replace(paper_scene, seed=seed))
         for r in dep.placed():
             errors.setdefault(r.hops, []).append(float(np.linalg.norm(np.subtract(r.estimate, r.position))))
     assert np.mean(errors[0]) == 0.0  # the ship's GPS
@@ -241,8 +249,12 @@ def test_running_out_of_robots_is_reported():
 # The blueprint policy's run is almost all its plan: on the 160 m cube a 9-robot fit of about
 # 10 s, on a 130 m cube a 6-robot fit (measured: 6 robots placed, all 6 sites) in under a
 # second. The engine follows a plan, confirms each site and stops at no frontierPoint left
-# the same way on either: the smaller cube proves the same cover.
-WORKSPACE = {"blueprint": {"min": [0, 0, 0], "max": [130, 130, 130]}}
+# the same way on either: the smaller cube proves the same cover. The two greedy policies
+# score every candidate by the volume it adds, shadow_greedy casting rays for it: on the
+# 130 m cube 9 robots each, not 12, in under half the time (measured: complete and no hole
+# at 2 m on both cubes; shadow_greedy 3.2 s there, 7.4 s on the 160 m cube).
+SMALLER_CUBE = {"min": [0, 0, 0], "max": [130, 130, 130]}
+WORKSPACE = {"blueprint": SMALLER_CUBE, "shadow_greedy": SMALLER_CUBE, "volume_greedy": SMALLER_CUBE}
 
 
 @pytest.mark.parametrize("policy", POLICIES)
@@ -266,12 +278,13 @@ def test_narrow_passage_threads_the_window():
     assert _holes_fraction(dep, dataclasses.replace(sc, obstacles=()), h=4.0) < 0.02
 
 
-def test_every_waypoint_stays_in_the_workspace(paper_scene):
+def test_every_waypoint_stays_in_the_workspace(paper_scene, paper_run):
     """Frontier points pass the box test in localized coordinates; the true targets must still
     be inside (robot 6 of seed 1 once aimed 0.6 m outside x = 0)."""
     lo, hi = np.array(paper_scene.workspace.min), np.array(paper_scene.workspace.max)
+    assert paper_scene.seed == 1   # seed 1's run is the session's
     for seed in range(1, 6):
-        dep = run(dataclasses.replace(paper_scene, seed=seed))
+        dep = paper_run[0] if seed == 1 else run(dataclasses.replace(paper_scene, seed=seed))
         for r in dep.placed():
             pts = np.array(r.path + [r.position])
             assert np.all((pts >= lo) & (pts <= hi)), (seed, r.id)
@@ -321,5 +334,5 @@ def test_relinking_restores_downlink_after_failures(paper_scene, breaks):
         return verify.check(run(sc), sc, resolution=8.0, los=False).checks["downlink"].status
 
     assert [downlink(s, True) for s in range(4)] == ["pass"] * 4
-    if breaks > 1:
-        assert "fail" in [downlink(s, False) for s in range(4)]
+    if breaks > 1:  # some seed is cut off: the seeds after the first that is are not run
+        assert any(downlink(s, False) == "fail" for s in range(4))

@@ -182,7 +182,7 @@ def test_connect_to_a_closed_port_fails_within_the_timeout():
                              "(start a viewer there: rerun, or rerun --serve-grpc)"
 
 
-def test_the_command_line_says_one_line_and_exits_2(tmp_path):
+def test_the_command_line_says_one_line_and_exits_2(tmp_path, capsys):
     port = free_port()
     scene = Path(__file__).resolve().parent.parent / "scenes" / "paper-open.toml"
     proc = subprocess.run([sys.executable, "-m", "uwcover", "run", str(scene), "--out", str(tmp_path / "out"),
@@ -192,11 +192,15 @@ def test_the_command_line_says_one_line_and_exits_2(tmp_path):
     assert proc.stderr.strip().splitlines() == [
         f"uwcover: --connect: nothing answers at {url(port)} within 5 s "
         "(start a viewer there: rerun, or rerun --serve-grpc)"]
-    proc = subprocess.run([sys.executable, "-m", "uwcover", "run", str(scene), "--out", str(tmp_path / "out"),
-                           "--connect", "http://nowhere", "--no-plot", "--no-verify"],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert "not a Rerun gRPC address: 'http://nowhere'" in proc.stderr
+    # The same command's other refusal through main() in this process: the guard and its one
+    # line are the process's, held just above; an interpreter fewer.
+    from uwcover.cli import main
+
+    assert main(["run", str(scene), "--out", str(tmp_path / "out"), "--connect", "http://nowhere",
+                 "--no-plot", "--no-verify"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert "not a Rerun gRPC address: 'http://nowhere'" in err
 
 
 @pytest.mark.parametrize("addr", ["http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1:9876/", "rerun+http://:9876/proxy",

@@ -107,6 +107,9 @@ def test_a_local_verify_module_does_not_break_an_unrelated_suite(venv, tmp_path)
     """pytest imports uwcover's plugin in every run of the environment: a project with its own
     verify.py keeps working, and the assert_no_holes fixture still finds uwcover's verifier
     (the package uwcover_verify, which the local module cannot hide)."""
+    # One pytest run of both files (each run is a fresh interpreter importing the plugin, a
+    # few seconds): the project's own test passes beside one that imports uwcover, collected
+    # first (test_fixture.py), so neither the plugin nor uwcover may take the name verify.
     (tmp_path / "verify.py").write_text("def check(x):\n    return x == 1\n")
     (tmp_path / "test_mine.py").write_text(textwrap.dedent("""
         import verify
@@ -114,9 +117,6 @@ def test_a_local_verify_module_does_not_break_an_unrelated_suite(venv, tmp_path)
         def test_uses_its_own_verify():
             assert verify.check(1)
     """))
-    done = run_in(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=tmp_path)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    assert "1 passed" in done.stdout
     (tmp_path / "test_fixture.py").write_text(textwrap.dedent("""
         import pytest
         from uwcover.deployment import Deployment, RobotRecord
@@ -133,5 +133,6 @@ def test_a_local_verify_module_does_not_break_an_unrelated_suite(venv, tmp_path)
                 assert_no_holes(Deployment(robots=[RobotRecord(id=0, r_dc=8.0, position=[10, 10, 10])]),
                                 SCENE, resolution=2.0)
     """))
-    done = run_in(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=tmp_path)
+    done = run_in(venv, ["-m", "pytest", "-v", "-p", "no:cacheprovider"], cwd=tmp_path)
     assert done.returncode == 0 and "2 passed" in done.stdout, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "test_mine.py::test_uses_its_own_verify PASSED" in done.stdout

@@ -99,4 +99,11 @@ def test_wall_probes_close_the_wall_holes_of_the_open_scene():
         scene = base.with_(seed=seed, **{"sensing.wall_probes": probes})
         return pipeline.deploy(scene, repair=False).verdict.checks["coverage"].status == "pass"
     assert [passed(s, True) for s in range(5)] == [True] * 5
-    assert sum(passed(s, False) for s in range(5)) <= 3
+    # At most 3 of the 5 pass without the probes: the seeds after the second that fails
+    # cannot change that, so they are not run (a verified run at 1 m each).
+    failed = 0
+    for s in range(5):
+        failed += not passed(s, False)
+        if failed == 2:
+            break
+    assert failed == 2

@@ -119,13 +119,22 @@ def test_run_into_a_closed_pipe_still_publishes_and_ends_quietly_with_141(scenes
     assert tracebacks() == before
 
 
+@pytest.fixture(scope="module")
+def tiny_deployment(scenes, tmp_path_factory) -> Path:
+    """The tiny scene's run, for the verifier to read: made once, in this process (it is not
+    what these tests are about; each case below made the same run in a subprocess before)."""
+    from uwcover.cli import main
+
+    out = tmp_path_factory.mktemp("tiny-run") / "o"
+    assert main(["run", str(scenes["tiny"]), "--out", str(out), "--resolution", "4", "--no-plot",
+                 "--no-record", "-q"]) == 0
+    return out / "deployment.json"
+
+
 @pytest.mark.parametrize("extra", [[], ["--json", "-"]])
-def test_verify_into_a_closed_pipe_ends_quietly_with_141(scenes, tmp_path, extra):
-    out = tmp_path / "o"
-    assert run("run", scenes["tiny"], "--out", out, "--resolution", "4", "--no-plot",
-               "--no-record", "-q").returncode == 0
+def test_verify_into_a_closed_pipe_ends_quietly_with_141(tiny_deployment, extra):
     before = tracebacks()
-    res = closed_stdout(command("verify", out / "deployment.json", "--resolution", "4", *extra))
+    res = closed_stdout(command("verify", tiny_deployment, "--resolution", "4", *extra))
     assert res.returncode == 141, res.stderr
     # With --json -, the summary goes to stderr (stdout is the JSON's alone), and nothing else.
     assert res.stderr == "" if not extra else res.stderr.startswith("verify: PASS")
@@ -147,11 +156,22 @@ def test_verify_into_a_closed_pipe_ends_quietly_with_141(scenes, tmp_path, extra
     (["sweep", "s.toml", "--out", ""],
      "uwcover sweep: error: argument --out: must not be empty: give a path (try 'uwcover sweep --help')"),
 ])
-def test_usage_errors_are_one_line_and_2(scenes, args, line):
-    res = run(*[a.format(tiny=scenes["tiny"]) for a in args])
-    assert res.returncode == 2
-    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert res.stderr.strip().startswith(line), res.stderr
+def test_usage_errors_are_one_line_and_2(scenes, args, line, capsys):
+    # The first error of each command through a subprocess (the process's own status and
+    # stderr); the others through main() in this process, where the same parser prints them
+    # and the same guard returns 2, without a fresh interpreter for each.
+    argv = [a.format(tiny=scenes["tiny"]) for a in args]
+    if args in (["run", "{tiny}", "--resolution", "x"], ["verify", "d.json", "--resolution", "x"],
+                ["sweep", "s.toml", "--out", ""]):
+        res = run(*argv)
+        code, err = res.returncode, res.stderr
+    else:
+        from uwcover.cli import main
+
+        code, err = main(argv), capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.strip().startswith(line), err
 
 
 def test_out_empty_writes_nothing_into_the_current_folder(scenes, tmp_path):

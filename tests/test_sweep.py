@@ -349,6 +349,17 @@ def test_estimate_on_the_cluster_plans_there_and_keeps_the_plan(tmp_path, cluste
     before = set(entries.glob("*.json")) if entries.is_dir() else set()
     real_plan = limits_mod.plan
 
+    def made_here() -> set:
+        """The new entries of this scene's plans: the other xdist worker's tests plan into
+        the run's cache too, at any moment (a plan of theirs once landed between the two
+        estimates here)."""
+        def of_this_scene(entry) -> bool:
+            try:
+                return json.loads(entry.read_text())["deployment"]["scene"] == str(scene)
+            except (OSError, ValueError, KeyError, TypeError):
+                return False
+        return {e for e in set(entries.glob("*.json")) - before if of_this_scene(e)}
+
     def not_here(*a, **kw):
         raise AssertionError("planned on the client")
 
@@ -356,12 +367,12 @@ def test_estimate_on_the_cluster_plans_there_and_keeps_the_plan(tmp_path, cluste
     address = cluster.client.scheduler.address
     assert main(["estimate", str(scene), "--seeds", "3", "--no-fit", "--scheduler", address,
                  "--json", str(tmp_path / "a.json")]) == 0
-    (entry,) = set(entries.glob("*.json")) - before
+    (entry,) = made_here()
     stamp = entry.stat().st_mtime_ns
     monkeypatch.setattr(limits_mod, "plan", real_plan)
     assert main(["estimate", str(scene), "--seeds", "3", "--no-fit", "--workers", "0",
                  "--json", str(tmp_path / "b.json")]) == 0
     a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
     assert a == b and a["obstacles_removed"]["planned"]["verdict"] == "pass"
-    assert set(entries.glob("*.json")) - before == {entry} and entry.stat().st_mtime_ns == stamp
+    assert made_here() == {entry} and entry.stat().st_mtime_ns == stamp
     assert "planned placement (full map)" in capsys.readouterr().out

@@ -357,6 +357,7 @@ def test_the_command_line_takes_the_body_radius(tmp_path):
     import sys
 
     from uwcover import deployment as deployment_io
+    from uwcover_verify.cli import main
 
     (tmp_path / "slit.toml").write_text(
         'name = "slit"\nseed = 1\n[workspace]\nmin = [0.0, 0.0, 0.0]\nmax = [40.0, 20.0, 20.0]\n'
@@ -368,10 +369,13 @@ def test_the_command_line_takes_the_body_radius(tmp_path):
     deployment_io.write(dep, tmp_path / "d.json")
     codes = {}
     for b in ("0", "2"):
-        out = subprocess.run([sys.executable, "-m", "uwcover_verify", str(tmp_path / "d.json"), "--scene",
-                              str(tmp_path / "slit.toml"), "--no-los", "--body-radius", b, "--json",
-                              str(tmp_path / f"v{b}.json"), "--quiet", "--force"],
-                             capture_output=True, text=True, timeout=300)
-        assert out.returncode in (0, 1), out.stdout + out.stderr
+        args = [str(tmp_path / "d.json"), "--scene", str(tmp_path / "slit.toml"), "--no-los", "--body-radius",
+                b, "--json", str(tmp_path / f"v{b}.json"), "--quiet", "--force"]
+        if b == "2":   # the process's own command line, `python -m uwcover_verify`, once
+            out = subprocess.run([sys.executable, "-m", "uwcover_verify", *args], capture_output=True,
+                                 text=True, timeout=300)
+            assert out.returncode in (0, 1), out.stdout + out.stderr
+        else:          # the same main() in this process: an interpreter fewer (a few seconds)
+            assert main(args) in (0, 1)
         codes[b] = json.loads((tmp_path / f"v{b}.json").read_text())["checks"]["reachability"]["status"]
     assert codes == {"0": "pass", "2": "fail"}
