@@ -403,6 +403,12 @@ OBSERVE_RAYS = 1_000_000
 #: The proof by box pairs is asked only with at most this many reachable positions in range
 #: of the cells left (its octree holds about 100 B a position); past it they are not shown.
 PROOF_OBSERVERS = 4_000_000
+#: Rays and pair tests the proof by box pairs may make for refined points
+#: (:func:`unobservable_points`), at most: a fifth of a voxel question's. A deployment far
+#: from done fails water beside every surface, 10^5 points and more, nearly all of it
+#: observable; past this budget the points left are not shown (their voxels fail), and a
+#: later check of the run, with fewer left, asks them again.
+POINT_PROOF_QUERIES = 10_000_000
 # Observer-candidate pairs handled at once (about 60 B each).
 OBSERVE_BATCH = 2_000_000
 # The first shell of offsets tried (the 26 neighbours), then shells this many times larger.
@@ -594,6 +600,7 @@ def _search(reach, cells: np.ndarray, r_max: float, obstacles: Obstacles, budget
         return result
     observers = reach.cells_in(lo, hi)
     proof = unseen_by_pairs(grid, left, observers, r_max, obstacles,
+                            budget=None if points is None else POINT_PROOF_QUERIES,
                             points=None if points is None else points[open_])
     result.unobservable[open_[proof.unobservable]] = True
     result.observable[open_[proof.observable]] = True
