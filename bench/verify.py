@@ -220,9 +220,11 @@ def on_workers(counts: list[int], resolution: float, block_voxels: int | None = 
     t0 = time.perf_counter()
     one = scan_slab(inputs, x0, x1)
     slab_s = time.perf_counter() - t0
+    # The robot positions travel as packed bits without a body, as the slab's pieces with one.
+    positions = one.body_bits if one.body is None else one.body
     print(f"  one slab ({x1 - x0} x layers of {grid.shape[1]} x {grid.shape[2]}): {slab_s:.1f} s in this "
           f"process; its result {len(pickle.dumps(one)) / 2 ** 20:.1f} MB pickled (of which robot "
-          f"positions {one.body_bits.nbytes / 2 ** 20:.1f} MB); shared inputs "
+          f"positions {len(pickle.dumps(positions)) / 2 ** 20:.1f} MB); shared inputs "
           f"{len(pickle.dumps(inputs)) / 2 ** 20:.2f} MB once per worker")
     return 0
 
