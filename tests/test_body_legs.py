@@ -61,3 +61,19 @@ def test_the_quick_leg_test_fails_the_legs_through_a_narrow_hole_and_passes_the_
     ends = np.array([TARGET, TARGET, [8.0, 5.0, 5.0]])
     assert narrow.legs_fit(starts, ends).tolist() == [False, False, True]
     assert wide.legs_fit(starts, ends).tolist() == [True, True, True]
+
+
+@pytest.mark.parametrize("width", [0.9, 1.2, 3.0])
+def test_the_quick_leg_test_answers_as_every_sample_asked(width):
+    """legs_fit skips the samples a nearer one vouches for (clearance is 1-Lipschitz): on
+    2,000 random legs through the wall's hole, the answer of asking every sample
+    (``fits`` at every LEGS_STEP, ends included), leg for leg."""
+    body = _wall_with_hole(width)
+    rng = np.random.default_rng(7)
+    a = rng.uniform((0, 0, 0), (20, 10, 10), (2000, 3))
+    b = rng.uniform((0, 0, 0), (20, 10, 10), (2000, 3))
+    steps = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / body.LEGS_STEP)).astype(int)
+    want = np.array([body.fits(p + (q - p) * (np.arange(1, n + 1) / n)[:, None]).all()
+                     for p, q, n in zip(a, b, steps)])
+    got = body.legs_fit(a, b)
+    assert np.array_equal(got, want) and 0.05 < want.mean() < 0.95

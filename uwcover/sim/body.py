@@ -24,6 +24,10 @@ class Body:
     #: Samples [m] along a leg for the quick test of many legs at once (:meth:`legs_fit`):
     #: a slit narrower than ``2 * radius - LEGS_STEP`` across a leg is always met.
     LEGS_STEP = 0.5
+    #: [m] what :meth:`legs_fit` takes off a sample's clearance before it vouches for the
+    #: samples after it: far more than the float32 error of two distance queries, so a
+    #: sample it vouches for would have passed its own query.
+    VOUCH_SLACK = 0.01
 
     def __init__(self, scene: Scene):
         self.radius = float(getattr(scene.sensing, "body_radius", 0.0))
@@ -79,12 +83,24 @@ class Body:
         out = np.ones(len(starts), dtype=bool)
         if self.radius <= 0 or self._rs is None or not len(starts):
             return out
-        steps = np.maximum(1, np.ceil(np.linalg.norm(ends - starts, axis=1) / self.LEGS_STEP)).astype(np.int64)
-        leg = np.repeat(np.arange(len(starts)), steps)
-        frac = (np.arange(len(leg)) - np.repeat(np.cumsum(steps) - steps, steps) + 1) / np.repeat(steps, steps)
-        pts = starts[leg] + (ends[leg] - starts[leg]) * frac[:, None]
-        bad = ~self.fits(pts)
-        out[np.unique(leg[bad])] = False
+        length = np.linalg.norm(ends - starts, axis=1)
+        steps = np.maximum(1, np.ceil(length / self.LEGS_STEP)).astype(np.int64)
+        # Sample k (1..steps) of a leg lies at k / steps of it. Clearance is 1-Lipschitz, so a
+        # sample of clearance c vouches for every later sample within c - radius - slack of
+        # it: each leg asks its first sample not yet vouched for, and in open water one or
+        # two queries answer a leg of a hundred samples. The answer is the one every sample's
+        # own query gives (VOUCH_SLACK).
+        k = np.ones(len(starts), dtype=np.int64)
+        live = np.arange(len(starts))
+        spacing = length / steps
+        while len(live):
+            frac = (k[live] / steps[live])[:, None]
+            c = self.clearance(starts[live] + (ends[live] - starts[live]) * frac)
+            fail = c < self.radius
+            out[live[fail]] = False
+            reach = np.floor((c - self.radius - self.VOUCH_SLACK) / np.maximum(spacing[live], 1e-12))
+            k[live] += 1 + np.clip(reach, 0, steps[live]).astype(np.int64)
+            live = live[~fail & (k[live] <= steps[live])]
         return out
 
     def stop(self, start: np.ndarray, target: np.ndarray, surface: bool = False) -> np.ndarray:
