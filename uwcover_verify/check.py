@@ -340,8 +340,7 @@ def _observability(found: Scan, unseen: list[HoleSet], r_max: float, obstacles: 
     keys = np.sort(code(shown))
 
     def apart(hs: HoleSet) -> np.ndarray:
-        c = hs.cells.astype(np.int64)
-        k = (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2]
+        k = code(hs.cells)
         at = np.clip(np.searchsorted(keys, k), 0, len(keys) - 1)
         return keys[at] == k  # type: ignore[no-any-return]  # numpy types == of two arrays as Any
 

@@ -386,21 +386,7 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
     # A seen voxel that fails is unseen; a rock voxel that fails makes each seen free voxel
     # of its 26 neighbours in the window unseen, with its witness (the first such box in
     # C order of the cells stands for a voxel two rock voxels fail).
-    cells, points = [], []
-    own = failed < len(cand)
-    cells.append(cand[failed[own]])
-    points.append(witness[own])
-    rock_cells, rock_witness = rock[failed[~own] - len(cand)], witness[~own]
-    if len(rock_cells):
-        step = np.array(list(np.ndindex(3, 3, 3))) - 1
-        around = (rock_cells[:, None, :] + step[None, :, :]).reshape(-1, 3)
-        wit = np.repeat(rock_witness, len(step), axis=0)
-        inside = np.all((around >= 0) & (around < np.asarray(grid.shape)), axis=1)
-        around, wit = around[inside], wit[inside]
-        hit = seen[around[:, 0], around[:, 1], around[:, 2]] & free[around[:, 0], around[:, 1], around[:, 2]]
-        cells.append(around[hit])
-        points.append(wit[hit])
-    cells_all, points_all = np.concatenate(cells), np.concatenate(points)
+    cells_all, points_all = _marked(grid, cand, rock, seen, free, failed, witness)
     flat = np.ravel_multi_index(cells_all.T, grid.shape)
     _, first = np.unique(flat, return_index=True)
     cells_all, points_all = cells_all[first], points_all[first]
@@ -411,6 +397,27 @@ def refine_seen(grid: Grid | Window, free: np.ndarray, seen: np.ndarray, centers
                            points=pts, point_cell=at, complete=complete)
 
 
+def _marked(grid: Grid | Window, cand: np.ndarray, rock: np.ndarray, seen: np.ndarray,
+            free: np.ndarray, owner: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cells the points ``pts (q, 3)`` [m] of boxes ``owner (q,)`` (indices of ``cand``,
+    then of ``rock``) make unseen, one row per (cell, point): a seen voxel's box marks that
+    voxel, a rock voxel's box each seen free voxel of its 26 neighbours in the window.
+    ``(cells (k, 3), points (k, 3))``, the seen voxels' rows first, each part in the order
+    of ``owner``."""
+    own = owner < len(cand)
+    cells, points = [cand[owner[own]]], [pts[own]]
+    if (~own).any():
+        step = np.array(list(np.ndindex(3, 3, 3))) - 1
+        around = (rock[owner[~own] - len(cand)][:, None, :] + step[None, :, :]).reshape(-1, 3)
+        near = np.repeat(pts[~own], len(step), axis=0)
+        inside = np.all((around >= 0) & (around < np.asarray(grid.shape)), axis=1)
+        around, near = around[inside], near[inside]
+        hit = seen[around[:, 0], around[:, 1], around[:, 2]] & free[around[:, 0], around[:, 1], around[:, 2]]
+        cells.append(around[hit])
+        points.append(near[hit])
+    return np.concatenate(cells), np.concatenate(points)
+
+
 def _failing_points(grid: Grid | Window, cells: np.ndarray, cand: np.ndarray, rock: np.ndarray,
                     seen: np.ndarray, free: np.ndarray, pts: np.ndarray,
                     owner: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -419,19 +426,7 @@ def _failing_points(grid: Grid | Window, cells: np.ndarray, cand: np.ndarray, ro
     :func:`refine_seen` marks them): ``(points (p, 3), cell (p,) int64, complete (m,) bool)``,
     by cell, each cell's points in the order found; a cell past :data:`POINTS_PER_CELL`
     keeps none and is not complete."""
-    own = owner < len(cand)
-    at_cells, at_pts = [cand[owner[own]]], [pts[own]]
-    if (~own).any():
-        step = np.array(list(np.ndindex(3, 3, 3))) - 1
-        rc, rp = rock[owner[~own] - len(cand)], pts[~own]
-        around = (rc[:, None, :] + step[None, :, :]).reshape(-1, 3)
-        wp = np.repeat(rp, len(step), axis=0)
-        inside = np.all((around >= 0) & (around < np.asarray(grid.shape)), axis=1)
-        around, wp = around[inside], wp[inside]
-        hit = seen[around[:, 0], around[:, 1], around[:, 2]] & free[around[:, 0], around[:, 1], around[:, 2]]
-        at_cells.append(around[hit])
-        at_pts.append(wp[hit])
-    c, p = np.concatenate(at_cells), np.concatenate(at_pts)
+    c, p = _marked(grid, cand, rock, seen, free, owner, pts)
     keys = np.ravel_multi_index(cells.T, grid.shape)
     idx = np.searchsorted(keys, np.ravel_multi_index(c.T, grid.shape))   # keys ascend (np.unique)
     order = np.argsort(idx, kind="stable")
