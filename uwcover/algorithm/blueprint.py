@@ -166,11 +166,34 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
     """Step 2's smooth penalty and its gradient in ``x`` (the free sites, flattened). Built
     from :mod:`.portable`'s kernels, so its bits do not depend on the CPU or BLAS."""
     c = np.vstack([fixed, x.reshape(-1, 3)])
-    diff = samples[:, None, :] - c[None]
+    rows = np.flatnonzero(outside(samples, c, radius - margin))
+    diff = samples[rows, None, :] - c[None]
     dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
-    value, coef = soft_cover(dist - (radius - margin), dist, beta)
+    out, coef = soft_cover_rows(dist - (radius - margin), dist, beta)
+    # The rows left out are zero in the value and in the gradient: the full-length sum and
+    # the sum over rows added one after another give the bits of every row computed.
+    full = np.zeros(len(samples))
+    full[rows] = out
     grad = -(coef[:, :, None] * diff).sum(axis=0)
-    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
+    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, portable.dot(full, full), grad)
+
+
+#: [m] A sample counts as held by a ball (and its row of the penalty is skipped) only this
+#: far inside it: far above the rounding of the BLAS product that finds them, so the skipped
+#: rows are exactly the zero rows, on every machine (:func:`outside`).
+HELD_BY = 1e-3
+
+
+def outside(samples: np.ndarray, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """Which of ``samples (k, 3)`` no ball (centres ``c (n, 3)``, radii ``rho (n,)`` [m])
+    holds by :data:`HELD_BY` or more: ``(k,) bool``. A sample a ball holds has a soft minimum
+    below zero (it is below the minimum), so it adds nothing to the coverage term; near the
+    fit's end most are held, and the exponentials of their rows were most of its cost. The
+    squared distances come from one matrix product (fast, its last bits the BLAS kernel's),
+    which is why a sample must be held by a margin no rounding reaches."""
+    d2 = (samples * samples).sum(axis=1)[:, None] + (c * c).sum(axis=1)[None] - 2.0 * (samples @ c.T)
+    held = np.maximum(rho - HELD_BY, 0.0)
+    return ~(d2 < held * held).any(axis=1)
 
 
 def soft_cover(d: np.ndarray, dist: np.ndarray, beta: float) -> tuple[float, np.ndarray]:
@@ -178,12 +201,19 @@ def soft_cover(d: np.ndarray, dist: np.ndarray, beta: float) -> tuple[float, np.
     [m] (distance to a ball's centre ``dist (k, n)`` [m] less its covering radius), squared
     where positive and summed. Returns the value and ``coef (k, n)``, the factor of each
     sample-to-centre offset in the gradient."""
+    out, coef = soft_cover_rows(d, dist, beta)
+    return portable.dot(out, out), coef
+
+
+def soft_cover_rows(d: np.ndarray, dist: np.ndarray, beta: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`soft_cover` row by row: each sample's soft minimum where positive, ``(k,)``
+    [m], and ``coef (k, n)``."""
     m = d.min(axis=1, keepdims=True)
     w = portable.exp(-beta * (d - m))
     z = w.sum(axis=1, keepdims=True)
     soft = m[:, 0] - portable.log(z[:, 0]) / beta
     out = np.maximum(soft, 0.0)
-    return portable.dot(out, out), (2.0 * out)[:, None] * (w / z) / dist
+    return out, (2.0 * out)[:, None] * (w / z) / dist
 
 
 def reach_and_box(c: np.ndarray, n_fixed: int, earlier: np.ndarray, limit: np.ndarray,
