@@ -12,7 +12,8 @@ the cells around the host; the exact test is the one the scan applied, on fewer 
 """
 from __future__ import annotations
 
-from typing import Iterator
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -35,7 +36,7 @@ class ClaimIndex:
 
     Keys are robot ids (``>= 0``) for robots on their way, in a :class:`HashGrid` of cell
     ``cell`` [m] (the largest radius is a good choice) over ``capacity`` ids; negative keys are
-    targets held for a refusal (:meth:`~uwcover.sim.engine.Engine._plan`), a few at a time,
+    targets held for a refusal (:meth:`holding`, :mod:`uwcover.sim.trips`), a few at a time,
     kept aside and always looked at. Dict-like for the engine; :meth:`view` is what the
     policies read."""
 
@@ -90,6 +91,22 @@ class ClaimIndex:
     def holds_refusal(self) -> bool:
         """Whether a target is held for a refusal (a negative key)."""
         return bool(self._held)
+
+    @contextmanager
+    def holding(self) -> Iterator[Callable[[Claim], None]]:
+        """For one decision: ``hold(claim)`` holds a refused target as claimed, as if a robot
+        were on its way there (a negative key), until the block is left."""
+        held: list[int] = []
+
+        def hold(claim: Claim) -> None:
+            key = -1 - len(held)
+            self[key] = claim
+            held.append(key)
+        try:
+            yield hold
+        finally:
+            for key in held:
+                del self[key]
 
     def arrays(self) -> tuple[list, np.ndarray, np.ndarray]:
         """The claims in order with their centres ``(c, 3)`` [m] and radii ``(c,)`` [m]

@@ -1,11 +1,17 @@
 """A placed robot's frontierPoints (lines 5 and 14-15): which of its Boundary^dc points are open,
-and the deletion of its neighbours' points its own sphere now holds."""
+the deletion of its neighbours' points its own sphere now holds, and the event every change
+emits, which marks in the graph the robots with an open one."""
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
 from uwcover.algorithm.directions import wall_directions
 from uwcover.algorithm.frontier import frontier_mask, outside_spheres
+from uwcover.algorithm.graph import TraversableGraph
+from uwcover.events import Event, FrontierChanged
+from uwcover.sim.body import Body
 from uwcover.sim.state import Robot
 from uwcover.tol import TOL
 
@@ -29,6 +35,17 @@ def probe_directions(dirs: np.ndarray, est: np.ndarray, r_dc: float, lo: np.ndar
     spacing = r_dc * float(np.sqrt(4 * np.pi / len(dirs)))
     extra = wall_directions(est, r_dc, lo, hi, spacing)
     return np.vstack([dirs, extra]) if len(extra) else dirs
+
+
+def has_room(robot: Robot, lo: np.ndarray, hi: np.ndarray, body: Body, margin: float) -> np.ndarray:
+    """Which of ``robot``'s boundary points may be open, ``(q,) bool``: those in the box
+    ``lo, hi`` [m] as the robot knows it where the body fits at the target (``margin`` [m]
+    inside the robot's reach along the ray, in truth) clear of rock: water thinner than a
+    robot is no place to send one."""
+    out = in_box(robot.est + robot.r_d * robot.dirs, lo, hi)
+    if body.radius > 0 and out.any():
+        out[out] = body.fits(robot.pos + (robot.reach - margin) * robot.dirs[out])
+    return out
 
 
 def own_frontier(robot: Robot, room: np.ndarray, nbs: list[Robot], rel: np.ndarray) -> np.ndarray:
@@ -62,3 +79,19 @@ def delete_inside(robot: Robot, nbs: list[Robot], rel: np.ndarray) -> list[Robot
             nb.frontier[k[hit]] = False
             changed.append(nb)
     return changed
+
+
+def frontier_event(t: float, robot: Robot) -> FrontierChanged:
+    """The event of ``robot``'s open frontierPoints at ``t`` [s], where the network knows them
+    (its estimate plus r_d along each open ray) [m]."""
+    return FrontierChanged(t, robot.id, robot.est + robot.r_d * robot.dirs[robot.frontier])
+
+
+def marking(graph: TraversableGraph, sink: Callable[[Event], None]) -> Callable[[Event], None]:
+    """``sink``, marking in ``graph`` the robots with an open frontierPoint from the
+    FrontierChanged event every change of a frontier emits (the searches look for marks)."""
+    def emit(event: Event) -> None:
+        if type(event) is FrontierChanged:
+            graph.mark(event.robot, len(event.points) > 0)
+        sink(event)
+    return emit

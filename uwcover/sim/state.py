@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uwcover._version import __version__
-from uwcover.algorithm.energy import left_j
+from uwcover.algorithm.acoustics import capped_link_range
+from uwcover.algorithm.energy import left_j, pings_j, transit_j
 from uwcover.algorithm.localize import cooperative
 from uwcover.deployment import Deployment, RobotRecord, ShipRecord
 from uwcover.scene import Scene
@@ -64,6 +65,17 @@ class Robot:
         """The farthest this robot senses or links [m]: max(r_d, r_c), for the spatial index."""
         return max(self.r_d, self.r_c)
 
+    def pay_pings(self, pings: int) -> None:
+        """Charge for ``pings`` it sends (a manifest ``ping_j``; a robot without a battery
+        keeps no account)."""
+        if self.spec is not None and self.spec.energy_j is not None:
+            self.used_j += pings_j(pings, self.spec)
+
+    def pay_transit(self) -> None:
+        """Charge for its trip's ``water_m`` [m] through the water, paid on arrival."""
+        if self.spec is not None and self.spec.energy_j is not None:
+            self.used_j += transit_j(self.water_m, self.spec)
+
 
 @dataclass
 class Ship:
@@ -81,6 +93,24 @@ class Ship:
     @property
     def empty(self) -> bool:
         return self.dropped >= len(self.robots)
+
+
+def fleet(scene: Scene) -> tuple[list[Robot], list[Ship]]:
+    """Every ship's robots, by id in ship order, still aboard, and the ships holding their ids.
+    Links close within r_c and within the acoustic budget's range, taken at the shallowest
+    depth a link may reach (absorption falls with depth, so it holds for all)."""
+    robots: list[Robot] = []
+    ships: list[Ship] = []
+    shallowest = min([float(scene.workspace.min[2])] + [float(sh.position[2]) for sh in scene.ships])
+    for s, ship in enumerate(scene.ships):
+        ids = []
+        for i, spec in enumerate(ship.robots, start=1):
+            ids.append(len(robots))
+            r_c = capped_link_range(spec.link_range, scene.acoustics, shallowest)
+            robots.append(Robot(len(robots), s, i, spec.r_dc, spec.speed, r_d=spec.sensing_range, r_c=r_c,
+                                spec=spec))
+        ships.append(Ship(s, ship.name, np.array(ship.position, dtype=float), ids))
+    return robots, ships
 
 
 class FixLog:
@@ -172,6 +202,18 @@ def _physics_fields(r: Robot) -> dict[str, float]:
 
 def _vec(v: np.ndarray | None) -> list[float] | None:
     return None if v is None else [float(x) for x in v]
+
+
+def status_of(hit_time_limit: bool, frontier_left: int, ships: list[Ship]) -> str:
+    """How a run stands: ``time_limit``, ``complete`` (no open frontierPoint left),
+    ``out_of_robots`` or ``stalled``."""
+    if hit_time_limit:
+        return "time_limit"
+    if frontier_left == 0:
+        return "complete"
+    if all(s.empty for s in ships):
+        return "out_of_robots"
+    return "stalled"
 
 
 def deployment_of(scene: Scene, robots: list[Robot], ships: list[Ship],
