@@ -114,7 +114,7 @@ class Engine:
         self.wakeups = WakeUps(self.ships, self.graph, self.placed, self.schedule)
         self.failures = Failures(scene.faults, self.robots, self.ships, self.placed, self.graph,
                                  sensors=sensors, fixes=self.fixes, pings=self.pings, lo=self.lo, hi=self.hi,
-                                 emit=self.emit)
+                                 body=self.body, margin=self.margin, emit=self.emit)
         for ship in self.ships:
             self.schedule.push(0.0, READY, ship.idx)
         if self.failures.at_s is not None:  # failures during the deployment

@@ -16,7 +16,8 @@ from uwcover.algorithm.faults import choose_broken
 from uwcover.algorithm.graph import TraversableGraph
 from uwcover.events import Broken, Event
 from uwcover.scene import Faults
-from uwcover.sim.frontiers import frontier_event, in_box, own_frontier
+from uwcover.sim.body import Body
+from uwcover.sim.frontiers import frontier_event, has_room, own_frontier
 from uwcover.sim.links import known_neighbours, links, orphans
 from uwcover.sim.placed import Placed
 from uwcover.sim.sensors import Sensors
@@ -29,12 +30,14 @@ class Failures:
     """The run's failures, from the scene's ``faults``, on its ``robots``, ``ships``, their
     ``placed`` index and ``graph``; neighbours re-measure through ``sensors`` (fixes logged in
     ``fixes``, pings counted in ``pings["repair"]``) and regenerate their frontierPoints in the
-    box ``lo, hi`` [m]; ``emit`` carries the Broken and FrontierChanged events."""
+    box ``lo, hi`` [m] where the ``body`` fits (the arrival's rule, ``margin`` [m] inside the
+    reach); ``emit`` carries the Broken and FrontierChanged events."""
 
     def __init__(self, faults: Faults, robots: list[Robot], ships: list[Ship], placed: Placed,
                  graph: TraversableGraph, *, sensors: Sensors, fixes: FixLog, pings: dict[str, int],
-                 lo: np.ndarray, hi: np.ndarray, emit: Callable[[Event], None]):
+                 lo: np.ndarray, hi: np.ndarray, body: Body, margin: float, emit: Callable[[Event], None]):
         self.faults, self.robots, self.ships, self.placed, self.graph = faults, robots, ships, placed, graph
+        self.body, self.margin = body, margin
         self.sensors, self.fixes, self.pings, self.lo, self.hi, self.emit = sensors, fixes, pings, lo, hi, emit
         #: Whether robots break once the ships stop (line 19)...
         self.due = bool(faults.break_count or faults.break_ids)
@@ -78,7 +81,8 @@ class Failures:
             self.pings["repair"] += 5 * int((out_ok | in_ok).sum())
             robot.pay_pings(5 * int((out_ok | in_ok).sum()))
             neighbors, rel = known_neighbours(robot, near, out_ok | in_ok, self.sensors, self.fixes)
-            room = in_box(robot.est + robot.r_d * robot.dirs, self.lo, self.hi)
+            # The arrival's rule: water thinner than a robot is no frontier after a break either.
+            room = has_room(robot, self.lo, self.hi, self.body, self.margin)
             robot.frontier = own_frontier(robot, room, neighbors, rel)
             self.emit(frontier_event(t, robot))
 
