@@ -10,6 +10,8 @@ verifier the repair goes round the U and the verdict passes.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -40,8 +42,33 @@ def u_bay():
     return parse_scene(data=U_BAY)
 
 
-def test_the_repair_goes_round_the_ridge_and_the_verdict_passes(u_bay):
-    res = pipeline.deploy(u_bay)
+@pytest.fixture(scope="module")
+def deployed(u_bay):
+    """``pipeline.deploy`` of the U-bay, run once for the module, with every check the
+    verifier made in it: ``(deployment JSON as it was checked, keyword arguments, verdict)``.
+    The first is the check of the engine's own run, the one the relay test asks for too (it
+    made that check itself before: with a 200 m range the line-of-sight search of the
+    refined points costs most of a check, about as long as the rest of the module). The
+    verifier is only watched (each call goes through unchanged)."""
+    checks = []
+    real = verify.check
+
+    def watched(dep, scene, **kw):
+        memo = kw.get("observed")   # as it was at the call (the check fills it)
+        asked = dict(kw, observed=None if memo is None else dict(memo))
+        v = real(dep, scene, **kw)
+        checks.append((copy.deepcopy(dep.to_json()), asked, v))
+        return v
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(verify, "check", watched)
+        res = pipeline.deploy(u_bay)
+    return res, checks
+
+
+def test_the_repair_goes_round_the_ridge_and_the_verdict_passes(deployed):
+    res, checks = deployed
+    assert len(checks) >= 2 and checks[-1][2] is res.verdict      # verified, repaired, verified again
     assert res.passed, res.verdict.summary()
     assert res.rounds and res.rounds[0].line_of_sight and res.rounds[0].robots_sent >= 2
     # Some robot sits beyond the U's opening or inside it: where the shadow is seen from.
@@ -49,14 +76,19 @@ def test_the_repair_goes_round_the_ridge_and_the_verdict_passes(u_bay):
     assert (placed[:, 0] > 42).any()
 
 
-def test_a_relay_is_sent_through_water_that_sees_nothing_left(u_bay):
+def test_a_relay_is_sent_through_water_that_sees_nothing_left(u_bay, deployed):
     """Only the points inside the U are asked for: from the first robot no target sees them
     (the water round the U, which the robot sees, holds no point to serve), so the first
     robot sent is a relay, and the next ones see the points."""
     engine = Engine(u_bay)
     dep = engine.run()
     assert sum(r.status == "placed" for r in dep.robots) == 1
-    v = verify.check(dep, u_bay, resolution=1.0)
+    # The verdict of this very run at 1 m voxels: the pipeline's first check (its memo of
+    # observability was still empty then, so nothing in it was taken from an earlier check).
+    checked, kw, v = deployed[1][0]
+    assert checked == dep.to_json()
+    assert kw["resolution"] == 1.0 and not kw["observed"] and kw.get("los", True) and kw.get("block_voxels") is None
+    assert v.grid.spacing == pytest.approx((1.0, 1.0, 1.0))
     water = pipeline.water_points(v, INSIDE, pipeline.max_range(u_bay))
     assert water is not None and len(water.points) > 100 and len(water.pairs) > 100
     dep = engine.repair(INSIDE, see=True, water=water)
