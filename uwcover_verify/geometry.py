@@ -122,16 +122,36 @@ class Obstacles:
         lo, hi = self.boxes[k]
         near = np.all((points >= lo) & (points <= hi), axis=1)
         if near.any():
-            q = o3d.core.Tensor(np.ascontiguousarray(self.local(points[near])))
-            out[near] = self._solids[k].compute_occupancy(q, nsamples=OCCUPANCY_RAYS).numpy().astype(bool)
+            out[near] = self._occupied(k, points[near])
         return out
 
+    def _occupied(self, k: int, points: np.ndarray) -> np.ndarray:
+        """Open3D's occupancy of obstacle ``k`` at ``points (n, 3)`` [m]: ``(n,) bool``."""
+        q = o3d.core.Tensor(np.ascontiguousarray(self.local(points)))
+        return np.asarray(self._solids[k].compute_occupancy(q, nsamples=OCCUPANCY_RAYS).numpy(), dtype=bool)
+
     def contains(self, points: np.ndarray) -> np.ndarray:
-        """Whether each point lies inside any obstacle. ``(n, 3) float`` [m] -> ``(n,) bool``."""
+        """Whether each point lies inside any obstacle. ``(n, 3) float`` [m] -> ``(n,) bool``.
+
+        :meth:`inside_each` of every obstacle, each asked of the same points in the same
+        order; the points in an obstacle's box are found in the points sorted by x (a window,
+        then the box), not by testing every point against every box: a kelp forest has
+        hundreds of obstacles, each a sliver of the points."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         out = np.zeros(len(points), dtype=bool)
+        if not len(self) or not len(points):
+            return out
+        order = np.argsort(points[:, 0], kind="stable")
+        xs = points[order, 0]
         for k in range(len(self)):
-            out |= self.inside_each(k, points)
+            lo, hi = self.boxes[k]
+            a, b = np.searchsorted(xs, lo[0], "left"), np.searchsorted(xs, hi[0], "right")
+            if a >= b:
+                continue
+            idx = np.sort(order[a:b])
+            idx = idx[np.all((points[idx] >= lo) & (points[idx] <= hi), axis=1)]
+            if len(idx):
+                out[idx] |= self._occupied(k, points[idx])
         return out
 
     def solid_grid(self, grid) -> np.ndarray:
