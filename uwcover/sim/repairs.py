@@ -52,6 +52,9 @@ ROADMAP_NEIGHBOURS = 24
 #: block of a few voxels apart: 12 of them let a relay look some tens of metres up a channel
 #: (as far as a clear link goes), not one block or two.
 ONWARD_HUBS = 12
+#: Candidates a planned repair step asks at once at first (:meth:`_Plan._robust`); each next
+#: block twice the last, up to 16 times this.
+ROBUST_BLOCK = 8
 #: Repair points given up in a row (no body fits at their target) before a ship waits.
 FIT_TRIES = 32
 
@@ -420,28 +423,43 @@ class _Plan:
             out[todo[self._reaches(h, idx[todo], clear)]] = k
         return out
 
-    def _robust(self, landing: np.ndarray, pts: np.ndarray, avail: np.ndarray, r: float, clear) -> np.ndarray:
-        """Which available points a robot landing at ``landing`` serves even a margin off:
-        from the landing point and from six points ``margin`` away along the axes, those a
-        robot can come to rest at (inside the box, on a clear line from the landing point:
-        placement noise stops short of rock)."""
-        idx = np.flatnonzero(avail & (np.linalg.norm(pts - landing, axis=1) < r - self.margin))
-        if not len(idx) or not self.see:
-            return idx
-        ends = np.clip(landing + np.vstack([np.eye(3), -np.eye(3)]) * self.margin, self.inset[0], self.inset[1])
-        ends = ends[clear(np.broadcast_to(landing, ends.shape), ends)]
-        ok = np.ones(len(idx), dtype=bool)
-        for end in np.vstack([landing, ends]):
-            ok &= clear(np.broadcast_to(end, (len(idx), 3)), pts[idx])
-            if not ok.any():
-                break
-        return idx[ok]
+    def _robust(self, landings: np.ndarray, pts: np.ndarray, avail: np.ndarray, r: float, clear) -> list[np.ndarray]:
+        """For each of ``landings (c, 3)`` [m], which available points a robot landing there
+        serves even a margin off: from the landing point and from six points ``margin`` away
+        along the axes, those a robot can come to rest at (inside the box, on a clear line
+        from the landing point: placement noise stops short of rock). The sight lines of all
+        the landings go to ``clear`` in two calls (one for the six points, one for the
+        points served), not a few a landing: each call has a fixed cost."""
+        near = [np.flatnonzero(avail & (np.linalg.norm(pts - p, axis=1) < r - self.margin)) for p in landings]
+        if not self.see or not len(landings):
+            return near
+        steps = np.vstack([np.eye(3), -np.eye(3)]) * self.margin
+        ends = np.clip(landings[:, None, :] + steps[None], self.inset[0], self.inset[1])      # (c, 6, 3)
+        rest = clear(np.repeat(landings, 6, axis=0), ends.reshape(-1, 3)).reshape(-1, 6)
+        eyes = [np.vstack([p, e[ok]]) for p, e, ok in zip(landings, ends, rest)]   # where each may rest
+        a = np.vstack([np.repeat(v, len(idx), axis=0) for v, idx in zip(eyes, near)])
+        b = np.vstack([np.tile(pts[idx], (len(v), 1)) for v, idx in zip(eyes, near)])
+        seen = clear(a, b) if len(a) else np.zeros(0, dtype=bool)
+        out, at = [], 0
+        for v, idx in zip(eyes, near):
+            n = len(v) * len(idx)
+            out.append(idx[seen[at:at + n].reshape(len(v), len(idx)).all(axis=0)])
+            at += n
+        return out
 
     def serve(self, pts: np.ndarray, avail: np.ndarray, weight: np.ndarray, r_new: float, hosts: list, clear):
         """The candidate a host reaches that serves the most available points robustly (a
         greedy set cover step): ``(host index, offset, a point it serves, the weight it
         serves, the candidate)`` or ``None``. Candidates are tried best score first, among
         those within some host's reach."""
+        found = self.reachable(pts, avail, weight, r_new, hosts, clear)
+        return None if found is None else self.pick(*found, pts, avail, weight, r_new, hosts, clear)
+
+    def reachable(self, pts: np.ndarray, avail: np.ndarray, weight: np.ndarray, r_new: float, hosts: list,
+                  clear) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The candidates that serve some available point and some host reaches: their
+        indices ``live``, the first host reaching each ``host`` (into ``hosts``), and every
+        candidate's score; or ``None``."""
         if not self._ready:
             self._build(pts, weight, r_new, hosts, clear)
         score = self._scores(self._sample_avail(pts, avail), r_new - self.margin)
@@ -458,21 +476,36 @@ class _Plan:
         live = live[within]
         host = self._hosts_for(live, hosts, clear)
         live, host = live[host >= 0], host[host >= 0]
-        if not len(live):
-            return None
-        order = np.lexsort((live, -score[live]))
-        best, best_n = None, 0
-        for j in order[:PLAN_TRIES]:
-            i, k = live[j], int(host[j])
-            if score[i] <= best_n:
+        return (live, host, score) if len(live) else None
+
+    def pick(self, live: np.ndarray, host: np.ndarray, score: np.ndarray, pts: np.ndarray, avail: np.ndarray,
+             weight: np.ndarray, r_new: float, hosts: list, clear):
+        """Of the candidates ``live`` (first reaching hosts ``host``, scores ``score``), the one
+        serving the most weight robustly: :meth:`serve`'s answer."""
+        order = np.lexsort((live, -score[live]))[:PLAN_TRIES]
+        best, best_n = None, 0.0
+        # Best score first, until a candidate scores no more than the best served so far. The
+        # candidates are asked in blocks (growing: the first few often decide), each block's
+        # sight lines at once; a block's answers are taken in order, as one at a time.
+        start, block = 0, ROBUST_BLOCK
+        while start < len(order):
+            chunk = order[start:start + block]
+            chunk = chunk[score[live[chunk]] > best_n]   # scores fall: the rest cannot win
+            if not len(chunk):
                 break
-            off = self.cand[i] - hosts[k].est
-            served = self._robust(hosts[k].pos + off, pts, avail, r_new, clear)
-            got = float(weight[served].sum())
-            if got > best_n:
-                best, best_n = (k, off, pts[served[0]], got, int(i)), got
-            if not len(served):
-                self.dead[i] = True   # what it sees, it sees only from one spot: not a target
+            offs = self.cand[live[chunk]] - np.array([hosts[int(k)].est for k in host[chunk]])
+            landings = np.array([hosts[int(k)].pos for k in host[chunk]]) + offs
+            for j, off, served in zip(chunk, offs, self._robust(landings, pts, avail, r_new, clear)):
+                i, k = live[j], int(host[j])
+                if score[i] <= best_n:
+                    return best
+                got = float(weight[served].sum())
+                if got > best_n:
+                    best, best_n = (k, off, pts[served[0]], got, int(i)), got
+                if not len(served):
+                    self.dead[i] = True   # what it sees, it sees only from one spot: not a target
+            start += block
+            block = min(2 * block, 16 * ROBUST_BLOCK)
         return best
 
     def best_hub_score(self, pts: np.ndarray, avail: np.ndarray, r_new: float) -> float:
