@@ -16,7 +16,7 @@ One :class:`Obstacles` must not be queried from several Python threads at once (
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -134,25 +134,31 @@ class Obstacles:
         """Whether each point lies inside any obstacle. ``(n, 3) float`` [m] -> ``(n,) bool``.
 
         :meth:`inside_each` of every obstacle, each asked of the same points in the same
-        order; the points in an obstacle's box are found in the points sorted by x (a window,
-        then the box), not by testing every point against every box: a kelp forest has
-        hundreds of obstacles, each a sliver of the points."""
+        order (:meth:`in_boxes`)."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         out = np.zeros(len(points), dtype=bool)
+        for k, idx in self.in_boxes(points):
+            out[idx] |= self._occupied(k, points[idx])
+        return out
+
+    def in_boxes(self, points: np.ndarray, pad: float = 0.0) -> Iterator[tuple[int, np.ndarray]]:
+        """For each obstacle ``k`` whose bounding box grown by ``pad`` [m] holds some of
+        ``points (n, 3)`` [m]: ``(k, their indices)``, ascending. The points are sorted by x
+        once and each box takes its window of them, not every point against every box: a
+        kelp forest has hundreds of obstacles, each holding a sliver of the points."""
         if not len(self) or not len(points):
-            return out
+            return
         order = np.argsort(points[:, 0], kind="stable")
         xs = points[order, 0]
-        for k in range(len(self)):
-            lo, hi = self.boxes[k]
+        for k, (lo, hi) in enumerate(self.boxes):
+            lo, hi = lo - pad, hi + pad
             a, b = np.searchsorted(xs, lo[0], "left"), np.searchsorted(xs, hi[0], "right")
             if a >= b:
                 continue
             idx = np.sort(order[a:b])
             idx = idx[np.all((points[idx] >= lo) & (points[idx] <= hi), axis=1)]
             if len(idx):
-                out[idx] |= self._occupied(k, points[idx])
-        return out
+                yield k, idx
 
     def solid_grid(self, grid) -> np.ndarray:
         """Which voxel centres of ``grid`` lie inside an obstacle, ``grid.shape`` bool.

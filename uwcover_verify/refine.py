@@ -132,8 +132,8 @@ def surface_distance(pts: np.ndarray, obstacles: Obstacles, band: float) -> np.n
     if not len(obstacles) or not len(pts):
         return out
     near = np.zeros(len(pts), dtype=bool)
-    for lo, hi in obstacles.boxes:
-        near |= np.all((pts >= lo - band) & (pts <= hi + band), axis=1)
+    for _, inside in obstacles.in_boxes(np.asarray(pts, dtype=np.float64).reshape(-1, 3), band):
+        near[inside] = True
     idx = np.flatnonzero(near)
     if len(idx):
         rs = _distance_scene(obstacles)

@@ -42,3 +42,14 @@ def test_the_kelp_forest_answers_obstacle_by_obstacle():
     want = _each(obstacles, points)
     assert got.any() and (~got).any()
     assert np.array_equal(got, want)
+
+
+def test_in_boxes_grown_by_a_pad_holds_what_each_grown_box_holds():
+    obstacles = Obstacles.from_scene(load_scene(SCENES / "kelp.toml"))
+    rng = np.random.default_rng(3)
+    lo, hi = obstacles.boxes[:, 0].min(axis=0) - 5.0, obstacles.boxes[:, 1].max(axis=0) + 5.0
+    points = rng.uniform(lo, hi, size=(5_000, 3))
+    got = dict(obstacles.in_boxes(points, pad=2.5))
+    for k, (blo, bhi) in enumerate(obstacles.boxes):
+        want = np.flatnonzero(np.all((points >= blo - 2.5) & (points <= bhi + 2.5), axis=1))
+        assert np.array_equal(got.get(k, np.zeros(0, dtype=np.int64)), want), k
