@@ -13,9 +13,13 @@
    ``--coarse``) and repaired, as ``uwcover run`` does by default: robots placed, the
    verdict, the wall time; then blueprint's count against volume_greedy's.
 
+``--single`` plans the 400 box by the single fit instead, its cap (``MAX_ROBOTS``) lifted to
+the fleet (plan time and robots only, as ``--no-run``): what the tiles are measured against.
+
 Times are medians of the repeats; the machine may be shared, so they are noisy.
 
     python bench/tiles.py [--repeats 1] [--site | --site-only] [--no-run] [--seed 1] [--resolution 2]
+    python bench/tiles.py --single
 """
 from __future__ import annotations
 
@@ -97,7 +101,12 @@ def main() -> int:
     ap.add_argument("--site-only", action="store_true", help="plan the 1.2 km site alone")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--resolution", type=float, default=2.0)
+    ap.add_argument("--single", action="store_true", help="the 400 box by one fit, its cap lifted; no runs")
     args = ap.parse_args()
+    if args.single:
+        _bp.TILED, _bp.MAX_ROBOTS = False, len(BOX[2]) * BOX[3]
+        plan_times("400 x 400 x 200 m box, one fit", BOX, args.repeats)
+        return 0
     if not args.site_only:
         plan_times("400 x 400 x 200 m box", BOX, args.repeats)
     if args.site or args.site_only:
