@@ -12,12 +12,18 @@ names a ``deployment.json``.
 over its repair rounds (``verify.check(..., observed=)``) and without it; prints each
 verification's time, the run's total and its failing line-of-sight volume.
 
+``--profile N``: also profile the default check (cProfile, CPU time) and print its N
+functions of most own time.
+
     python bench/occlusion.py scenes/seabed.toml --seed 1
     python bench/occlusion.py scenes/seabed.toml --seed 1 --rounds
+    python bench/occlusion.py scenes/seabed.toml --seed 1 --profile 25
 """
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import time
 
 from uwcover import pipeline
@@ -42,6 +48,8 @@ def main() -> None:
     ap.add_argument("--deployment", default=None, help="a deployment.json to verify instead of a new run")
     ap.add_argument("--search-rays", type=float, default=1e7, help="the search's budget when alone")
     ap.add_argument("--rounds", action="store_true", help="the run with and without the memo over its rounds")
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="profile the default check and print its N functions of most own time")
     a = ap.parse_args()
     scene = load_scene(a.scene)
     if a.seed is not None:
@@ -54,10 +62,17 @@ def main() -> None:
     times = {}
     for name, r, q in (("search alone", int(a.search_rays), 0), ("search + box pairs", rays, queries)):
         sight.OBSERVE_RAYS, occlusion.PROOF_QUERIES = r, q
+        prof = cProfile.Profile(time.process_time) if a.profile and q else None
         t0 = time.perf_counter()
+        if prof is not None:
+            prof.enable()
         v = verify.check(dep, scene, resolution=1.0)
+        if prof is not None:
+            prof.disable()
         times[name] = v.timings["observability_s"]
         _row(name, v, time.perf_counter() - t0)
+        if prof is not None:
+            pstats.Stats(prof).sort_stats("tottime").print_stats(a.profile)
     sight.OBSERVE_RAYS, occlusion.PROOF_QUERIES = rays, queries
     print(f"observability time, box pairs / search alone: {times['search + box pairs'] / times['search alone']:.2f}")
 

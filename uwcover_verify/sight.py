@@ -450,7 +450,9 @@ def observer_offsets(spacing, r_max: float) -> np.ndarray:
         dist.append(d2[keep])
     off = np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
     d2 = np.concatenate(dist) if dist else np.zeros(0)
-    order = np.lexsort((off[:, 2], off[:, 1], off[:, 0], d2))
+    # The offsets are made in C order, so a stable sort by distance leaves ties in it: the
+    # order of sorting by (distance, x, y, z), at a third of the cost.
+    order = np.argsort(d2, kind="stable")
     return off[order]
 
 
