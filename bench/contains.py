@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import uwcover_verify as verify  # noqa: E402
+from alternate import alternate, medians  # noqa: E402
 from uwcover import pipeline  # noqa: E402
 from uwcover.sim.engine import Engine  # noqa: E402
 from uwcover_verify.geometry import Obstacles  # noqa: E402
@@ -49,30 +48,11 @@ def main() -> int:
     for path in args.scenes:
         scene = pipeline.load(path).with_(seed=args.seed)
         dep = Engine(scene).run()
-        times: dict[str, dict[str, list[float]]] = {}
-        verdicts: set[str] = set()
-        for _ in range(args.repeats):
-            for label, contains in (("every box", every_box), ("windows", WINDOWS)):
-                spent = [0.0]
-
-                def timed(self, points, contains=contains, spent=spent):
-                    t0 = time.process_time()
-                    try:
-                        return contains(self, points)
-                    finally:
-                        spent[0] += time.process_time() - t0
-                Obstacles.contains = timed
-                try:
-                    t0 = time.process_time()
-                    v = verify.check(dep, scene, resolution=1.0)
-                    total = time.process_time() - t0
-                finally:
-                    Obstacles.contains = WINDOWS
-                t = times.setdefault(label, {"check": [], "contains": []})
-                t["check"].append(total)
-                t["contains"].append(spent[0])
-                verdicts.add(json.dumps(v.to_json(), sort_keys=True))
-        (a_c, a_x), (b_c, b_x) = ((statistics.median(t["check"]), statistics.median(t["contains"])) for t in times.values())
+        got = alternate(Obstacles, "contains", {"every box": every_box, "windows": WINDOWS},
+                        lambda: json.dumps(verify.check(dep, scene, resolution=1.0).to_json(), sort_keys=True),
+                        args.repeats)
+        (a_c, b_c), (a_x, b_x) = medians(got, "run"), medians(got, "inside")
+        verdicts = {v for g in got.values() for v in g["out"]}
         print(f"{path.name} seed {args.seed}: contains {a_x:6.2f} -> {b_x:6.2f} s (x{a_x / max(b_x, 1e-9):.1f}), "
               f"check {a_c:6.1f} -> {b_c:6.1f} s (x{a_c / b_c:.2f}), CPU, median of {args.repeats}; "
               f"same verdict: {len(verdicts) == 1}", flush=True)

@@ -1,8 +1,8 @@
 """What skipping the held samples' rows saves in the plans' fit, against every row computed.
 
 The fit's penalty (``uwcover.algorithm.blueprint._penalty``) computes the coverage term only
-for the samples no ball holds by ``HELD_BY``; the rest are zero rows. The baseline here is the
-penalty as it was, every row computed (kept in this script, built from the same kernels).
+for the samples no ball holds by ``HELD_BY``; the rest are zero rows. The baseline is the
+penalty as it was, every row computed (``blueprint.penalty_every_row``, its definition).
 Both run in this process, alternately, ``--repeats`` times on each case; the script prints the
 CPU seconds (``time.process_time``) of each, the median ratio, and whether the two give the
 same sites to the bit (they must: the rows skipped are exactly zero). The plans' cache is
@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,19 +28,10 @@ os.environ["UWCOVER_CACHE"] = "off"   # every plan fitted afresh, not read from 
 import numpy as np  # noqa: E402
 
 import uwcover.algorithm.blueprint as bp  # noqa: E402
+from alternate import alternate, medians  # noqa: E402
 from uwcover.scene.model import paper_robot  # noqa: E402
 
 ROWS_PENALTY = bp._penalty
-
-
-def every_row_penalty(x, fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam):
-    """The penalty with every sample's row computed: the baseline."""
-    c = np.vstack([fixed, x.reshape(-1, 3)])
-    diff = samples[:, None, :] - c[None]
-    dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
-    value, coef = bp.soft_cover(dist - (radius - margin), dist, beta)
-    grad = -(coef[:, :, None] * diff).sum(axis=0)
-    return bp.reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
 
 
 def _blueprint(lo, hi, roots, per_ship):
@@ -80,20 +69,12 @@ def main() -> int:
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     args = ap.parse_args()
     for name in args.cases:
-        run = CASES[name]
-        seconds: dict[str, list[float]] = {"every row": [], "rows held skipped": []}
-        same = True
-        for _ in range(args.repeats):
-            out = {}
-            for label, penalty in (("every row", every_row_penalty), ("rows held skipped", ROWS_PENALTY)):
-                bp._penalty = penalty
-                t0 = time.process_time()
-                out[label] = run()
-                seconds[label].append(time.process_time() - t0)
-            bp._penalty = ROWS_PENALTY
-            a, b = out.values()
-            same &= (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
-        base, new = (statistics.median(v) for v in seconds.values())
+        got = alternate(bp, "_penalty", {"every row": bp.penalty_every_row, "rows held skipped": ROWS_PENALTY},
+                        CASES[name], args.repeats)
+        base, new = medians(got, "run")
+        outs = [o for g in got.values() for o in g["out"]]
+        same = all((a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+                   for a, b in zip(outs, outs[1:]))
         print(f"{name:<17} every row {base:7.2f} s  rows held skipped {new:7.2f} s  "
               f"ratio {base / new:5.2f}  (CPU, median of {args.repeats})  same sites: {same}", flush=True)
         if not same:

@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,6 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+from alternate import alternate, medians  # noqa: E402
 from uwcover import pipeline  # noqa: E402
 from uwcover.sim import repairs  # noqa: E402
 
@@ -50,16 +49,6 @@ def one_at_a_time(self, live, host, score, pts, avail, weight, r_new, hosts, cle
     return best
 
 
-def _timed(serve, spent: list[float]):
-    def wrapped(self, *args):
-        t0 = time.process_time()
-        try:
-            return serve(self, *args)
-        finally:
-            spent[0] += time.process_time() - t0
-    return wrapped
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -68,24 +57,11 @@ def main() -> int:
     args = ap.parse_args()
     for path in args.scenes:
         scene = pipeline.load(path).with_(seed=args.seed)
-        runs: dict[str, dict[str, list[float]]] = {}
-        outputs: dict[str, set[str]] = {}
-        for _ in range(args.repeats):
-            for label, serve in (("one at a time", one_at_a_time), ("in blocks", BLOCKS)):
-                spent = [0.0]
-                repairs._Plan.pick = _timed(serve, spent)
-                try:
-                    t0 = time.process_time()
-                    res = pipeline.deploy(scene)
-                    total = time.process_time() - t0
-                finally:
-                    repairs._Plan.pick = BLOCKS
-                r = runs.setdefault(label, {"serve": [], "run": []})
-                r["serve"].append(spent[0])
-                r["run"].append(total)
-                outputs.setdefault(label, set()).add(json.dumps(res.deployment.to_json(), sort_keys=True))
-        same = len(outputs["one at a time"] | outputs["in blocks"]) == 1
-        (a_s, a_r), (b_s, b_r) = ((statistics.median(v["serve"]), statistics.median(v["run"])) for v in runs.values())
+        got = alternate(repairs._Plan, "pick", {"one at a time": one_at_a_time, "in blocks": BLOCKS},
+                        lambda: json.dumps(pipeline.deploy(scene).deployment.to_json(), sort_keys=True),
+                        args.repeats)
+        (a_r, b_r), (a_s, b_s) = medians(got, "run"), medians(got, "inside")
+        same = len({d for g in got.values() for d in g["out"]}) == 1
         print(f"{path.name} seed {args.seed}: pick {a_s:6.2f} -> {b_s:6.2f} s (x{a_s / max(b_s, 1e-9):.1f}), "
               f"run {a_r:6.1f} -> {b_r:6.1f} s (x{a_r / b_r:.2f}), CPU, median of {args.repeats}; "
               f"same deployment: {same}", flush=True)

@@ -9,15 +9,6 @@ from hypothesis import strategies as st
 from uwcover.algorithm import blueprint as bp
 
 
-def every_row(x, fixed, radius, margin, samples, earlier, limit, lo, hi, beta, lam):
-    c = np.vstack([fixed, x.reshape(-1, 3)])
-    diff = samples[:, None, :] - c[None]
-    dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
-    value, coef = bp.soft_cover(dist - (radius - margin), dist, beta)
-    grad = -(coef[:, :, None] * diff).sum(axis=0)
-    return bp.reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
-
-
 def test_one_ball_holds_a_sample_only_by_the_margin():
     rho = np.array([10.0])
     c = np.array([[0.0, 0.0, 0.0]])
@@ -45,7 +36,7 @@ def test_the_penalty_is_every_rows_penalty(seed, n, beta):
     earlier, limit = bp._reach_matrix(ship, radius, 3.0)
     args = (fixed, radius, 3.0, samples, earlier, limit, lo, hi, beta, 10.0)
     value, grad = bp._penalty(x, *args)
-    want_value, want_grad = every_row(x, *args)
+    want_value, want_grad = bp.penalty_every_row(x, *args)
     held = ~bp.outside(samples, np.vstack([fixed, x.reshape(-1, 3)]), radius - 3.0)
     assert held.any() and (~held).any()          # both kinds of row are in play
     # The rows skipped are zero rows: the sums are the same sums (to the last bit on any one
@@ -59,7 +50,7 @@ def test_the_fit_gives_the_sites_of_every_row_computed(monkeypatch):
     radii = [[50.0, 75.0, 100.0] * 5]
     roots = np.array([[20.0, 20.0, 0.0]])
     plan = bp.fit_blueprint(lo, hi, roots, radii, 3.0)
-    monkeypatch.setattr(bp, "_penalty", every_row)
+    monkeypatch.setattr(bp, "_penalty", bp.penalty_every_row)
     want = bp.fit_blueprint(lo, hi, roots, radii, 3.0)
     assert plan is not None and want is not None
     assert plan.robots == want.robots

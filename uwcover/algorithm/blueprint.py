@@ -178,6 +178,19 @@ def _penalty(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float
     return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, portable.dot(full, full), grad)
 
 
+def penalty_every_row(x: np.ndarray, fixed: np.ndarray, radius: np.ndarray, margin: float, samples: np.ndarray,
+                      earlier: np.ndarray, limit: np.ndarray, lo: np.ndarray, hi: np.ndarray, beta: float,
+                      lam: float) -> tuple[float, np.ndarray]:
+    """:func:`_penalty` by its definition, every sample's row computed: the reference the
+    tests and ``bench/penalty.py`` hold it to (the fit itself skips the zero rows)."""
+    c = np.vstack([fixed, x.reshape(-1, 3)])
+    diff = samples[:, None, :] - c[None]
+    dist = np.sqrt((diff * diff).sum(axis=2)) + 1e-9
+    value, coef = soft_cover(dist - (radius - margin), dist, beta)
+    grad = -(coef[:, :, None] * diff).sum(axis=0)
+    return reach_and_box(c, len(fixed), earlier, limit, lo, hi, beta, lam, value, grad)
+
+
 #: [m] A sample counts as held by a ball (and its row of the penalty is skipped) only this
 #: far inside it: far above the rounding of the BLAS product that finds them, so the skipped
 #: rows are exactly the zero rows, on every machine (:func:`outside`).
